@@ -1,0 +1,36 @@
+"""Exception classes of cablerobot.
+
+Every class subclasses a builtin so that callers can catch ``ValueError`` or
+``RuntimeError`` without knowing this package; the CLI turns all of them into one
+readable line and exit code 2.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "CableRobotError",
+    "ModelError",
+    "PoseError",
+    "InfeasibleError",
+    "ScenarioError",
+]
+
+
+class CableRobotError(Exception):
+    """Base class of all errors raised on purpose by cablerobot."""
+
+
+class ModelError(CableRobotError, ValueError):
+    """A robot model or robot file is invalid (names file, field path and expectation)."""
+
+
+class PoseError(CableRobotError, ValueError):
+    """A pose is invalid for the kinematic model (names the cable and the pose)."""
+
+
+class InfeasibleError(CableRobotError, RuntimeError):
+    """No force distribution exists where one was required."""
+
+
+class ScenarioError(CableRobotError, ValueError):
+    """A simulation scenario or study input is invalid (names the field path)."""

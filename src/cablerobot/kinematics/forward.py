@@ -1,0 +1,200 @@
+"""Forward kinematics: the pose whose cable lengths match given lengths.
+
+Levenberg-Marquardt (``scipy.optimize.least_squares(method="lm")``) on the
+length residuals with the analytic Jacobian ``-A`` (mapped to Euler-angle
+rates for spatial robots). Start from a given pose (warm start, e.g. the last
+pose in a control loop) or from the centre of the box
+``max_i(a_i - l_i - |b_i|) <= r <= min_i(a_i + l_i + |b_i|)`` with zero rotation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from cablerobot.errors import PoseError
+from cablerobot.kinematics.drives import lengths_from_motor_angles
+from cablerobot.kinematics.inverse import (
+    KinematicsModel,
+    cable_geometry,
+    structure_matrix_from_geometry,
+)
+from cablerobot.kinematics.poses import check_poses, euler_rate_matrix
+from cablerobot.model.robot import Robot
+
+__all__ = ["ForwardKinematicsResult", "forward_kinematics", "forward_kinematics_from_motor_angles", "box_guess"]
+
+
+@dataclass(frozen=True)
+class ForwardKinematicsResult:
+    """Result of :func:`forward_kinematics` (batch shape ``...``).
+
+    Attributes
+    ----------
+    pose : (..., pose_size) ndarray
+        Estimated pose.
+    success : bool or (...,) ndarray of bool
+        Converged and the largest length residual is at most ``residual_tol``.
+    residual : float or (...,) ndarray, m
+        Largest absolute length residual at the solution.
+    iterations : int or (...,) ndarray
+        Jacobian evaluations used by the solver.
+    message : str or (...,) ndarray of str
+        Solver message.
+    """
+
+    pose: np.ndarray
+    success: bool | np.ndarray
+    residual: float | np.ndarray
+    iterations: int | np.ndarray
+    message: str | np.ndarray
+
+
+def box_guess(robot: Robot, lengths: np.ndarray) -> np.ndarray:
+    """Initial pose: centre of the box that contains every pose reachable with ``lengths``.
+
+    Parameters
+    ----------
+    robot : Robot
+    lengths : (m,) array_like, m
+
+    Returns
+    -------
+    (pose_size,) ndarray
+        Zero rotation, position at the box centre.
+    """
+    lengths = np.asarray(lengths, dtype=float)
+    bn = np.linalg.norm(robot.platform_anchors, axis=1)
+    lo = np.max(robot.frame_anchors - (lengths + bn)[:, None], axis=0)
+    hi = np.min(robot.frame_anchors + (lengths + bn)[:, None], axis=0)
+    centre = 0.5 * (lo + hi)
+    full = np.zeros(6)
+    full[:3] = centre
+    return full[list(robot.pose_indices)]
+
+
+def _jacobian(robot: Robot, pose: np.ndarray, model: KinematicsModel) -> tuple[np.ndarray, np.ndarray]:
+    geo = cable_geometry(robot, pose, model)
+    A = structure_matrix_from_geometry(robot, geo).T  # (m, n)
+    if robot.motion_pattern == "3R3T":
+        J = np.empty_like(A)
+        J[:, :3] = -A[:, :3]
+        J[:, 3:] = -A[:, 3:] @ euler_rate_matrix(pose[3:])
+    else:
+        J = -A
+    return geo.lengths, J
+
+
+def _solve_one(robot, lengths, guess, model, residual_tol, max_iterations):
+    cache: dict[str, np.ndarray] = {}
+
+    def eval_at(y):
+        key = y.tobytes()
+        if cache.get("key") != key:
+            try:
+                l, J = _jacobian(robot, y, model)
+            except PoseError:
+                l = np.full(robot.m, 1e3)  # far from any solution: LM backs off
+                J = np.zeros((robot.m, robot.pose_size))
+            cache.update(key=key, l=l, J=J)
+        return cache["l"], cache["J"]
+
+    res = least_squares(
+        lambda y: eval_at(y)[0] - lengths,
+        guess,
+        jac=lambda y: eval_at(y)[1],
+        method="lm",
+        xtol=1e-15,
+        ftol=1e-15,
+        gtol=1e-15,
+        max_nfev=max_iterations * (robot.pose_size + 1),
+    )
+    resid = float(np.max(np.abs(res.fun)))
+    ok = bool(res.status > 0 and np.all(np.isfinite(res.x)) and resid <= residual_tol)
+    iters = int(res.njev) if res.njev is not None else int(res.nfev)
+    return res.x, ok, resid, iters, str(res.message)
+
+
+def forward_kinematics(
+    robot: Robot,
+    lengths: np.ndarray,
+    guess: np.ndarray | None = None,
+    model: KinematicsModel = "pulley",
+    *,
+    residual_tol: float = 1e-6,
+    max_iterations: int = 100,
+) -> ForwardKinematicsResult:
+    """Pose from cable lengths (Levenberg-Marquardt, analytic Jacobian).
+
+    Parameters
+    ----------
+    robot : Robot
+    lengths : (..., m) array_like, m
+        Cable lengths in the chosen kinematic model.
+    guess : (..., pose_size) array_like, optional
+        Start pose (warm start). Default: the box centre of :func:`box_guess`.
+    model : {"pulley", "standard"}
+    residual_tol : float, m
+        Largest length residual for ``success``; with more cables than degrees
+        of freedom, inconsistent (noisy) lengths leave a residual.
+    max_iterations : int
+        Limit on solver iterations (Jacobian evaluations).
+
+    Returns
+    -------
+    ForwardKinematicsResult
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cablerobot import load_robot, cable_lengths, forward_kinematics
+    >>> robot = load_robot("copacabana")
+    >>> y = np.array([0.1, -0.2, 1.2, 0.05, -0.03, 0.1])
+    >>> fk = forward_kinematics(robot, cable_lengths(robot, y))
+    >>> bool(fk.success), bool(np.allclose(fk.pose, y, atol=1e-9))
+    (True, True)
+    """
+    lengths = np.asarray(lengths, dtype=float)
+    if lengths.ndim == 0 or lengths.shape[-1] != robot.m:
+        raise ValueError(f"Expected `lengths` with shape (..., {robot.m}), got {lengths.shape}")
+    if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
+        raise ValueError("`lengths` must be finite and positive")
+    batch = lengths.shape[:-1]
+    flat_l = lengths.reshape(-1, robot.m)
+    if guess is None:
+        flat_g = np.array([box_guess(robot, l) for l in flat_l])
+    else:
+        g = check_poses(robot, guess, "guess")
+        flat_g = np.broadcast_to(g, (*batch, robot.pose_size)).reshape(-1, robot.pose_size)
+    out = [_solve_one(robot, l, g, model, residual_tol, max_iterations) for l, g in zip(flat_l, flat_g)]
+    if not batch:
+        x, ok, resid, it, msg = out[0]
+        return ForwardKinematicsResult(x, ok, resid, it, msg)
+    return ForwardKinematicsResult(
+        np.array([o[0] for o in out]).reshape(*batch, robot.pose_size),
+        np.array([o[1] for o in out]).reshape(batch),
+        np.array([o[2] for o in out]).reshape(batch),
+        np.array([o[3] for o in out]).reshape(batch),
+        np.array([o[4] for o in out]).reshape(batch),
+    )
+
+
+def forward_kinematics_from_motor_angles(
+    robot: Robot,
+    motor_angles: np.ndarray,
+    guess: np.ndarray | None = None,
+    model: KinematicsModel = "pulley",
+    **kwargs,
+) -> ForwardKinematicsResult:
+    """Pose from motor angles: :func:`forward_kinematics` of ``l = l_0 + R_D phi / i_G``.
+
+    Parameters
+    ----------
+    robot : Robot
+    motor_angles : (..., m) array_like, rad
+    guess, model, **kwargs
+        As in :func:`forward_kinematics`.
+    """
+    return forward_kinematics(robot, lengths_from_motor_angles(robot, motor_angles), guess, model, **kwargs)

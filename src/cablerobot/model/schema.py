@@ -1,0 +1,312 @@
+"""Validated file description of a robot (TOML/JSON) and its conversion to :class:`Robot`.
+
+The format (``format = "cablerobot-robot/1"``) is documented in
+``docs/robot-format.md``. Every error names the file, the field path (e.g.
+``cables[3].frame_anchor``) and what was expected.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from cablerobot.errors import ModelError
+from cablerobot.model.robot import MOTION_PATTERNS, Robot
+
+__all__ = ["RobotFile", "CableEntry", "robot_from_dict", "robot_to_dict", "FORMAT", "ORTHONORMAL_TOL"]
+
+FORMAT = "cablerobot-robot/1"
+#: largest entry of |R^T R - I| accepted for a pulley rotation matrix
+ORTHONORMAL_TOL = 1e-6
+#: smallest distance (m) between two frame anchors (or two platform anchors) of different cables
+DUPLICATE_TOL = 1e-9
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Vector = list[Finite]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
+
+
+class CableDefaults(_Strict):
+    """Per-cable fields that every cable inherits unless it sets them itself."""
+
+    pulley_radius: NonNegative | None = None
+    EA: Positive | None = None
+    damping: NonNegative | None = None
+    f_min: NonNegative | None = None
+    f_max: Positive | None = None
+    drum_radius: Positive | None = None
+    gear_ratio: Positive | None = None
+    motor_inertia: Positive | None = None
+    motor_torque_max: Positive | None = None
+    motor_speed_max: Positive | None = None
+    length_offset: Finite | None = None
+
+
+class CableEntry(CableDefaults):
+    """One cable: anchors, pulley, winch and cable properties."""
+
+    name: str | None = None
+    frame_anchor: Vector
+    platform_anchor: Vector | None = None
+    pulley_rotation: list[Vector] | None = None
+    pulley_orientation_deg: Vector | None = None
+
+
+class PlatformEntry(_Strict):
+    mass: Positive
+    center_of_gravity: Vector = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    inertia: list[Vector] | None = None
+
+
+class DriveEntry(_Strict):
+    torque_constant: Positive = 1.0
+    resistance: Positive = 2.0
+
+
+class RobotFile(_Strict):
+    """Top level of a robot file."""
+
+    format: Literal["cablerobot-robot/1"] = FORMAT
+    name: str
+    description: str = ""
+    motion_pattern: Literal["3R3T", "1R2T", "3T"]
+    gravity: Vector | None = None
+    platform: PlatformEntry
+    drive: DriveEntry = Field(default_factory=DriveEntry)
+    cable_defaults: CableDefaults = Field(default_factory=CableDefaults)
+    cables: list[CableEntry]
+
+
+#: values used when neither the cable nor ``cable_defaults`` sets a field
+BUILTIN_DEFAULTS: dict[str, float] = {
+    "pulley_radius": 0.0,
+    "EA": 6e5,
+    "damping": 100.0,
+    "f_min": 50.0,
+    "f_max": 700.0,
+    "drum_radius": 0.05,
+    "gear_ratio": 5.0,
+    "motor_inertia": 3e-4,
+    "motor_torque_max": 15.0,
+    "motor_speed_max": 628.0,
+    "length_offset": 0.0,
+}
+
+
+def _loc(loc: tuple[Any, ...]) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out or "(top level)"
+
+
+def _fail(source: str, path: str, msg: str) -> ModelError:
+    return ModelError(f"{source}: {path}: {msg}")
+
+
+def _vec(source: str, path: str, v: list[float], size: int) -> np.ndarray:
+    if len(v) != size:
+        raise _fail(source, path, f"expected a vector of {size} numbers, got {len(v)}")
+    return np.array(v, dtype=float)
+
+
+def _mat3(source: str, path: str, rows: list[list[float]]) -> np.ndarray:
+    if len(rows) != 3 or any(len(r) != 3 for r in rows):
+        raise _fail(source, path, f"expected a 3x3 matrix (3 rows of 3 numbers), got {[len(r) for r in rows]}")
+    return np.array(rows, dtype=float)
+
+
+def _rot_deg(abc_deg: np.ndarray) -> np.ndarray:
+    from cablerobot.kinematics.poses import rotation_matrix
+
+    return rotation_matrix(np.radians(abc_deg))
+
+
+def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
+    """Validate a robot description (parsed TOML/JSON) and build the :class:`Robot`.
+
+    Parameters
+    ----------
+    data : dict
+        Parsed file content.
+    source : str
+        File name used in error messages.
+
+    Raises
+    ------
+    ModelError
+        Names ``source``, the field path and the expectation.
+    """
+    try:
+        spec = RobotFile.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        more = f" (and {exc.error_count() - 1} more errors)" if exc.error_count() > 1 else ""
+        got = err.get("input")
+        got_s = "" if isinstance(got, dict | list) else f", got {got!r}"
+        raise _fail(source, _loc(tuple(err["loc"])), f"{err['msg']}{got_s}{more}") from None
+
+    pattern = spec.motion_pattern
+    n = MOTION_PATTERNS[pattern][0]
+    dim = 2 if pattern == "1R2T" else 3
+    m = len(spec.cables)
+    if m < n + 1:
+        raise _fail(source, "cables", f"a {pattern} robot (n = {n}) needs at least n + 1 = {n + 1} cables, got {m}")
+
+    fields = list(BUILTIN_DEFAULTS)
+    per: dict[str, list[float]] = {k: [] for k in fields}
+    frame, plat, rots, names = [], [], [], []
+    for i, c in enumerate(spec.cables):
+        p = f"cables[{i}]"
+        a = _vec(source, f"{p}.frame_anchor", c.frame_anchor, dim)
+        if c.platform_anchor is None:
+            if pattern != "3T":
+                raise _fail(source, f"{p}.platform_anchor", "field required for a robot with a platform")
+            b = np.zeros(3)
+        else:
+            b = _vec(source, f"{p}.platform_anchor", c.platform_anchor, dim)
+        if dim == 2:
+            a, b = np.append(a, 0.0), np.append(b, 0.0)
+        frame.append(a)
+        plat.append(b)
+        for k in fields:
+            val = getattr(c, k)
+            if val is None:
+                val = getattr(spec.cable_defaults, k)
+            if val is None:
+                val = BUILTIN_DEFAULTS[k]
+            per[k].append(float(val))
+        if c.pulley_rotation is not None and c.pulley_orientation_deg is not None:
+            raise _fail(source, f"{p}", "give either pulley_rotation or pulley_orientation_deg, not both")
+        if c.pulley_rotation is not None:
+            Rm = _mat3(source, f"{p}.pulley_rotation", c.pulley_rotation)
+            dev = float(np.max(np.abs(Rm.T @ Rm - np.eye(3))))
+            if dev > ORTHONORMAL_TOL or np.linalg.det(Rm) < 0:
+                raise _fail(
+                    source,
+                    f"{p}.pulley_rotation",
+                    f"expected an orthonormal rotation matrix (det +1, |R^T R - I| <= {ORTHONORMAL_TOL:g}), "
+                    f"got deviation {dev:.3g} and det {np.linalg.det(Rm):.6g}",
+                )
+        elif c.pulley_orientation_deg is not None:
+            Rm = _rot_deg(_vec(source, f"{p}.pulley_orientation_deg", c.pulley_orientation_deg, 3))
+        else:
+            Rm = np.eye(3)
+        rots.append(Rm)
+        names.append(c.name if c.name is not None else str(i + 1))
+        if per["f_min"][-1] >= per["f_max"][-1]:
+            raise _fail(
+                source, f"{p}.f_min", f"expected f_min < f_max, got f_min = {per['f_min'][-1]:g} N >= "
+                f"f_max = {per['f_max'][-1]:g} N",
+            )
+    if len(set(names)) != m:
+        dup = next(nm for nm in names if names.count(nm) > 1)
+        raise _fail(source, "cables", f"cable names must be unique, {dup!r} appears twice")
+    frame_a, plat_a = np.array(frame), np.array(plat)
+    for arr, key in ((frame_a, "frame_anchor"), (plat_a, "platform_anchor")):
+        if pattern == "3T" and key == "platform_anchor":
+            continue  # a point-mass platform has all anchors at the same point
+        d = np.linalg.norm(arr[:, None, :] - arr[None, :, :], axis=-1)
+        np.fill_diagonal(d, np.inf)
+        if np.min(d) <= DUPLICATE_TOL:
+            i, j = np.unravel_index(np.argmin(d), d.shape)
+            i, j = sorted((int(i), int(j)))
+            raise _fail(source, f"cables[{j}].{key}", f"duplicate anchor: equals cables[{i}].{key} {arr[i].tolist()}")
+
+    cog = _vec(source, "platform.center_of_gravity", spec.platform.center_of_gravity, dim)
+    if dim == 2:
+        cog = np.append(cog, 0.0)
+    if spec.platform.inertia is None:
+        inertia = np.eye(3) * 1e-3 * spec.platform.mass if pattern != "3R3T" else None
+        if inertia is None:
+            raise _fail(source, "platform.inertia", "field required for a spatial (3R3T) robot")
+    else:
+        inertia = _mat3(source, "platform.inertia", spec.platform.inertia)
+        if not np.allclose(inertia, inertia.T, atol=1e-12) or np.min(np.linalg.eigvalsh(inertia)) <= 0:
+            raise _fail(source, "platform.inertia", "expected a symmetric positive definite 3x3 matrix")
+    default_g = [0.0, -9.81, 0.0] if pattern == "1R2T" else [0.0, 0.0, -9.81]
+    gravity = _vec(source, "gravity", spec.gravity if spec.gravity is not None else default_g, 3)
+
+    return Robot(
+        name=spec.name,
+        description=spec.description,
+        motion_pattern=pattern,
+        cable_names=tuple(names),
+        frame_anchors=frame_a,
+        platform_anchors=plat_a,
+        pulley_radii=np.array(per["pulley_radius"]),
+        pulley_rotations=np.array(rots),
+        drum_radii=np.array(per["drum_radius"]),
+        gear_ratios=np.array(per["gear_ratio"]),
+        motor_inertias=np.array(per["motor_inertia"]),
+        motor_torque_max=np.array(per["motor_torque_max"]),
+        motor_speed_max=np.array(per["motor_speed_max"]),
+        length_offsets=np.array(per["length_offset"]),
+        EA=np.array(per["EA"]),
+        damping=np.array(per["damping"]),
+        f_min=np.array(per["f_min"]),
+        f_max=np.array(per["f_max"]),
+        platform_mass=spec.platform.mass,
+        platform_cog=cog,
+        platform_inertia=inertia,
+        gravity=gravity,
+        motor_torque_constant=spec.drive.torque_constant,
+        motor_resistance=spec.drive.resistance,
+        source=source,
+    )
+
+
+def _f(x: float) -> float:
+    return float(x)
+
+
+def robot_to_dict(robot: Robot) -> dict[str, Any]:
+    """The file description of ``robot``, every per-cable field written out (round trip exact)."""
+    dim = 2 if robot.motion_pattern == "1R2T" else 3
+    cables = []
+    for i in range(robot.m):
+        c: dict[str, Any] = {
+            "name": robot.cable_names[i],
+            "frame_anchor": [_f(x) for x in robot.frame_anchors[i, :dim]],
+            "platform_anchor": [_f(x) for x in robot.platform_anchors[i, :dim]],
+            "pulley_radius": _f(robot.pulley_radii[i]),
+            "pulley_rotation": [[_f(x) for x in row] for row in robot.pulley_rotations[i]],
+            "EA": _f(robot.EA[i]),
+            "damping": _f(robot.damping[i]),
+            "f_min": _f(robot.f_min[i]),
+            "f_max": _f(robot.f_max[i]),
+            "drum_radius": _f(robot.drum_radii[i]),
+            "gear_ratio": _f(robot.gear_ratios[i]),
+            "motor_inertia": _f(robot.motor_inertias[i]),
+            "motor_torque_max": _f(robot.motor_torque_max[i]),
+            "motor_speed_max": _f(robot.motor_speed_max[i]),
+            "length_offset": _f(robot.length_offsets[i]),
+        }
+        cables.append(c)
+    return {
+        "format": FORMAT,
+        "name": robot.name,
+        "description": robot.description,
+        "motion_pattern": robot.motion_pattern,
+        "gravity": [_f(x) for x in robot.gravity],
+        "platform": {
+            "mass": _f(robot.platform_mass),
+            "center_of_gravity": [_f(x) for x in robot.platform_cog[:dim]],
+            "inertia": [[_f(x) for x in row] for row in robot.platform_inertia],
+        },
+        "drive": {
+            "torque_constant": _f(robot.motor_torque_constant),
+            "resistance": _f(robot.motor_resistance),
+        },
+        "cables": cables,
+    }
