@@ -27,6 +27,16 @@ from cablerobot.kinematics import (
 from cablerobot.model import Robot
 from cablerobot.model.io import bundled_robots, load_robot, save_robot
 
+# Layers above the kinematics re-export their public names through their own ``__all__``.
+from cablerobot import analysis as _analysis
+from cablerobot import control as _control
+from cablerobot import simulation as _simulation
+from cablerobot import statics as _statics
+from cablerobot.analysis import *  # noqa: F403
+from cablerobot.control import *  # noqa: F403
+from cablerobot.simulation import *  # noqa: F403
+from cablerobot.statics import *  # noqa: F403
+
 __version__ = "0.1.0"
 
 __all__ = [
@@ -52,4 +62,8 @@ __all__ = [
     "rotation_matrix",
     "save_robot",
     "structure_matrix",
+    *_statics.__all__,
+    *_analysis.__all__,
+    *_control.__all__,
+    *_simulation.__all__,
 ]

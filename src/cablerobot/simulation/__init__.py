@@ -1,1 +1,3 @@
-"""simulation layer."""
+"""simulation layer (public names re-exported by cablerobot/__init__.py)."""
+
+__all__: list[str] = []

@@ -1,1 +1,3 @@
-"""statics layer."""
+"""statics layer (public names re-exported by cablerobot/__init__.py)."""
+
+__all__: list[str] = []

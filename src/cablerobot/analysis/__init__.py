@@ -1,0 +1,3 @@
+"""analysis layer (public names re-exported by cablerobot/__init__.py)."""
+
+__all__: list[str] = []
