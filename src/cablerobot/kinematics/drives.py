@@ -11,7 +11,7 @@ import numpy as np
 
 from cablerobot.model.robot import Robot
 
-__all__ = ["motor_angles_from_lengths", "lengths_from_motor_angles"]
+__all__ = ["lengths_from_motor_angles", "motor_angles_from_lengths"]
 
 
 def motor_angles_from_lengths(robot: Robot, lengths: np.ndarray) -> np.ndarray:

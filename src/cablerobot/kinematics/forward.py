@@ -24,7 +24,12 @@ from cablerobot.kinematics.inverse import (
 from cablerobot.kinematics.poses import check_poses, euler_rate_matrix
 from cablerobot.model.robot import Robot
 
-__all__ = ["ForwardKinematicsResult", "forward_kinematics", "forward_kinematics_from_motor_angles", "box_guess"]
+__all__ = [
+    "ForwardKinematicsResult",
+    "box_guess",
+    "forward_kinematics",
+    "forward_kinematics_from_motor_angles",
+]
 
 
 @dataclass(frozen=True)
@@ -168,7 +173,10 @@ def forward_kinematics(
     else:
         g = check_poses(robot, guess, "guess")
         flat_g = np.broadcast_to(g, (*batch, robot.pose_size)).reshape(-1, robot.pose_size)
-    out = [_solve_one(robot, l, g, model, residual_tol, max_iterations) for l, g in zip(flat_l, flat_g)]
+    out = [
+        _solve_one(robot, l, g, model, residual_tol, max_iterations)
+        for l, g in zip(flat_l, flat_g, strict=True)
+    ]
     if not batch:
         x, ok, resid, it, msg = out[0]
         return ForwardKinematicsResult(x, ok, resid, it, msg)

@@ -6,7 +6,9 @@ Pulley model (Pott 2012, DESIGN.md 3.1), per cable ``i``:
 2. swivel angle ``gamma_i = atan2(v_y, v_x)``, ``rho = hypot(v_x, v_y)``,
    ``BM = sqrt((rho - r_p)^2 + v_z^2)``;
 3. free length ``l_f = sqrt(BM^2 - r_p^2)``, wrap angle
-   ``beta_i = acos(l_f / BM) + acos(v_z / BM)``;
+   ``beta_i = acos(l_f / BM) + acos(v_z / BM)`` (implemented with the signed
+   angle, ``(acos(l_f / BM) + atan2(rho - r_p, v_z)) mod 2 pi``, which is the
+   same for ``rho >= r_p`` and stays a tangent point for ``rho < r_p``);
 4. ``l_i = l_f + r_p beta_i``;
 5. leaving point ``C_i = a_i + R_Ai Rz(gamma_i) [r_p (1 - cos beta_i), 0, r_p sin beta_i]``,
    ``u_i = (C_i - p) / l_f``.
@@ -28,13 +30,13 @@ from cablerobot.kinematics.poses import full_poses, rotation_matrix
 from cablerobot.model.robot import Robot
 
 __all__ = [
-    "KinematicsModel",
+    "SWIVEL_TOL",
     "CableGeometry",
+    "KinematicsModel",
     "cable_geometry",
     "cable_lengths",
     "structure_matrix",
     "structure_matrix_from_geometry",
-    "SWIVEL_TOL",
 ]
 
 KinematicsModel = Literal["pulley", "standard"]
@@ -113,6 +115,7 @@ def cable_geometry(robot: Robot, poses: np.ndarray, model: KinematicsModel = "pu
     PoseError
         If the pulley model is undefined (platform point inside a pulley or on
         its swivel axis) or a platform anchor coincides with its frame anchor.
+        The message names the cable and the pose.
     """
     _check_model(model)
     poses6 = full_poses(robot, poses)
@@ -141,14 +144,20 @@ def cable_geometry(robot: Robot, poses: np.ndarray, model: KinematicsModel = "pu
     if np.any(on_axis):
         _raise_pose(robot, poses6, on_axis, "platform anchor lies on the pulley's swivel axis")
     BM = np.sqrt((rho - rp) ** 2 + vz**2)
-    inside = BM <= rp
+    inside = has & (BM <= rp)
     if np.any(inside):
         _raise_pose(robot, poses6, inside, "platform anchor lies inside the pulley")
     if np.any(BM <= 0.0):
         _raise_pose(robot, poses6, BM <= 0.0, "platform anchor coincides with frame anchor")
     gam = np.where(has, np.arctan2(vy, vx), 0.0)
     lf = np.sqrt(BM**2 - rp**2)
-    beta = np.arccos(np.clip(lf / BM, -1.0, 1.0)) + np.arccos(np.clip(vz / BM, -1.0, 1.0))
+    # Pott's acos(v_z / BM) is the angle from the inlet direction +z to the line pulley centre ->
+    # platform point, unsigned. For rho < r_p (the point between the swivel axis and the pulley
+    # centre) the unsigned angle folds back and gives a leaving point that is no tangent point
+    # (|C - p| != l_f, u not a unit vector). The signed angle atan2(rho - r_p, v_z), with the sum
+    # taken mod 2 pi, equals Pott's formula for rho >= r_p and is the tangent point everywhere off
+    # the swivel axis (continuous and smooth there).
+    beta = np.mod(np.arccos(np.clip(lf / BM, -1.0, 1.0)) + np.arctan2(rho - rp, vz), 2.0 * np.pi)
     beta = np.where(has, beta, 0.0)
     length = lf + rp * beta
     cg, sg = np.cos(gam), np.sin(gam)

@@ -15,11 +15,11 @@ from cablerobot.errors import PoseError
 from cablerobot.model.robot import Robot
 
 __all__ = [
-    "rotation_matrix",
+    "check_poses",
     "euler_rate_matrix",
     "full_poses",
     "reduce_poses",
-    "check_poses",
+    "rotation_matrix",
 ]
 
 

@@ -18,7 +18,7 @@ from cablerobot.errors import ModelError
 from cablerobot.model.robot import Robot
 from cablerobot.model.schema import robot_from_dict, robot_to_dict
 
-__all__ = ["load_robot", "save_robot", "bundled_robots", "read_robot_file"]
+__all__ = ["bundled_robots", "load_robot", "read_robot_file", "save_robot"]
 
 _BUNDLED = {"copacabana": "copacabana.toml", "planar4": "planar4.toml", "pointmass4": "pointmass4.toml"}
 
@@ -85,7 +85,9 @@ def load_robot(name_or_path: str | Path) -> Robot:
         return robot
     p = Path(s)
     if not p.suffix and not p.exists():
-        raise ModelError(f"unknown robot {s!r}: not a bundled robot ({', '.join(bundled_robots())}) nor a file")
+        raise ModelError(
+            f"unknown robot {s!r}: not a bundled robot ({', '.join(bundled_robots())}) nor a file"
+        )
     return read_robot_file(p)
 
 

@@ -15,7 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from cablerobot.errors import ModelError
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
 
-__all__ = ["RobotFile", "CableEntry", "robot_from_dict", "robot_to_dict", "FORMAT", "ORTHONORMAL_TOL"]
+__all__ = ["FORMAT", "ORTHONORMAL_TOL", "CableEntry", "RobotFile", "robot_from_dict", "robot_to_dict"]
 
 FORMAT = "cablerobot-robot/1"
 #: largest entry of |R^T R - I| accepted for a pulley rotation matrix
@@ -23,9 +23,13 @@ ORTHONORMAL_TOL = 1e-6
 #: smallest distance (m) between two frame anchors (or two platform anchors) of different cables
 DUPLICATE_TOL = 1e-9
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+#: largest magnitude accepted for any number in a robot file (SI units); larger values are unit
+#: mistakes or garbage, and their squares and products would overflow float64 in the kinematics
+MAX_MAGNITUDE = 1e12
+
+Finite = Annotated[float, Field(ge=-MAX_MAGNITUDE, le=MAX_MAGNITUDE, allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0.0, le=MAX_MAGNITUDE, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, le=MAX_MAGNITUDE, allow_inf_nan=False)]
 Vector = list[Finite]
 
 
@@ -111,7 +115,12 @@ def _loc(loc: tuple[Any, ...]) -> str:
 
 
 def _fail(source: str, path: str, msg: str) -> ModelError:
-    return ModelError(f"{source}: {path}: {msg}")
+    """A :class:`ModelError` ``"source: path: msg"``; the parts are kept as attributes
+    ``source``, ``field_path`` and ``detail`` so that other readers (WireX) can
+    re-phrase the path in their own file's terms."""
+    exc = ModelError(f"{source}: {path}: {msg}")
+    exc.source, exc.field_path, exc.detail = source, path, msg
+    return exc
 
 
 def _vec(source: str, path: str, v: list[float], size: int) -> np.ndarray:
@@ -122,7 +131,8 @@ def _vec(source: str, path: str, v: list[float], size: int) -> np.ndarray:
 
 def _mat3(source: str, path: str, rows: list[list[float]]) -> np.ndarray:
     if len(rows) != 3 or any(len(r) != 3 for r in rows):
-        raise _fail(source, path, f"expected a 3x3 matrix (3 rows of 3 numbers), got {[len(r) for r in rows]}")
+        got = [len(r) for r in rows]
+        raise _fail(source, path, f"expected a 3x3 matrix (3 rows of 3 numbers), got rows of lengths {got}")
     return np.array(rows, dtype=float)
 
 
@@ -161,7 +171,9 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
     dim = 2 if pattern == "1R2T" else 3
     m = len(spec.cables)
     if m < n + 1:
-        raise _fail(source, "cables", f"a {pattern} robot (n = {n}) needs at least n + 1 = {n + 1} cables, got {m}")
+        raise _fail(
+            source, "cables", f"a {pattern} robot (n = {n}) needs at least n + 1 = {n + 1} cables, got {m}"
+        )
 
     fields = list(BUILTIN_DEFAULTS)
     per: dict[str, list[float]] = {k: [] for k in fields}
@@ -221,7 +233,9 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         if np.min(d) <= DUPLICATE_TOL:
             i, j = np.unravel_index(np.argmin(d), d.shape)
             i, j = sorted((int(i), int(j)))
-            raise _fail(source, f"cables[{j}].{key}", f"duplicate anchor: equals cables[{i}].{key} {arr[i].tolist()}")
+            raise _fail(
+                source, f"cables[{j}].{key}", f"duplicate anchor: equals cables[{i}].{key} {arr[i].tolist()}"
+            )
 
     cog = _vec(source, "platform.center_of_gravity", spec.platform.center_of_gravity, dim)
     if dim == 2:

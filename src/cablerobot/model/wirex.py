@@ -1,0 +1,460 @@
+"""Import of WireX robot files (``.wcrfx``, XML).
+
+WireX (ISW's cable robot toolbox) stores a robot as
+
+.. code-block:: xml
+
+    <models>
+      <robot name=".." motionpattern="3R3T">
+        <geometry>
+          <chain id="1" winchtype="W">
+            <!-- frame anchor, pulley frame (a_ij: row i, column j), pulley radius -->
+            <base x y z a11 .. a33 radius/>
+            <platform x y z/>                 <!-- platform anchor (platform coordinates) -->
+          </chain> ...
+        </geometry>
+        <platform mass="..">                  <!-- optional children: -->
+          <inertiatensor Ixx Iyy Izz Ixy Ixz Iyz/>
+          <centerofgravity x y z/>
+        </platform>
+      </robot>
+      <cable name elasticity radius minimum_load .. />          <!-- cable type -->
+      <winch name="W">                                           <!-- winch type, named by winchtype -->
+        <cable f_max length_offset ../> <motor gear_ratio inertia ../> <drum r_drum ../>
+      </winch>
+    </models>
+
+The reader turns the file into the dictionary of the cablerobot format
+(:mod:`cablerobot.model.schema`) so that every check of the TOML/JSON reader
+applies; an error is re-phrased with the XML element path, e.g.
+``robot.wcrfx: robot/geometry/chain[3]/base@x,y,z: ...`` (element indices are
+1-based as in XPath). What the file lacks is filled with documented defaults
+(``docs/robot-format.md``, :data:`cablerobot.model.schema.BUILTIN_DEFAULTS`)
+and a :class:`UserWarning` lists every default used.
+
+Mapping per chain ``i`` (cable ``i - 1``):
+
+- frame anchor ``a_i`` = ``base@x,y,z``; pulley rotation ``R_Ai[i, j]`` =
+  ``base@a{i+1}{j+1}`` (identity if no ``a_ij`` is given); pulley radius =
+  ``base@radius`` (0, no pulley, if absent);
+- platform anchor ``b_i`` = ``platform@x,y,z`` (the platform element's
+  ``a_ij`` are ignored: an anchor is a point);
+- ``EA = elasticity * pi * radius^2`` of the cable type; ``f_min`` = the cable
+  type's ``minimum_load`` if it is positive, otherwise the default;
+  ``f_max``, ``length_offset`` from the winch's ``<cable>``; drum radius from
+  ``<drum r_drum>``; gear ratio and motor inertia from ``<motor>``.
+
+The platform inertia takes the entries ``Ixx .. Iyz`` that are present; a
+missing off-diagonal entry is 0, a missing diagonal entry (or the whole tensor)
+is that of a solid box of the platform mass spanning the platform anchors
+(:func:`box_inertia`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import warnings
+import xml.etree.ElementTree as ET
+from typing import Any
+
+import numpy as np
+
+from cablerobot.errors import ModelError
+from cablerobot.model.robot import MOTION_PATTERNS, Robot
+from cablerobot.model.schema import BUILTIN_DEFAULTS, FORMAT, MAX_MAGNITUDE, robot_from_dict
+
+__all__ = ["INERTIA_FLOOR", "box_inertia", "robot_from_wirex_bytes"]
+
+#: smallest principal moment of the default box inertia, as a fraction of
+#: ``mass * 1 m^2`` (used when the platform anchors span no volume)
+INERTIA_FLOOR = 1e-3
+
+_XYZ = ("x", "y", "z")
+_AIJ = tuple(f"a{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
+_INERTIA_KEYS = {"Ixx": (0, 0), "Iyy": (1, 1), "Izz": (2, 2), "Ixy": (0, 1), "Ixz": (0, 2), "Iyz": (1, 2)}
+_UNITS = {
+    "EA": " N",
+    "damping": " N s/m",
+    "f_min": " N",
+    "f_max": " N",
+    "drum_radius": " m",
+    "gear_ratio": "",
+    "motor_inertia": " kg m^2",
+    "motor_torque_max": " N m",
+    "motor_speed_max": " rad/s",
+    "length_offset": " m",
+}
+_FORBIDDEN = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
+
+
+def box_inertia(mass: float, platform_anchors: np.ndarray) -> np.ndarray:
+    """Inertia of a solid box of ``mass`` spanning the platform anchors' bounding box.
+
+    Parameters
+    ----------
+    mass : float, kg
+    platform_anchors : (m, 3) array_like, m
+
+    Returns
+    -------
+    (3, 3) ndarray, kg m^2
+        Diagonal; each moment is at least ``INERTIA_FLOOR * mass`` (kg m^2).
+
+    Examples
+    --------
+    >>> box_inertia(12.0, [[0, 0, 0], [1, 2, 2]]).diagonal().tolist()
+    [8.0, 5.0, 5.0]
+    """
+    b = np.asarray(platform_anchors, dtype=float)
+    w = np.ptp(b, axis=0) if b.size else np.zeros(3)
+    moments = mass / 12.0 * np.array([w[1] ** 2 + w[2] ** 2, w[0] ** 2 + w[2] ** 2, w[0] ** 2 + w[1] ** 2])
+    return np.diag(np.maximum(moments, INERTIA_FLOOR * mass))
+
+
+class _Reader:
+    """State of one import: the source name, the defaults used and the origin of every field."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+        self.defaults: list[str] = []
+        #: file-format field path (``cables[2].EA``) -> XML path that supplied it
+        self.origin: dict[str, str] = {}
+
+    def fail(self, xpath: str, msg: str) -> ModelError:
+        return ModelError(f"{self.source}: {xpath}: {msg}")
+
+    def number(self, el: ET.Element, xpath: str, attr: str, default: float | None = None) -> float | None:
+        raw = el.get(attr)
+        if raw is None:
+            if default is None:
+                return None
+            return default
+        try:
+            val = float(raw)
+        except ValueError:
+            raise self.fail(f"{xpath}@{attr}", f"expected a number, got {raw!r}") from None
+        if not math.isfinite(val) or abs(val) > MAX_MAGNITUDE:
+            raise self.fail(
+                f"{xpath}@{attr}", f"expected a finite number of magnitude <= {MAX_MAGNITUDE:g}, got {raw!r}"
+            )
+        return val
+
+    def required(self, el: ET.Element, xpath: str, attr: str) -> float:
+        val = self.number(el, xpath, attr)
+        if val is None:
+            raise self.fail(f"{xpath}@{attr}", "attribute required")
+        return val
+
+    def child(self, el: ET.Element, xpath: str, tag: str) -> tuple[ET.Element, str]:
+        found = el.find(tag)
+        if found is None:
+            raise self.fail(f"{xpath}/{tag}", "element required")
+        return found, f"{xpath}/{tag}"
+
+
+def _parse(raw: bytes, source: str) -> ET.Element:
+    if _FORBIDDEN.search(raw):
+        raise ModelError(
+            f"{source}: refusing an XML file with a DOCTYPE or ENTITY declaration (not used by WireX)"
+        )
+    try:
+        return ET.fromstring(raw)
+    except ET.ParseError as exc:
+        raise ModelError(f"{source}: not valid XML: {exc}") from None
+
+
+def _winch_types(rd: _Reader, root: ET.Element) -> dict[str, tuple[ET.Element, str]]:
+    winches: dict[str, tuple[ET.Element, str]] = {}
+    for k, w in enumerate(root.findall("winch"), start=1):
+        path = f"winch[{k}]"
+        name = w.get("name")
+        if name is None:
+            raise rd.fail(f"{path}@name", "attribute required (chains refer to winch types by name)")
+        if name in winches:
+            raise rd.fail(f"{path}@name", f"winch type {name!r} defined twice")
+        winches[name] = (w, f'winch[@name="{name}"]')
+    return winches
+
+
+def _cable_type(rd: _Reader, root: ET.Element) -> tuple[ET.Element, str] | None:
+    cables = root.findall("cable")
+    if not cables:
+        return None
+    if len(cables) > 1:
+        rd.defaults.append(f"{len(cables)} <cable> types: the first one is used for every chain")
+    return cables[0], "cable[1]"
+
+
+def _winch_fields(
+    rd: _Reader, winch: tuple[ET.Element, str] | None, ctype: tuple[ET.Element, str] | None, field_path: str
+) -> dict[str, float]:
+    """Per-cable fields from the winch type and the cable type (missing ones left to the defaults)."""
+    out: dict[str, float] = {}
+    if ctype is not None:
+        el, path = ctype
+        elasticity = rd.number(el, path, "elasticity")
+        radius = rd.number(el, path, "radius")
+        if elasticity is not None and radius is not None:
+            out["EA"] = elasticity * math.pi * radius**2
+            rd.origin[f"{field_path}.EA"] = f"{path}@elasticity,radius (EA = elasticity * pi * radius^2)"
+        f_min = rd.number(el, path, "minimum_load")
+        if f_min is not None and f_min > 0.0:
+            out["f_min"] = f_min
+            rd.origin[f"{field_path}.f_min"] = f"{path}@minimum_load"
+    if winch is not None:
+        w, wpath = winch
+        for tag, attr, key in (
+            ("cable", "f_max", "f_max"),
+            ("cable", "length_offset", "length_offset"),
+            ("drum", "r_drum", "drum_radius"),
+            ("motor", "gear_ratio", "gear_ratio"),
+            ("motor", "inertia", "motor_inertia"),
+        ):
+            sub = w.find(tag)
+            if sub is None:
+                continue
+            val = rd.number(sub, f"{wpath}/{tag}", attr)
+            if val is not None:
+                out[key] = val
+                rd.origin[f"{field_path}.{key}"] = f"{wpath}/{tag}@{attr}"
+    return out
+
+
+def _chain(
+    rd: _Reader,
+    chain: ET.Element,
+    path: str,
+    dim: int,
+    winches: dict[str, tuple[ET.Element, str]],
+    ctype: tuple[ET.Element, str] | None,
+    index: int,
+) -> dict[str, Any]:
+    fp = f"cables[{index}]"
+    base, bpath = rd.child(chain, path, "base")
+    plat, ppath = rd.child(chain, path, "platform")
+    a = [rd.required(base, bpath, k) for k in _XYZ]
+    b = [rd.required(plat, ppath, k) for k in _XYZ]
+    if dim == 2:
+        for vec, p in ((a, bpath), (b, ppath)):
+            if vec[2] != 0.0:
+                raise rd.fail(
+                    f"{p}@z", f"a planar (1R2T) robot moves in the x-y plane: expected z = 0, got {vec[2]:g}"
+                )
+        a, b = a[:2], b[:2]
+    entry: dict[str, Any] = {"name": chain.get("id", str(index + 1)), "frame_anchor": a, "platform_anchor": b}
+    rd.origin[f"{fp}.frame_anchor"] = f"{bpath}@x,y,z"
+    rd.origin[f"{fp}.platform_anchor"] = f"{ppath}@x,y,z"
+    rd.origin[f"{fp}.name"] = f"{path}@id"
+    rd.origin[fp] = path
+
+    present = [k for k in _AIJ if base.get(k) is not None]
+    if present:
+        missing = [k for k in _AIJ if base.get(k) is None]
+        if missing:
+            raise rd.fail(f"{bpath}@{missing[0]}", "attribute required (give all of a11 .. a33 or none)")
+        vals = [rd.required(base, bpath, k) for k in _AIJ]
+        entry["pulley_rotation"] = [vals[0:3], vals[3:6], vals[6:9]]
+        rd.origin[f"{fp}.pulley_rotation"] = f"{bpath}@a11..a33"
+    radius = rd.number(base, bpath, "radius")
+    if radius is not None:
+        entry["pulley_radius"] = radius
+        rd.origin[f"{fp}.pulley_radius"] = f"{bpath}@radius"
+
+    if winches:
+        wname = chain.get("winchtype")
+        if wname is None:
+            if len(winches) != 1:
+                raise rd.fail(
+                    f"{path}@winchtype", f"attribute required: the file defines winch types {sorted(winches)}"
+                )
+            wname = next(iter(winches))
+        if wname not in winches:
+            raise rd.fail(
+                f"{path}@winchtype",
+                f"names winch type {wname!r}, which the file does not define (defined: {sorted(winches)})",
+            )
+        winch = winches[wname]
+    else:
+        winch = None
+    entry.update(_winch_fields(rd, winch, ctype, fp))
+    return entry
+
+
+def _inertia(rd: _Reader, platform: ET.Element, path: str, mass: float | None, anchors: list) -> Any:
+    el = platform.find("inertiatensor")
+    if mass is None or not mass > 0:
+        return None  # the schema reports the bad mass
+    b = np.array([list(x) + [0.0] * (3 - len(x)) for x in anchors], dtype=float)
+    box = box_inertia(mass, b)
+    if el is None:
+        rd.defaults.append(
+            f"{path}/inertiatensor missing: box inertia diag{np.round(box.diagonal(), 6).tolist()} "
+            "kg m^2 from the platform mass and the platform anchors' bounding box"
+        )
+        return box.tolist()
+    ipath = f"{path}/inertiatensor"
+    inertia = np.zeros((3, 3))
+    missing_diag = []
+    for key, (i, j) in _INERTIA_KEYS.items():
+        val = rd.number(el, ipath, key)
+        if val is None:
+            if i == j:
+                missing_diag.append(key)
+                inertia[i, i] = box[i, i]
+            continue
+        inertia[i, j] = inertia[j, i] = val
+    if missing_diag:
+        rd.defaults.append(
+            f"{ipath}@{','.join(missing_diag)} missing: box inertia "
+            f"{[round(float(inertia[_INERTIA_KEYS[k]]), 6) for k in missing_diag]} kg m^2"
+        )
+    rd.origin["platform.inertia"] = f"{ipath}@Ixx..Iyz"
+    return inertia.tolist()
+
+
+def _translate(rd: _Reader, exc: ModelError) -> ModelError:
+    """Re-phrase a schema error (``cables[2].EA: ...``) in terms of the XML file."""
+    field_path = getattr(exc, "field_path", None)
+    detail = getattr(exc, "detail", None)
+    if field_path is None or detail is None:
+        return exc
+    best = ""
+    for key in rd.origin:
+        if (field_path == key or field_path.startswith((key + ".", key + "["))) and len(key) > len(best):
+            best = key
+    if not best:
+        return ModelError(f"{rd.source}: {field_path}: {detail}")
+    xpath, rest = rd.origin[best], field_path[len(best) :]
+    m = re.fullmatch(r"\[(\d)\]", rest)
+    if m and xpath.endswith("@x,y,z"):
+        xpath, rest = xpath[: -len("x,y,z")] + _XYZ[int(m.group(1))], ""
+    elif rest:
+        xpath = f"{xpath} ({best}{rest})"
+    return ModelError(f"{rd.source}: {xpath}: {detail}")
+
+
+def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>") -> Robot:
+    """Build a :class:`Robot` from the bytes of a WireX ``.wcrfx`` file.
+
+    Parameters
+    ----------
+    raw : bytes
+        File content (XML).
+    source : str
+        File name for messages.
+
+    Returns
+    -------
+    Robot
+
+    Raises
+    ------
+    ModelError
+        Malformed XML, a DOCTYPE/ENTITY declaration, a missing required element
+        or attribute, a chain naming an undefined winch type, or any check of
+        :func:`cablerobot.model.schema.robot_from_dict`; the message names the
+        file and the XML path.
+
+    Warns
+    -----
+    UserWarning
+        Listing every documented default used for what the file lacks.
+
+    Examples
+    --------
+    >>> xml = b'''<models><robot name="tri" motionpattern="3T"><geometry>
+    ...   <chain id="1"><base x="0" y="2" z="2"/><platform x="0" y="0" z="0"/></chain>
+    ...   <chain id="2"><base x="-2" y="-1" z="2"/><platform x="0" y="0" z="0"/></chain>
+    ...   <chain id="3"><base x="2" y="-1" z="2"/><platform x="0" y="0" z="0"/></chain>
+    ...   <chain id="4"><base x="0" y="0" z="0"/><platform x="0" y="0" z="0"/></chain>
+    ... </geometry><platform mass="1.5"/></robot></models>'''
+    >>> import warnings
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("ignore")
+    ...     robot = robot_from_wirex_bytes(xml, "tri.wcrfx")
+    >>> robot.m, robot.n, robot.platform_mass
+    (4, 3, 1.5)
+    """
+    rd = _Reader(source)
+    root = _parse(raw, source)
+    if root.tag != "models":
+        raise rd.fail(root.tag, f"expected the root element <models>, got <{root.tag}>")
+    robots = root.findall("robot")
+    if not robots:
+        raise rd.fail("models/robot", "element required")
+    if len(robots) > 1:
+        rd.defaults.append(f"{len(robots)} <robot> elements: only the first is read")
+    robot_el, rpath = robots[0], "robot"
+
+    pattern = robot_el.get("motionpattern")
+    if pattern is None:
+        pattern = "3R3T"
+        rd.defaults.append(f"{rpath}@motionpattern missing: 3R3T")
+    if pattern not in MOTION_PATTERNS:
+        raise rd.fail(f"{rpath}@motionpattern", f"expected one of {sorted(MOTION_PATTERNS)}, got {pattern!r}")
+    dim = 2 if pattern == "1R2T" else 3
+
+    winches = _winch_types(rd, root)
+    ctype = _cable_type(rd, root)
+    if not winches and ctype is None:
+        rd.defaults.append("no <winch> or <cable> types")
+    elif not winches:
+        rd.defaults.append("no <winch> types")
+    elif ctype is None:
+        rd.defaults.append("no <cable> type")
+
+    geometry, gpath = rd.child(robot_el, rpath, "geometry")
+    chains = geometry.findall("chain")
+    cables = [
+        _chain(rd, ch, f"{gpath}/chain[{k + 1}]", dim, winches, ctype, k) for k, ch in enumerate(chains)
+    ]
+    rd.origin["cables"] = gpath
+
+    platform, ppath = rd.child(robot_el, rpath, "platform")
+    mass = rd.number(platform, ppath, "mass")
+    if mass is None:
+        raise rd.fail(f"{ppath}@mass", "attribute required")
+    rd.origin["platform.mass"] = f"{ppath}@mass"
+    plat: dict[str, Any] = {"mass": mass}
+    cog_el = platform.find("centerofgravity")
+    if cog_el is not None:
+        cpath = f"{ppath}/centerofgravity"
+        cog = [rd.number(cog_el, cpath, k, 0.0) for k in _XYZ]
+        plat["center_of_gravity"] = cog[:dim]
+        rd.origin["platform.center_of_gravity"] = f"{cpath}@x,y,z"
+    if pattern == "3R3T" or platform.find("inertiatensor") is not None:
+        inertia = _inertia(rd, platform, ppath, mass, [c["platform_anchor"] for c in cables])
+        if inertia is not None:
+            plat["inertia"] = inertia
+
+    defaulted = [k for k in BUILTIN_DEFAULTS if k != "pulley_radius" and any(k not in c for c in cables)]
+    if defaulted:
+        rd.defaults.append(
+            "per-cable defaults " + ", ".join(f"{k} = {BUILTIN_DEFAULTS[k]:g}{_UNITS[k]}" for k in defaulted)
+        )
+    if any("pulley_radius" not in c for c in cables):
+        rd.defaults.append("chains without base@radius: no pulley (radius 0)")
+
+    data = {
+        "format": FORMAT,
+        "name": robot_el.get("name", "wirex robot"),
+        "description": robot_el.get("description", ""),
+        "motion_pattern": pattern,
+        "platform": plat,
+        "cables": cables,
+    }
+    rd.origin["name"] = f"{rpath}@name"
+    rd.origin["motion_pattern"] = f"{rpath}@motionpattern"
+    try:
+        robot = robot_from_dict(data, source)
+    except ModelError as exc:
+        raise _translate(rd, exc) from None
+    if rd.defaults:
+        warnings.warn(
+            f"{source}: WireX file lacks data; documented defaults used (docs/robot-format.md): "
+            + "; ".join(rd.defaults),
+            UserWarning,
+            stacklevel=3,
+        )
+    return robot
