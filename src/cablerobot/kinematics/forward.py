@@ -23,6 +23,7 @@ from cablerobot.kinematics.inverse import (
 )
 from cablerobot.kinematics.poses import check_poses, euler_rate_matrix
 from cablerobot.model.robot import Robot
+from cablerobot.model.schema import MAX_MAGNITUDE
 
 __all__ = [
     "ForwardKinematicsResult",
@@ -119,7 +120,16 @@ def _solve_one(robot, lengths, guess, model, residual_tol, max_iterations):
     resid = float(np.max(np.abs(res.fun)))
     ok = bool(res.status > 0 and np.all(np.isfinite(res.x)) and resid <= residual_tol)
     iters = int(res.njev) if res.njev is not None else int(res.nfev)
-    return res.x, ok, resid, iters, str(res.message)
+    return _wrap_angles(robot, res.x, guess), ok, resid, iters, str(res.message)
+
+
+def _wrap_angles(robot: Robot, pose: np.ndarray, guess: np.ndarray) -> np.ndarray:
+    """Angles of ``pose`` moved by multiples of 2 pi to within pi of the guess's (same rotation)."""
+    out = np.array(pose, dtype=float)
+    for k, full_index in enumerate(robot.pose_indices):
+        if full_index >= 3:
+            out[k] = guess[k] + (np.mod(out[k] - guess[k] + np.pi, 2.0 * np.pi) - np.pi)
+    return out
 
 
 def forward_kinematics(
@@ -150,6 +160,8 @@ def forward_kinematics(
     Returns
     -------
     ForwardKinematicsResult
+        Angles in the pose lie within pi of the guess's angles (the box-centre
+        guess has zero rotation, so a cold start gives angles in [-pi, pi)).
 
     Examples
     --------
@@ -164,8 +176,8 @@ def forward_kinematics(
     lengths = np.asarray(lengths, dtype=float)
     if lengths.ndim == 0 or lengths.shape[-1] != robot.m:
         raise ValueError(f"Expected `lengths` with shape (..., {robot.m}), got {lengths.shape}")
-    if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0):
-        raise ValueError("`lengths` must be finite and positive")
+    if not np.all(np.isfinite(lengths)) or np.any(lengths <= 0) or np.any(lengths > MAX_MAGNITUDE):
+        raise ValueError(f"`lengths` must be finite, positive and at most {MAX_MAGNITUDE:g} m")
     batch = lengths.shape[:-1]
     flat_l = lengths.reshape(-1, robot.m)
     if guess is None:
