@@ -1,0 +1,578 @@
+"""The paper's handling task (Fig. 5): STD and APC on one scenario, and its summary figures.
+
+:func:`run_handling_study` runs the closed-loop simulation
+(:func:`cablerobot.simulation.run_handling`) once per controller and turns every
+log into a :class:`HandlingTrace`, the study's fixed view of a run (time, poses,
+forces, eta, observed wrench, feasibility, controller step times).
+:func:`summarize_trace` condenses one trace into the figures of the summary table:
+
+- share of time each cable's **measured** force is below ``f_min`` / above ``f_max``
+  (as the experiment sees it; the true forces are summarised too), over the whole run
+  and outside the excluded windows (the jam), and min/max force per cable;
+- RMS and max force tracking error ``f_tar - f_meas`` (APC only);
+- max and RMS pose error ``e = y_tar - y`` from the encoders (``y_DK``, forward
+  kinematics of the encoder angles, as in the paper) and from the true pose (which
+  includes cable elongation, which the experiment could not measure); translation
+  as the Euclidean norm of the position error (m), rotation as the norm of the
+  Euler-angle error (rad, wrapped to ``(-pi, pi]``);
+- energy proxy: motor copper losses ``sum_i (tau_i / k_t)^2 R`` with
+  ``tau_i = f_i R_D / i_G`` from the true cable forces, integrated over time (J);
+- real-time factor (simulated time / wall time) and controller step times.
+
+Time shares and RMS values weight every sample by the time it holds
+(``t[k+1] - t[k]``, the last sample the previous interval), so they do not depend
+on how densely the log was written. Plotting is in
+:mod:`cablerobot.studies.handling_plots`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, get_args
+
+import numpy as np
+
+from cablerobot.model.robot import Robot
+
+__all__ = [
+    "CONTROLLERS",
+    "HandlingController",
+    "HandlingStudyResult",
+    "HandlingTrace",
+    "check_controllers",
+    "compare_controllers",
+    "format_handling_summary",
+    "load_trace_npz",
+    "save_trace_npz",
+    "summarize_handling",
+    "summarize_trace",
+    "trace_table",
+]
+
+HandlingController = Literal["std", "apc"]
+#: the controllers of the handling task, in the paper's order
+CONTROLLERS: tuple[str, ...] = get_args(HandlingController)
+
+_FULL_POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
+
+ProgressFn = Callable[[Iterable[Any], int, str], Iterable[Any]]
+
+
+def check_controllers(controllers: str | Sequence[str]) -> tuple[str, ...]:
+    """Validate controller names; ``"both"`` means ``("std", "apc")``.
+
+    Examples
+    --------
+    >>> check_controllers("both")
+    ('std', 'apc')
+    >>> check_controllers(["apc"])
+    ('apc',)
+    """
+    names = list(CONTROLLERS) if controllers == "both" else [controllers] if isinstance(controllers, str) \
+        else list(controllers)
+    if not names:
+        raise ValueError("controllers must name at least one of 'std', 'apc'")
+    for c in names:
+        if c not in CONTROLLERS:
+            raise ValueError(f"controller must be one of {', '.join(CONTROLLERS)} or 'both', got {c!r}")
+    if len(set(names)) != len(names):
+        raise ValueError(f"controllers listed twice: {names}")
+    return tuple(names)
+
+
+# --------------------------------------------------------------------------- trace
+
+
+@dataclass(frozen=True)
+class HandlingTrace:
+    """One closed-loop run as arrays (the study's view of a simulation log).
+
+    ``k`` samples, ``m`` cables, ``p`` pose components (the robot's pose size),
+    ``n`` wrench components (the robot's degrees of freedom).
+
+    Attributes
+    ----------
+    controller : {"std", "apc"}
+    t : (k,) ndarray, s
+        Strictly increasing sample times.
+    pose_target : (k, p) ndarray, m and rad
+        Target pose ``y_tar``.
+    pose_fk : (k, p) ndarray
+        Pose from the encoders by forward kinematics (``y_DK`` in the paper).
+    pose_true : (k, p) ndarray
+        True pose of the simulated platform.
+    forces_true : (k, m) ndarray, N
+        True cable forces.
+    forces_measured : (k, m) ndarray, N
+        Force sensor readings.
+    forces_target : (k, m) ndarray or None, N
+        APC target forces ``f_tar``; ``None`` for STD.
+    eta : (k,) ndarray
+        Preload parameter of the schedule (also logged for STD, which ignores it).
+    wrench_observed : (k, n) ndarray, N and N m
+        Observed wrench ``w_obs = A^T(y_tar) f_meas``.
+    feasible : (k,) ndarray of bool or None
+        Whether the preload optimisation found a feasible distribution (APC).
+    step_times : (c,) ndarray or None, s
+        Wall time of every controller step of the run.
+    wall_time : float, s
+        Wall time of the whole run.
+    pose_names : tuple of str
+        Names of the pose components, e.g. ``("x", "y", "z", "alpha", "beta", "gamma")``.
+    exclude : tuple of (float, float)
+        Time windows the "outside" figures leave out (the jam), s.
+    events : dict of str to float
+        Named instants for the figure (e.g. ``{"load": 22.0, "unload": 55.4}``), s.
+    """
+
+    controller: str
+    t: np.ndarray
+    pose_target: np.ndarray
+    pose_fk: np.ndarray
+    pose_true: np.ndarray
+    forces_true: np.ndarray
+    forces_measured: np.ndarray
+    forces_target: np.ndarray | None
+    eta: np.ndarray
+    wrench_observed: np.ndarray
+    feasible: np.ndarray | None = None
+    step_times: np.ndarray | None = None
+    wall_time: float = math.nan
+    pose_names: tuple[str, ...] = _FULL_POSE_NAMES
+    exclude: tuple[tuple[float, float], ...] = ()
+    events: dict[str, float] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        if t.ndim != 1 or t.size < 2:
+            raise ValueError(f"trace `t` must be 1-D with at least 2 samples, got shape {t.shape}")
+        if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+            raise ValueError("trace `t` must be finite and strictly increasing")
+        k = t.size
+        p = len(self.pose_names)
+        checks = {
+            "pose_target": (k, p), "pose_fk": (k, p), "pose_true": (k, p),
+            "forces_true": (k, None), "forces_measured": (k, None), "eta": (k,), "wrench_observed": (k, None),
+        }
+        if self.forces_target is not None:
+            checks["forces_target"] = (k, None)
+        if self.feasible is not None:
+            checks["feasible"] = (k,)
+        m = np.shape(self.forces_true)[-1] if np.ndim(self.forces_true) == 2 else None
+        for name, shape in checks.items():
+            a = np.asarray(getattr(self, name))
+            want = tuple(m if (s is None and name.startswith("forces")) else s for s in shape)
+            ok = a.ndim == len(want) and all(w is None or w == d for w, d in zip(want, a.shape, strict=True))
+            if not ok:
+                raise ValueError(f"trace `{name}` must have shape {want} (k = {k} samples), got {a.shape}")
+            if name != "feasible" and not np.all(np.isfinite(a)):
+                bad = np.argwhere(~np.isfinite(a))[0]
+                raise ValueError(f"trace `{name}` has a non-finite value at sample {int(bad[0])} "
+                                 f"(t = {t[bad[0]]:.4f} s)")
+        if self.controller not in CONTROLLERS:
+            raise ValueError(f"trace controller must be one of {CONTROLLERS}, got {self.controller!r}")
+
+    @property
+    def m(self) -> int:
+        """Number of cables."""
+        return int(np.shape(self.forces_true)[1])
+
+    @property
+    def duration(self) -> float:
+        """Simulated time ``t[-1] - t[0]``, s."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def pose_error_fk(self) -> np.ndarray:
+        """``y_tar - y_DK`` (k, p), angles wrapped to (-pi, pi]."""
+        return _pose_error(self.pose_target, self.pose_fk, self.pose_names)
+
+    @property
+    def pose_error_true(self) -> np.ndarray:
+        """``y_tar - y_true`` (k, p), angles wrapped to (-pi, pi]."""
+        return _pose_error(self.pose_target, self.pose_true, self.pose_names)
+
+    def outside_mask(self) -> np.ndarray:
+        """(k,) bool: samples outside every excluded window."""
+        inside = np.zeros(self.t.shape, dtype=bool)
+        for a, b in self.exclude:
+            inside |= (self.t >= a) & (self.t <= b)
+        return ~inside
+
+
+def _is_angle(name: str) -> bool:
+    return name in ("alpha", "beta", "gamma", "phi")
+
+
+def _pose_error(target: np.ndarray, actual: np.ndarray, names: Sequence[str]) -> np.ndarray:
+    e = np.asarray(target, dtype=float) - np.asarray(actual, dtype=float)
+    for j, name in enumerate(names):
+        if _is_angle(name):
+            e[:, j] = np.mod(e[:, j] + np.pi, 2 * np.pi) - np.pi
+    return e
+
+
+# --------------------------------------------------------------------------- summary
+
+
+def _time_weights(t: np.ndarray) -> np.ndarray:
+    """Weight of each sample: the time it holds (sample and hold)."""
+    dt = np.diff(t)
+    return np.append(dt, dt[-1])
+
+
+def _wshare(mask: np.ndarray, w: np.ndarray) -> float:
+    """Time-weighted share of ``mask`` (samples on axis 0)."""
+    total = w.sum()
+    return float((mask * w.reshape((-1,) + (1,) * (mask.ndim - 1))).sum(axis=0) / total) if mask.ndim == 1 \
+        else (mask * w[:, None]).sum(axis=0) / total
+
+
+def _wrms(values: np.ndarray, w: np.ndarray) -> float:
+    """Time-weighted RMS over samples (axis 0) and any trailing axes."""
+    v = np.asarray(values, dtype=float).reshape(len(w), -1)
+    return float(np.sqrt((v ** 2 * w[:, None]).sum() / (w.sum() * v.shape[1])))
+
+
+def _force_block(f: np.ndarray, w: np.ndarray, outside: np.ndarray, f_min: float, f_max: float,
+                 tol: float) -> dict[str, Any]:
+    below = f < f_min - tol
+    above = f > f_max + tol
+    wo = w[outside]
+    out = {
+        "share_below_f_min": _wshare(below, w),
+        "share_above_f_max": _wshare(above, w),
+        "share_any_below_f_min": _wshare(below.any(axis=1), w),
+        "share_any_above_f_max": _wshare(above.any(axis=1), w),
+        "min_force_N": f.min(axis=0),
+        "max_force_N": f.max(axis=0),
+        "min_N": float(f.min()),
+        "max_N": float(f.max()),
+    }
+    if wo.size and wo.sum() > 0:
+        out.update({
+            "share_below_f_min_outside": _wshare(below[outside], wo),
+            "share_above_f_max_outside": _wshare(above[outside], wo),
+            "share_any_below_f_min_outside": _wshare(below[outside].any(axis=1), wo),
+            "share_any_above_f_max_outside": _wshare(above[outside].any(axis=1), wo),
+            "share_any_outside_limits_outside": _wshare((below | above)[outside].any(axis=1), wo),
+            "min_N_outside": float(f[outside].min()),
+            "max_N_outside": float(f[outside].max()),
+        })
+    else:
+        out.update({k: None for k in (
+            "share_below_f_min_outside", "share_above_f_max_outside", "share_any_below_f_min_outside",
+            "share_any_above_f_max_outside", "share_any_outside_limits_outside", "min_N_outside",
+            "max_N_outside")})
+    return out
+
+
+def _pose_block(e: np.ndarray, names: Sequence[str], w: np.ndarray) -> dict[str, Any]:
+    trans = [j for j, n in enumerate(names) if not _is_angle(n)]
+    rot = [j for j, n in enumerate(names) if _is_angle(n)]
+    out: dict[str, Any] = {"max_abs": {n: float(np.abs(e[:, j]).max()) for j, n in enumerate(names)},
+                           "rms": {n: _wrms(e[:, j], w) for j, n in enumerate(names)}}
+    for label, idx, unit in (("position", trans, "m"), ("rotation", rot, "rad")):
+        if idx:
+            norm = np.linalg.norm(e[:, idx], axis=1)
+            out[f"{label}_max_{unit}"] = float(norm.max())
+            out[f"{label}_rms_{unit}"] = _wrms(norm, w)
+        else:
+            out[f"{label}_max_{unit}"] = None
+            out[f"{label}_rms_{unit}"] = None
+    return out
+
+
+def _step_block(step_times: np.ndarray | None) -> dict[str, Any]:
+    if step_times is None or len(step_times) == 0:
+        return {"steps": 0, "median_s": None, "p99_s": None, "max_s": None}
+    s = np.asarray(step_times, dtype=float)
+    return {"steps": int(s.size), "median_s": float(np.median(s)), "p99_s": float(np.percentile(s, 99)),
+            "max_s": float(s.max())}
+
+
+def summarize_trace(
+    robot: Robot,
+    trace: HandlingTrace,
+    *,
+    f_min: float | None = None,
+    f_max: float | None = None,
+    tol: float = 1e-9,
+) -> dict[str, Any]:
+    """The summary figures of one run (see the module docstring), JSON-ready.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model: drum radii, gear ratios, ``motor_torque_constant``
+        and ``motor_resistance`` give the energy proxy; its limits are the default ones.
+    trace : HandlingTrace
+    f_min, f_max : float, N, optional
+        Force limits (default: the smallest ``robot.f_min`` and largest ``robot.f_max``).
+    tol : float, N
+        A force counts as below ``f_min`` if ``f < f_min - tol`` (above likewise).
+
+    Returns
+    -------
+    dict
+        ``controller``, ``duration_s``, ``samples``, ``limits_N``, ``exclude_s``,
+        ``forces`` (measured; per-cable lists have length m; ``*_outside`` leave out the
+        excluded windows), ``forces_true`` (same for the true forces),
+        ``force_tracking`` (``rms_N``, ``max_N``, ``rms_N_outside``; ``None`` without
+        target forces), ``feasible_share`` (APC), ``pose_error_fk`` / ``pose_error_true``
+        (``position_max_m``, ``position_rms_m``, ``rotation_max_rad``,
+        ``rotation_rms_rad``, per component ``max_abs`` and ``rms``),
+        ``energy_J``, ``mean_copper_loss_W``, ``wall_time_s``, ``real_time_factor``,
+        ``step_time`` (``steps``, ``median_s``, ``p99_s``, ``max_s``).
+
+    Raises
+    ------
+    ValueError
+        If the trace has another number of cables than the robot or the limits are bad.
+    """
+    from cablerobot.analysis.energy import copper_losses, path_energy
+    from cablerobot.studies.report_utils import to_jsonable
+
+    if trace.m != robot.m:
+        raise ValueError(f"trace has {trace.m} cables, robot {robot.name!r} has {robot.m}")
+    lo = float(np.min(robot.f_min)) if f_min is None else float(f_min)
+    hi = float(np.max(robot.f_max)) if f_max is None else float(f_max)
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+        raise ValueError(f"force limits must satisfy 0 <= f_min < f_max, got {lo:g}, {hi:g}")
+    t = np.asarray(trace.t, dtype=float)
+    w = _time_weights(t)
+    outside = trace.outside_mask()
+    fm = np.asarray(trace.forces_measured, dtype=float)
+    ft = np.asarray(trace.forces_true, dtype=float)
+    tracking: dict[str, Any] = {"rms_N": None, "max_N": None, "rms_N_outside": None, "rms_per_cable_N": None}
+    if trace.forces_target is not None:
+        err = np.asarray(trace.forces_target, dtype=float) - fm
+        tracking = {
+            "rms_N": _wrms(err, w),
+            "max_N": float(np.abs(err).max()),
+            "rms_N_outside": _wrms(err[outside], w[outside]) if outside.any() else None,
+            "rms_per_cable_N": [_wrms(err[:, i], w) for i in range(trace.m)],
+        }
+    power = copper_losses(robot, np.clip(ft, 0.0, None))
+    energy = float(path_energy(power, t))
+    wall = float(trace.wall_time)
+    return to_jsonable({
+        "controller": trace.controller,
+        "duration_s": trace.duration,
+        "samples": int(t.size),
+        "limits_N": [lo, hi],
+        "exclude_s": [list(x) for x in trace.exclude],
+        "forces": _force_block(fm, w, outside, lo, hi, tol),
+        "forces_true": _force_block(ft, w, outside, lo, hi, tol),
+        "force_tracking": tracking,
+        "feasible_share": None if trace.feasible is None else _wshare(np.asarray(trace.feasible, bool), w),
+        "pose_error_fk": _pose_block(trace.pose_error_fk, trace.pose_names, w),
+        "pose_error_true": _pose_block(trace.pose_error_true, trace.pose_names, w),
+        "energy_J": energy,
+        "mean_copper_loss_W": energy / trace.duration,
+        "wall_time_s": wall if math.isfinite(wall) else None,
+        "real_time_factor": trace.duration / wall if math.isfinite(wall) and wall > 0 else None,
+        "step_time": _step_block(trace.step_times),
+    })
+
+
+def _ratio(a: float | None, b: float | None) -> float | None:
+    if a is None or b is None or b <= 0:
+        return None
+    return a / b
+
+
+def compare_controllers(std: dict[str, Any], apc: dict[str, Any]) -> dict[str, Any]:
+    """APC against STD from two :func:`summarize_trace` dictionaries.
+
+    Returns ratios APC/STD of the max and RMS position and rotation errors (encoders and
+    true), of the energy, and the difference of the time shares below ``f_min``.
+    """
+    out: dict[str, Any] = {}
+    for src in ("pose_error_fk", "pose_error_true"):
+        out[src] = {key: _ratio(apc[src][key], std[src][key])
+                    for key in ("position_max_m", "position_rms_m", "rotation_max_rad", "rotation_rms_rad")}
+    out["energy_ratio"] = _ratio(apc["energy_J"], std["energy_J"])
+    out["share_any_below_f_min"] = {"std": std["forces"]["share_any_below_f_min"],
+                                    "apc": apc["forces"]["share_any_below_f_min"]}
+    return out
+
+
+# --------------------------------------------------------------------------- study
+
+
+@dataclass(frozen=True)
+class HandlingStudyResult:
+    """Result of :func:`run_handling_study`: one trace per controller.
+
+    Attributes
+    ----------
+    robot : Robot
+    scenario_name : str
+    seed : int
+    traces : dict of str to HandlingTrace
+        Keyed by controller, in the order run.
+    options : dict
+        Scenario and run options worth reporting (duration, jam window, ...).
+    """
+
+    robot: Robot
+    scenario_name: str
+    seed: int
+    traces: dict[str, HandlingTrace]
+    options: dict[str, Any] = field(default_factory=dict)
+
+
+def summarize_handling(res: HandlingStudyResult) -> dict[str, Any]:
+    """Summary per controller and, with both, the APC/STD comparison (JSON-ready)."""
+    per = {c: summarize_trace(res.robot, tr) for c, tr in res.traces.items()}
+    out: dict[str, Any] = {
+        "robot": res.robot.name,
+        "scenario": res.scenario_name,
+        "seed": res.seed,
+        "options": res.options,
+        "controllers": per,
+    }
+    if "std" in per and "apc" in per:
+        out["apc_vs_std"] = compare_controllers(per["std"], per["apc"])
+    return out
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.2f}%"
+
+
+def _mm(x: float | None) -> str:
+    return "-" if x is None else f"{1e3 * x:.3g}"
+
+
+def _mrad(x: float | None) -> str:
+    return "-" if x is None else f"{1e3 * x:.3g}"
+
+
+def _us(x: float | None) -> str:
+    return "-" if x is None else f"{1e6 * x:.1f}"
+
+
+def format_handling_summary(summary: dict[str, Any]) -> str:
+    """The summary of :func:`summarize_handling` as markdown tables."""
+    from cablerobot.studies.report_utils import format_number, markdown_table
+
+    per = summary["controllers"]
+    names = list(per)
+    first = per[names[0]]
+    lo, hi = first["limits_N"]
+    lines = [f"## Handling task: {summary['robot']}, scenario {summary['scenario']!r}, "
+             f"seed {summary['seed']}, {first['duration_s']:.2f} s simulated, limits {lo:g}-{hi:g} N", ""]
+    if first["exclude_s"]:
+        windows = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in first["exclude_s"])
+        lines += [f"'outside jam' leaves out {windows}", ""]
+    rows = []
+    for c in names:
+        s = per[c]
+        f = s["forces"]
+        ft = s["force_tracking"]
+        fk, tr = s["pose_error_fk"], s["pose_error_true"]
+        rows.append([
+            c.upper(), _pct(f["share_any_below_f_min"]), _pct(f["share_any_above_f_max"]),
+            _pct(f["share_any_outside_limits_outside"]), format_number(f["min_N"]), format_number(f["max_N"]),
+            format_number(ft["rms_N"]),
+            f"{_mm(fk['position_max_m'])} / {_mm(fk['position_rms_m'])}",
+            f"{_mrad(fk['rotation_max_rad'])} / {_mrad(fk['rotation_rms_rad'])}",
+            f"{_mm(tr['position_max_m'])} / {_mm(tr['position_rms_m'])}",
+            f"{_mrad(tr['rotation_max_rad'])} / {_mrad(tr['rotation_rms_rad'])}",
+            format_number(s["energy_J"]), format_number(s["real_time_factor"], 3),
+            _us(s["step_time"]["median_s"]), _us(s["step_time"]["p99_s"]),
+        ])
+    lines.append(markdown_table(
+        ["ctrl", "any cable < f_min", "any cable > f_max", "outside limits (outside jam)", "min f N",
+         "max f N", "RMS f_tar-f_meas N", "pos err FK max/RMS mm", "rot err FK max/RMS mrad",
+         "pos err true max/RMS mm", "rot err true max/RMS mrad", "copper loss J",
+         "real-time factor", "step median us", "step p99 us"],
+        rows))
+    m = len(first["forces"]["share_below_f_min"])
+    lines += ["", "Per cable (measured forces): share of time below f_min / above f_max; min / max force N",
+              ""]
+    header = ["ctrl"] + [f"cable {i + 1}" for i in range(m)]
+    crow = []
+    for c in names:
+        f = per[c]["forces"]
+        crow.append([c.upper()] + [
+            f"{_pct(f['share_below_f_min'][i])} / {_pct(f['share_above_f_max'][i])}; "
+            f"{f['min_force_N'][i]:.0f} / {f['max_force_N'][i]:.0f}" for i in range(m)])
+    lines.append(markdown_table(header, crow))
+    cmp = summary.get("apc_vs_std")
+    if cmp:
+        r = cmp["pose_error_fk"]
+        lines += ["", "APC / STD pose error ratio (encoders): position max "
+                  f"{format_number(r['position_max_m'], 3)}, RMS {format_number(r['position_rms_m'], 3)}; "
+                  f"rotation max {format_number(r['rotation_max_rad'], 3)}, "
+                  f"RMS {format_number(r['rotation_rms_rad'], 3)}; energy ratio "
+                  f"{format_number(cmp['energy_ratio'], 3)}"]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- files
+
+
+def trace_table(trace: HandlingTrace) -> tuple[list[str], list[list[Any]]]:
+    """The trace as a CSV table, one row per sample.
+
+    Columns: ``t``, ``<pose>_tar``, ``<pose>_fk``, ``<pose>_true``, ``f{i}_true``,
+    ``f{i}_meas``, ``f{i}_tar`` (APC only), ``eta``, ``w0..w{n-1}``, ``feasible`` (APC only),
+    cables numbered from 1 as in the paper.
+    """
+    names = trace.pose_names
+    m = trace.m
+    header = ["t", *(f"{n}_tar" for n in names), *(f"{n}_fk" for n in names), *(f"{n}_true" for n in names),
+              *(f"f{i + 1}_true" for i in range(m)), *(f"f{i + 1}_meas" for i in range(m))]
+    cols = [trace.t[:, None], trace.pose_target, trace.pose_fk, trace.pose_true, trace.forces_true,
+            trace.forces_measured]
+    if trace.forces_target is not None:
+        header += [f"f{i + 1}_tar" for i in range(m)]
+        cols.append(trace.forces_target)
+    header.append("eta")
+    cols.append(np.asarray(trace.eta)[:, None])
+    nw = np.shape(trace.wrench_observed)[1]
+    header += [f"w{j}" for j in range(nw)]
+    cols.append(trace.wrench_observed)
+    data = np.hstack([np.asarray(c, dtype=float) for c in cols])
+    rows = data.tolist()
+    if trace.feasible is not None:
+        header.append("feasible")
+        for row, f in zip(rows, np.asarray(trace.feasible, bool), strict=True):
+            row.append(bool(f))
+    return header, rows
+
+
+_NPZ_ARRAYS = ("t", "pose_target", "pose_fk", "pose_true", "forces_true", "forces_measured", "forces_target",
+               "eta", "wrench_observed", "feasible", "step_times")
+
+
+def save_trace_npz(path: str | Path, trace: HandlingTrace) -> Path:
+    """Write the trace as a compressed ``.npz`` (arrays as in :class:`HandlingTrace`); returns the path."""
+    p = Path(path)
+    arrays: dict[str, Any] = {k: np.asarray(getattr(trace, k)) for k in _NPZ_ARRAYS
+                              if getattr(trace, k) is not None}
+    arrays["controller"] = np.array(trace.controller)
+    arrays["pose_names"] = np.array(trace.pose_names)
+    arrays["wall_time"] = np.array(float(trace.wall_time))
+    arrays["exclude"] = np.array(trace.exclude, dtype=float).reshape(-1, 2)
+    arrays["event_names"] = np.array(list(trace.events), dtype=str)
+    arrays["event_times"] = np.array(list(trace.events.values()), dtype=float)
+    with p.open("wb") as fh:
+        np.savez_compressed(fh, **arrays)
+    return p
+
+
+def load_trace_npz(path: str | Path) -> HandlingTrace:
+    """Read a trace written by :func:`save_trace_npz`."""
+    with np.load(Path(path), allow_pickle=False) as z:
+        kw: dict[str, Any] = {k: (z[k] if k in z.files else None) for k in _NPZ_ARRAYS}
+        return HandlingTrace(
+            controller=str(z["controller"]), pose_names=tuple(str(s) for s in z["pose_names"]),
+            wall_time=float(z["wall_time"]), exclude=tuple((float(a), float(b)) for a, b in z["exclude"]),
+            events={str(n): float(v) for n, v in zip(z["event_names"], z["event_times"], strict=True)}, **kw)
