@@ -13,12 +13,28 @@ from cablerobot.analysis.stiffness_figures import (
     smallest_stiffness,
     translational_stiffness,
 )
+from cablerobot.analysis.workspace import (
+    DEFAULT_CHUNK,
+    SchedulerError,
+    WorkspaceResult,
+    compute_workspace,
+    connect_scheduler,
+    evaluate_poses,
+)
+from cablerobot.analysis.workspace_grid import WorkspaceGrid
 
 __all__ = [
+    "DEFAULT_CHUNK",
     "DEFAULT_TEST_FORCE",
+    "SchedulerError",
+    "WorkspaceGrid",
+    "WorkspaceResult",
     "cable_stiffnesses",
     "compliance_displacement",
+    "compute_workspace",
+    "connect_scheduler",
     "copper_losses",
+    "evaluate_poses",
     "mass_matrix",
     "motor_currents",
     "motor_torques",
