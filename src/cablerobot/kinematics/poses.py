@@ -13,6 +13,7 @@ import numpy as np
 
 from cablerobot.errors import PoseError
 from cablerobot.model.robot import Robot
+from cablerobot.model.schema import MAX_MAGNITUDE
 
 __all__ = [
     "check_poses",
@@ -90,7 +91,8 @@ def check_poses(robot: Robot, poses: np.ndarray, name: str = "poses") -> np.ndar
     ------
     PoseError
         If the trailing axis does not match the robot's pose size or a value is
-        not finite.
+        not finite or larger in magnitude than
+        :data:`cablerobot.model.schema.MAX_MAGNITUDE` (squares would overflow).
     """
     arr = np.asarray(poses, dtype=float)
     k = robot.pose_size
@@ -102,6 +104,12 @@ def check_poses(robot: Robot, poses: np.ndarray, name: str = "poses") -> np.ndar
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.all(np.isfinite(arr), axis=-1))[0]
         raise PoseError(f"`{name}` has non-finite values at batch index {tuple(bad)}: {arr[tuple(bad)]}")
+    if np.any(np.abs(arr) > MAX_MAGNITUDE):
+        bad = np.argwhere(~np.all(np.abs(arr) <= MAX_MAGNITUDE, axis=-1))[0]
+        raise PoseError(
+            f"`{name}` has values beyond +-{MAX_MAGNITUDE:g} (m or rad) at batch index {tuple(bad)}: "
+            f"{arr[tuple(bad)]}"
+        )
     return arr
 
 
