@@ -325,6 +325,10 @@ def _translate(rd: _Reader, exc: ModelError) -> ModelError:
             best = key
     if not best:
         return ModelError(f"{rd.source}: {field_path}: {detail}")
+    if field_path.endswith(".f_min") and field_path not in rd.origin:
+        fmax_origin = rd.origin.get(field_path[: -len("f_min")] + "f_max")
+        if fmax_origin is not None:  # f_min is the default: the file's f_max is what conflicts
+            return ModelError(f"{rd.source}: {fmax_origin}: {detail}")
     xpath, rest = rd.origin[best], field_path[len(best) :]
     m = re.fullmatch(r"\[(\d)\]", rest)
     if m and xpath.endswith("@x,y,z"):
