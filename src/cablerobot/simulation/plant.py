@@ -1,0 +1,540 @@
+"""The simulated robot ("plant"): rigid platform, elastic cables, servo drives, sensors.
+
+Model (DESIGN.md section 3.7):
+
+- Platform: one rigid body, Newton-Euler about the platform origin with the
+  centre of gravity offset, gravity; orientation as a unit quaternion.
+- Payload: either rigidly attached (``hook_length = 0``: mass, centre of
+  gravity and inertia of the body change while attached) or hanging on an
+  elastic hook rope of length ``hook_length`` (a spherical pendulum with the
+  object as a point mass). While it is being lifted off its support (load ramp)
+  the hook carries the share ``s(t)`` of its weight; the support carries the
+  rest and holds it with ``table_damping``.
+- Cable ``i``: ``f_i = max(0, k_i e_i + d_i de_i/dt)`` if ``e_i > 0`` else 0,
+  ``e_i = l_geo,i - l_u,i``, ``k_i = EA_i / l_u,i``, ``l_geo`` from the pulley
+  kinematics at the true pose, ``l_u = l_0 + R_D phi / i_G`` from the winch.
+  A slack cable (``e_i <= 0``) pulls nothing, whatever its rate.
+- Guidance friction (optional): the winch feels ``f_w = f (1 - mu tanh(v / v_eps))``,
+  ``v`` the pay-out speed of the winch (paying out lowers the winch-side force).
+- Drive: PI velocity loop on the motor speed with torque limit and conditional
+  integration, motor inertia ``J_m``, cable force acting back:
+  ``J_m domega/dt = tau + f_w R_D / i_G``; commands limited to the speed limit.
+- Sensors: quantised motor encoders, winch force sensors with a seeded constant
+  bias and white noise (drawn by the caller, see
+  :func:`cablerobot.simulation.run_handling`).
+
+Integration: classical RK4 with a fixed sub-step (default 0.25 ms, four per
+1 ms control cycle). With the bundled robot the stiffest modes (cables against
+platform and motor inertia) are below ~500 rad/s, so ``omega dt <= 0.13``, well
+inside RK4's stability region, and energy drift is negligible (see the tests).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cablerobot.control._kernels import kernels as _ctl_kernels
+from cablerobot.errors import ModelError, PoseError
+from cablerobot.kinematics.inverse import cable_geometry, structure_matrix_from_geometry
+from cablerobot.kinematics.poses import rotation_matrix
+from cablerobot.model.robot import Robot
+from cablerobot.simulation._plant_kernel import N_SP, SP, workspace
+from cablerobot.simulation._plant_kernel import kernels as _plant_kernels
+
+__all__ = ["Payload", "Plant", "PlantOptions", "static_distribution"]
+
+
+@dataclass(frozen=True)
+class Payload:
+    """An object the platform picks up.
+
+    Attributes
+    ----------
+    mass : float, kg
+    hook_point : (3,) tuple, m
+        Hook (or, for a rigid payload, attachment point) in platform coordinates.
+    hook_length : float, m
+        Rope length from the hook to the object's centre of gravity; 0 attaches
+        the object rigidly with its centre of gravity at ``hook_point``.
+    hook_stiffness : float, N/m
+        Axial stiffness of the hook rope (pendulum mode).
+    hook_damping : float, N s/m
+        Axial damping of the hook rope.
+    swing_damping : float, N s/m
+        Damping of the object's motion across the rope (air, hook friction).
+    inertia : (3, 3) tuple or None, kg m^2
+        Rigid mode only: the object's own inertia about its centre of gravity
+        (platform coordinates); None treats it as a point mass.
+    table_damping : float, N s/m
+        How firmly the support holds the object while not all its weight hangs
+        on the hook (pendulum mode).
+    """
+
+    mass: float = 15.2
+    hook_point: tuple[float, float, float] = (0.0, 0.0, -0.55)
+    hook_length: float = 0.3
+    hook_stiffness: float = 5.0e4
+    hook_damping: float = 500.0
+    swing_damping: float = 1.0
+    inertia: tuple[tuple[float, float, float], ...] | None = None
+    table_damping: float = 2000.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "mass",
+            "hook_length",
+            "hook_stiffness",
+            "hook_damping",
+            "swing_damping",
+            "table_damping",
+        ):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0.0):
+                raise ModelError(f"Payload.{name} must be finite and >= 0, got {v!r}")
+        if self.mass <= 0.0:
+            raise ModelError(f"Payload.mass must be > 0, got {self.mass!r}")
+        if self.hook_length > 0.0 and self.hook_stiffness <= 0.0:
+            raise ModelError("Payload.hook_stiffness must be > 0 for a hanging payload")
+
+
+@dataclass(frozen=True)
+class PlantOptions:
+    """Numerical and physical options of the plant.
+
+    Attributes
+    ----------
+    substep : float, s
+        RK4 step (default 0.25 ms).
+    cable_damping : float or None, N s/m
+        Overrides the robot's per-cable damping ``d_i`` (None keeps it).
+    kp_velocity : float, N m s/rad
+        Proportional gain of the drives' velocity loop (motor side).
+    ki_velocity : float, N m/rad
+        Integral gain of the velocity loop.
+    locked_drives : bool
+        Hold every motor angle fixed (drives off and braked), for tests.
+    friction : float
+        Relative cable guidance friction ``mu`` (0 = none; e.g. 0.02).
+    friction_speed : float, m/s
+        Regularisation speed ``v_eps`` of the friction's sign.
+    """
+
+    substep: float = 2.5e-4
+    cable_damping: float | None = None
+    kp_velocity: float = 0.3
+    ki_velocity: float = 30.0
+    locked_drives: bool = False
+    friction: float = 0.0
+    friction_speed: float = 0.01
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.substep <= 1e-3):
+            raise ModelError(f"PlantOptions.substep must be in (0, 1e-3] s, got {self.substep!r}")
+        for name in ("kp_velocity", "ki_velocity", "friction", "friction_speed"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0.0):
+                raise ModelError(f"PlantOptions.{name} must be finite and >= 0, got {v!r}")
+        if self.cable_damping is not None and not (self.cable_damping >= 0.0):
+            raise ModelError(f"PlantOptions.cable_damping must be >= 0, got {self.cable_damping!r}")
+        if self.friction >= 0.5:
+            raise ModelError(f"PlantOptions.friction must be below 0.5, got {self.friction!r}")
+        if self.friction > 0.0 and self.friction_speed <= 0.0:
+            raise ModelError("PlantOptions.friction_speed must be > 0 when friction is on")
+
+
+def _gravity_wrench_c(robot: Robot, pose: np.ndarray, mass: float, cog: np.ndarray) -> np.ndarray:
+    """``w_c`` the cables must exert to hold ``mass`` at ``cog`` (platform coordinates) at rest."""
+    R = rotation_matrix(pose[3:])
+    fg = mass * robot.gravity
+    return -np.concatenate([fg, np.cross(R @ cog, fg)])
+
+
+def static_distribution(
+    robot: Robot, pose: np.ndarray, eta: float, w_c: np.ndarray | None = None
+) -> np.ndarray:
+    """An equilibrium force distribution for initialising the plant at rest.
+
+    ``f = f_ref - A^{T+}(A^T f_ref - w_c)`` with ``f_ref = eta f_max + (1 - eta) f_min``
+    (the minimum-norm correction of the reference forces; for eta = 0.5 the
+    closed-form method). This is an initial condition, not the controller's
+    preload optimisation.
+
+    Parameters
+    ----------
+    robot : Robot
+    pose : (6,) array_like
+    eta : float
+    w_c : (6,) array_like, optional
+        Default: the platform's own weight.
+
+    Returns
+    -------
+    (m,) ndarray, N
+
+    Raises
+    ------
+    ModelError
+        If some force is not positive (the pose cannot be held this way).
+    """
+    pose = np.asarray(pose, dtype=float)
+    geo = cable_geometry(robot, pose)
+    AT = structure_matrix_from_geometry(robot, geo)
+    if w_c is None:
+        w_c = _gravity_wrench_c(robot, pose, robot.platform_mass, robot.platform_cog)
+    f_ref = eta * robot.f_max + (1.0 - eta) * robot.f_min
+    f = f_ref - np.linalg.pinv(AT) @ (AT @ f_ref - w_c)
+    if np.any(f <= 0.0):
+        i = int(np.argmin(f))
+        raise ModelError(
+            f"no positive initial force distribution at pose {pose}: {robot.cable_label(i)} gets {f[i]:.1f} N"
+        )
+    return f
+
+
+class Plant:
+    """State and integrator of the simulated robot.
+
+    Parameters
+    ----------
+    robot : Robot
+        The true robot (for a model mismatch build it with
+        :func:`cablerobot.simulation.perturbed_robot`); spatial (3R3T) only.
+    options : PlantOptions, optional
+    payload : Payload, optional
+        The object that :meth:`attach_payload` picks up.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cablerobot import load_robot
+    >>> plant = Plant(load_robot("copacabana"), PlantOptions(locked_drives=True))
+    >>> pose = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    >>> plant.set_rest(pose, static_distribution(plant.robot, pose, 0.2))
+    >>> plant.advance(np.zeros(8), 0.1)
+    >>> bool(np.abs(plant.pose() - pose).max() < 1e-6)
+    True
+    """
+
+    def __init__(
+        self, robot: Robot, options: PlantOptions | None = None, payload: Payload | None = None
+    ) -> None:
+        if robot.motion_pattern != "3R3T":
+            raise ModelError(
+                f"the plant simulates spatial robots (3R3T) only; {robot.name!r} is {robot.motion_pattern}"
+            )
+        self.options = options if options is not None else PlantOptions()
+        self.payload = payload
+        self.m = robot.m
+        self._robot = robot
+        self._rebuild_cables(robot)
+        self.RA = np.ascontiguousarray(robot.pulley_rotations, dtype=float)
+        self.sp = np.zeros(N_SP)
+        self.sp[SP["gravity"] : SP["gravity"] + 3] = robot.gravity
+        self.sp[SP["kp_velocity"]] = self.options.kp_velocity
+        self.sp[SP["ki_velocity"]] = self.options.ki_velocity
+        self.sp[SP["locked"]] = 1.0 if self.options.locked_drives else 0.0
+        self.sp[SP["friction"]] = self.options.friction
+        self.sp[SP["friction_speed"]] = max(self.options.friction_speed, 1e-9)
+        self.sp[SP["m_platform"]] = robot.platform_mass
+        self.sp[SP["c_platform"] : SP["c_platform"] + 3] = robot.platform_cog
+        self.payload_attached = False
+        self._set_body()
+        self.x = np.zeros(19 + 3 * self.m)
+        self.x[3] = 1.0
+        self.f_plat = np.zeros(self.m)
+        self.f_winch = np.zeros(self.m)
+        self.tau = np.zeros(self.m)
+        self.ldot = np.zeros(self.m)
+        self._omc = np.zeros(self.m)
+        self._jam0 = np.zeros(3)
+        self._jam1 = np.zeros(3)
+        self._pk = _plant_kernels()
+        self._ck = _ctl_kernels()
+
+    # ---- set-up --------------------------------------------------------------
+    @property
+    def robot(self) -> Robot:
+        """The true robot (with the length offsets set by :meth:`set_rest`)."""
+        return self._robot
+
+    def _rebuild_cables(self, robot: Robot) -> None:
+        damping = (
+            robot.damping
+            if self.options.cable_damping is None
+            else np.full(robot.m, self.options.cable_damping)
+        )
+        self.cp = np.ascontiguousarray(
+            np.column_stack(
+                [
+                    robot.frame_anchors,
+                    robot.platform_anchors,
+                    robot.pulley_radii,
+                    robot.drum_radii,
+                    robot.gear_ratios,
+                    robot.length_offsets,
+                    robot.EA,
+                    damping,
+                    robot.motor_inertias,
+                    robot.motor_torque_max,
+                ]
+            ),
+            dtype=float,
+        )
+        if np.any(self.cp[:, 12] <= 0.0):
+            raise ModelError("the plant needs positive motor inertias for every cable")
+        self._speed_max = np.asarray(robot.motor_speed_max, dtype=float)
+        self._ws, self._rk = workspace(self.cp, 19 + 3 * robot.m)
+
+    def _set_body(self) -> None:
+        r = self._robot
+        mp, cp_, Ip = r.platform_mass, np.asarray(r.platform_cog), np.asarray(r.platform_inertia)
+        mode, m_b, c_b, I_b = 0, mp, cp_, Ip
+        pl = self.payload
+        if pl is not None and self.payload_attached:
+            self.sp[SP["m_obj"]] = pl.mass
+            self.sp[SP["hook_point"] : SP["hook_point"] + 3] = pl.hook_point
+            self.sp[SP["hook_length"]] = pl.hook_length
+            self.sp[SP["hook_stiffness"]] = pl.hook_stiffness
+            self.sp[SP["hook_damping"]] = pl.hook_damping
+            self.sp[SP["swing_damping"]] = pl.swing_damping
+            self.sp[SP["table_damping"]] = pl.table_damping
+            if pl.hook_length > 0.0:
+                mode = 2
+            else:
+                mode = 1
+                co = np.asarray(pl.hook_point, dtype=float)
+                Io = np.zeros((3, 3)) if pl.inertia is None else np.asarray(pl.inertia, dtype=float)
+                m_b = mp + pl.mass
+                c_b = (mp * cp_ + pl.mass * co) / m_b
+                dp, do = cp_ - c_b, co - c_b
+                I_b = (
+                    Ip
+                    + Io
+                    + mp * (dp @ dp * np.eye(3) - np.outer(dp, dp))
+                    + pl.mass * (do @ do * np.eye(3) - np.outer(do, do))
+                )
+                self.sp[SP["c_obj"] : SP["c_obj"] + 3] = co
+        self.sp[SP["mode"]] = mode
+        self.sp[SP["m_body"]] = m_b
+        self.sp[SP["c_body"] : SP["c_body"] + 3] = c_b
+        self.sp[SP["I_body"] : SP["I_body"] + 9] = np.asarray(I_b, dtype=float).ravel()
+
+    def set_rest(self, pose: np.ndarray, forces: np.ndarray, motor_angles: np.ndarray | None = None) -> None:
+        """Put the platform at rest at ``pose`` with cable forces ``forces``.
+
+        Sets the unstretched lengths ``l_u = EA l_geo / (EA + f)`` and the motor
+        angles. If ``motor_angles`` is given, the encoders are referenced
+        (homed) so that they read these angles here: the length offsets ``l_0``
+        of the true robot are adjusted, as a real robot is referenced at its
+        home pose.
+
+        Parameters
+        ----------
+        pose : (6,) array_like
+        forces : (m,) array_like, N, positive
+        motor_angles : (m,) array_like, rad, optional
+        """
+        pose = np.asarray(pose, dtype=float)
+        forces = np.asarray(forces, dtype=float)
+        if forces.shape != (self.m,) or np.any(~np.isfinite(forces)) or np.any(forces < 0.0):
+            raise ModelError(f"`forces` must be {self.m} finite non-negative values, got {forces}")
+        geo = cable_geometry(self._robot, pose)
+        EA = self._robot.EA
+        lu = EA * geo.lengths / (EA + forces)
+        r = self._robot
+        if motor_angles is not None:
+            motor_angles = np.asarray(motor_angles, dtype=float)
+            l0 = lu - r.drum_radii * motor_angles / r.gear_ratios
+            self._robot = r.replace(length_offsets=l0)
+            self._rebuild_cables(self._robot)
+            phi = motor_angles.copy()
+        else:
+            phi = (lu - r.length_offsets) * r.gear_ratios / r.drum_radii
+        m = self.m
+        self.x[:] = 0.0
+        self.x[0:3] = pose[:3]
+        self.x[3:7] = _quat_from_matrix(rotation_matrix(pose[3:]))
+        self.x[13 : 13 + m] = phi
+        # integral state of the velocity loop balances the cable torque
+        self.x[13 + 2 * m : 13 + 3 * m] = -forces * r.drum_radii / r.gear_ratios
+        self._evaluate()
+
+    def attach_payload(self) -> None:
+        """Hook the payload on (it then loads with the share passed to :meth:`advance`)."""
+        if self.payload is None:
+            raise ModelError("the plant has no payload to attach")
+        self.payload_attached = True
+        self._set_body()
+        if self.payload.hook_length > 0.0:
+            R = self.rotation()
+            h = R @ np.asarray(self.payload.hook_point, dtype=float)
+            k0 = 13 + 3 * self.m
+            self.x[k0 : k0 + 3] = self.x[0:3] + h + np.array([0.0, 0.0, -self.payload.hook_length])
+            self.x[k0 + 3 : k0 + 6] = self.x[7:10] + np.cross(self.x[10:13], h)
+        self._evaluate()
+
+    def detach_payload(self) -> None:
+        """Take the payload off (after its weight share went to zero)."""
+        self.payload_attached = False
+        self._set_body()
+        self.x[13 + 3 * self.m :] = 0.0
+        self._evaluate()
+
+    # ---- stepping ------------------------------------------------------------
+    def _evaluate(self, s: float = 0.0) -> None:
+        dx = np.empty_like(self.x)
+        bad = self._pk["evaluate"](
+            self.x,
+            self._omc,
+            s,
+            self._jam1,
+            self.cp,
+            self.RA,
+            self.sp,
+            dx,
+            self.f_plat,
+            self.f_winch,
+            self.tau,
+            self.ldot,
+            self._ws,
+        )
+        if bad >= 0:
+            raise PoseError(f"plant: {self._robot.cable_label(bad)} geometry invalid at pose {self.pose()}")
+
+    def advance(
+        self,
+        omega_cmd: np.ndarray,
+        duration: float,
+        load_share: tuple[float, float] = (0.0, 0.0),
+        jam: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """Integrate over ``duration`` seconds holding the motor speed commands.
+
+        Parameters
+        ----------
+        omega_cmd : (m,) array_like, rad/s
+            Limited to the motor speed limits.
+        duration : float, s
+            Split into equal RK4 sub-steps no longer than ``options.substep``.
+        load_share : (float, float)
+            Share of the payload's weight on the hook at the start and end
+            (linear in between).
+        jam : ((3,), (3,)) arrays, N, optional
+            Extra force on the payload (world) at the start and end.
+
+        Raises
+        ------
+        PoseError
+            If the platform reached a pose where the pulley geometry is undefined.
+        """
+        np.clip(omega_cmd, -self._speed_max, self._speed_max, out=self._omc)
+        n_sub = max(1, int(np.ceil(duration / self.options.substep - 1e-9)))
+        if jam is None:
+            j0 = j1 = self._jam0
+            self._jam1[:] = 0.0
+        else:
+            j0 = np.asarray(jam[0], dtype=float)
+            j1 = np.asarray(jam[1], dtype=float)
+            self._jam1[:] = j1
+        bad = self._pk["rk4_advance"](
+            self.x,
+            self._omc,
+            float(load_share[0]),
+            float(load_share[1]),
+            j0,
+            j1,
+            self.cp,
+            self.RA,
+            self.sp,
+            duration / n_sub,
+            n_sub,
+            self.f_plat,
+            self.f_winch,
+            self.tau,
+            self.ldot,
+            self._ws,
+            self._rk,
+        )
+        if bad >= 0 or not np.all(np.isfinite(self.x)):
+            raise PoseError(
+                f"plant: {self._robot.cable_label(max(bad, 0))} geometry invalid or state diverged at pose "
+                f"{self.pose()}"
+            )
+
+    # ---- read-out ------------------------------------------------------------
+    def rotation(self) -> np.ndarray:
+        """Orientation matrix (3, 3) of the platform."""
+        w, x, y, z = self.x[3:7]
+        return np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+
+    def pose(self) -> np.ndarray:
+        """True pose ``[x, y, z, alpha, beta, gamma]`` (6,)."""
+        out = np.empty(6)
+        out[:3] = self.x[0:3]
+        self._ck["matrix_euler"](self.rotation(), out[3:])
+        return out
+
+    @property
+    def motor_angles(self) -> np.ndarray:
+        """Motor angles (m,) in rad (a view of the state)."""
+        return self.x[13 : 13 + self.m]
+
+    @property
+    def motor_speeds(self) -> np.ndarray:
+        """Motor speeds (m,) in rad/s (a view of the state)."""
+        return self.x[13 + self.m : 13 + 2 * self.m]
+
+    @property
+    def payload_position(self) -> np.ndarray:
+        """Position (3,) of the hanging payload (zeros if not hanging)."""
+        return self.x[13 + 3 * self.m : 16 + 3 * self.m]
+
+    def energy(self) -> float:
+        """Mechanical energy (J): platform kinetic + potential, cable elastic, motor kinetic, payload.
+
+        The cable term is ``EA e^2 / (2 l_u)`` for ``e > 0``; it is a potential of
+        the cable force while the motor angles stay fixed.
+        """
+        m = self.m
+        R = self.rotation()
+        mb = self.sp[SP["m_body"]]
+        c = self.sp[SP["c_body"] : SP["c_body"] + 3]
+        Ic = self.sp[SP["I_body"] : SP["I_body"] + 9].reshape(3, 3)
+        rho = R @ c
+        w = self.x[10:13]
+        vc = self.x[7:10] + np.cross(w, rho)
+        Iw = R @ Ic @ R.T
+        g = self._robot.gravity
+        E = 0.5 * mb * vc @ vc + 0.5 * w @ Iw @ w - mb * g @ (self.x[0:3] + rho)
+        geo = cable_geometry(self._robot, self.pose())
+        lu = self.cp[:, 9] + self.cp[:, 7] * self.motor_angles / self.cp[:, 8]
+        e = np.maximum(geo.lengths - lu, 0.0)
+        E += float(np.sum(self.cp[:, 10] * e**2 / (2.0 * lu)))
+        E += float(0.5 * np.sum(self.cp[:, 12] * self.x[13 + m : 13 + 2 * m] ** 2))
+        return float(E)
+
+
+def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion ``(w, x, y, z)`` of a rotation matrix (Shepperd's method)."""
+    tr = np.trace(R)
+    if tr > 0:
+        s = 2.0 * np.sqrt(1.0 + tr)
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
+    else:
+        i = int(np.argmax(np.diag(R)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
+        q = np.empty(4)
+        q[0] = (R[k, j] - R[j, k]) / s
+        q[1 + i] = 0.25 * s
+        q[1 + j] = (R[j, i] + R[i, j]) / s
+        q[1 + k] = (R[k, i] + R[i, k]) / s
+    return q / np.linalg.norm(q)
