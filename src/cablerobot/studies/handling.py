@@ -518,8 +518,8 @@ def format_handling_summary(summary: dict[str, Any]) -> str:
 # --------------------------------------------------------------------------- files
 
 
-def trace_table(trace: HandlingTrace) -> tuple[list[str], list[list[Any]]]:
-    """The trace as a CSV table, one row per sample.
+def trace_table(trace: HandlingTrace, every: int = 1) -> tuple[list[str], list[list[Any]]]:
+    """The trace as a CSV table, one row per sample (every ``every``-th sample).
 
     Columns: ``t``, ``<pose>_tar``, ``<pose>_fk``, ``<pose>_true``, ``f{i}_true``,
     ``f{i}_meas``, ``f{i}_tar`` (APC only), ``eta``, ``w0..w{n-1}``, ``feasible`` (APC only),
@@ -539,11 +539,13 @@ def trace_table(trace: HandlingTrace) -> tuple[list[str], list[list[Any]]]:
     nw = np.shape(trace.wrench_observed)[1]
     header += [f"w{j}" for j in range(nw)]
     cols.append(trace.wrench_observed)
-    data = np.hstack([np.asarray(c, dtype=float) for c in cols])
+    if int(every) != every or every < 1:
+        raise ValueError(f"every must be a positive integer, got {every!r}")
+    data = np.hstack([np.asarray(c, dtype=float) for c in cols])[:: int(every)]
     rows = data.tolist()
     if trace.feasible is not None:
         header.append("feasible")
-        for row, f in zip(rows, np.asarray(trace.feasible, bool), strict=True):
+        for row, f in zip(rows, np.asarray(trace.feasible, bool)[:: int(every)], strict=True):
             row.append(bool(f))
     return header, rows
 

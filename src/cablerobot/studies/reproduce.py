@@ -1,0 +1,573 @@
+"""``cablerobot reproduce``: the paper's studies in one report, with its claims checked.
+
+:func:`run_reproduce` runs the path study (paper Fig. 3) and the handling task (Fig. 5,
+STD and APC), the preload trade-off ("what preload buys and what it costs"), and
+writes into one folder: ``report.md`` (and ``report.html``), ``summary.json``, the
+figures and the logs. :func:`check_claims` decides for each of the paper's claims
+whether the simulation reproduces it, from the two summaries only, so that every
+verdict in the report is backed by a number in ``summary.json``:
+
+(a) ``eta_half_equals_cf``: adaptive preload with eta = 0.5 equals the closed-form
+    method: max |f_APC(0.5) - f_CF| over the poses where CF is feasible <= ``cf_tol``
+    and the exact solver feasible there.
+(b) ``feasibility_limit``: along the vertical path the optimisation stops being
+    feasible at one height for every eta (feasibility does not depend on eta), inside
+    the path: the upper end of the exact solver's feasible range, equal for all etas,
+    and SLSQP's within its sampling spacing. The paper's z = 2.4 m belongs to the
+    rebuilt robot; this robot has its own limit.
+(c) ``std_below_fmin_apc_inside``: STD's measured forces fall below ``f_min`` for at
+    least ``std_share_min`` of the time, APC's stay inside the limits outside the
+    jam window (share of time outside the limits <= ``apc_share_max``).
+(d) ``apc_pose_within_std``: APC's pose errors from the encoders stay within
+    ``pose_ratio_max`` times STD's (max and RMS, position and rotation).
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import re
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+__all__ = [
+    "CLAIM_KEYS",
+    "ClaimCheck",
+    "ReproduceSettings",
+    "check_claims",
+    "format_claims",
+    "markdown_to_html",
+    "run_reproduce",
+    "write_report",
+]
+
+#: the paper's claims, in the order of the report
+CLAIM_KEYS: tuple[str, ...] = (
+    "eta_half_equals_cf", "feasibility_limit", "std_below_fmin_apc_inside", "apc_pose_within_std",
+)
+
+ProgressFn = Callable[[Iterable[Any], int, str], Iterable[Any]]
+
+
+@dataclass(frozen=True)
+class ClaimCheck:
+    """One of the paper's claims and whether the simulation reproduces it.
+
+    Attributes
+    ----------
+    key : str
+        One of :data:`CLAIM_KEYS`.
+    claim : str
+        The claim in the paper's words (shortened).
+    reproduced : bool or None
+        ``None`` when the summaries lack the numbers to decide.
+    evidence : str
+        One sentence with the numbers behind the verdict.
+    numbers : dict
+        Those numbers (JSON-ready), also written to ``summary.json``.
+    criterion : str
+        What "reproduced" means here.
+    """
+
+    key: str
+    claim: str
+    reproduced: bool | None
+    evidence: str
+    numbers: dict[str, Any] = field(default_factory=dict)
+    criterion: str = ""
+
+
+def _fmt(x: float | None, digits: int = 4) -> str:
+    from cablerobot.studies.report_utils import format_number
+
+    return format_number(x, digits)
+
+
+def _pct(x: float | None) -> str:
+    return "-" if x is None else f"{100 * x:.2f} %"
+
+
+def _claim_cf(path: dict[str, Any], cf_tol: float) -> ClaimCheck:
+    claim = "A preload parameter eta = 50 % gives the forces of the closed-form (CF) method."
+    crit = f"max |f_APC(eta=0.5) - f_CF| <= {cf_tol:g} N where CF is feasible, exact solver feasible there"
+    ac = path.get("apc_vs_cf", {})
+    if "max_abs_diff_N" not in ac or ac.get("cf_feasible_poses", 0) == 0:
+        return ClaimCheck("eta_half_equals_cf", claim, None, "the path study has no CF-feasible pose with "
+                          "exact eta = 0.5 and CF", dict(ac), crit)
+    diff = ac["max_abs_diff_N"]
+    bad = ac["exact_infeasible_where_cf_feasible"]
+    ok = diff is not None and diff <= cf_tol and bad == 0
+    ev = (f"max |f_APC(0.5) - f_CF| = {_fmt(diff)} N over {ac['cf_feasible_poses']} CF-feasible poses; "
+          f"exact infeasible at {bad} of them")
+    return ClaimCheck("eta_half_equals_cf", claim, ok, ev,
+                      {"max_abs_diff_N": diff, "cf_feasible_poses": ac["cf_feasible_poses"],
+                       "exact_infeasible_where_cf_feasible": bad, "tolerance_N": cf_tol}, crit)
+
+
+def _upper_limit(row: dict[str, Any], end: float) -> float | None:
+    """Upper end of the last feasible range if it lies inside the path (None otherwise)."""
+    ranges = row.get("feasible_ranges") or []
+    if not ranges:
+        return None
+    top = ranges[-1][1]
+    return None if math.isclose(top, end, abs_tol=1e-12) else float(top)
+
+
+def _claim_limit(path: dict[str, Any]) -> ClaimCheck:
+    ax = path.get("axis", "z")
+    claim = (f"Along the vertical path the optimisation converges for every eta up to one height "
+             f"{ax}_0 (2.4 m on the paper's rebuilt robot) and not beyond.")
+    crit = (f"the exact solver's feasible {ax} range ends inside the path at the same {ax} for every eta; "
+            f"SLSQP's within its sampling spacing")
+    end = 1.0 if ax == "s" else float(path["end"][{"x": 0, "y": 1, "z": 2}.get(ax, 0)])
+    rows = path.get("series", [])
+    step = float(path.get("step", 0.0))
+    per: dict[str, Any] = {}
+    for r in rows:
+        if r["method"] in ("exact", "slsqp"):
+            per[r["label"]] = {"upper_limit": _upper_limit(r, end), "every": r["every"],
+                               "feasible_ranges": r["feasible_ranges"]}
+    exact = {k: v for k, v in per.items() if k.startswith("exact")}
+    if not exact:
+        return ClaimCheck("feasibility_limit", claim, None, "the path study has no exact series", per, crit)
+    lims = [v["upper_limit"] for v in exact.values()]
+    same = all(v is not None for v in lims) and max(lims) - min(lims) <= step * (1 + 1e-9)
+    slsqp_ok = True
+    for k, v in per.items():
+        if k.startswith("slsqp"):
+            lim = v["upper_limit"]
+            tol = step * v["every"] * 1.001
+            slsqp_ok &= lim is not None and lims[0] is not None and abs(lim - lims[0]) <= tol
+    ok = bool(same and slsqp_ok)
+    z0 = lims[0]
+    parts = [f"{k}: {ax} = {_fmt(v['upper_limit'])} m" for k, v in per.items()]
+    ev = (f"feasible up to {ax}_0 = {_fmt(z0)} m (step {step:g} m); " + "; ".join(parts)) if z0 is not None \
+        else "no feasibility limit inside the path: " + "; ".join(parts)
+    return ClaimCheck("feasibility_limit", claim, ok, ev,
+                      {"limit": z0, "axis": ax, "step": step, "series": per,
+                       "feasibility_limits": path.get("feasibility_limits")}, crit)
+
+
+def _claim_forces(handling: dict[str, Any], std_share_min: float, apc_share_max: float) -> ClaimCheck:
+    claim = ("Under position control (STD) the cable forces often fall below f_min; with APC they stay "
+             "inside the limits, except while the object is jammed at unloading (lower cables above f_max).")
+    crit = (f"STD: share of time any cable < f_min >= {_pct(std_share_min)}; APC: share of time any cable "
+            f"outside [f_min, f_max] outside the jam window <= {_pct(apc_share_max)} (measured forces)")
+    per = handling.get("controllers", {})
+    if "std" not in per or "apc" not in per:
+        return ClaimCheck("std_below_fmin_apc_inside", claim, None, "needs both controllers", {}, crit)
+    s, a = per["std"]["forces"], per["apc"]["forces"]
+    std_share = s["share_any_below_f_min"]
+    apc_out = a["share_any_outside_limits_outside"]
+    nums = {
+        "std_share_any_below_f_min": std_share,
+        "std_share_any_below_f_min_outside_jam": s["share_any_below_f_min_outside"],
+        "std_min_force_N": s["min_N"],
+        "apc_share_any_outside_limits_outside_jam": apc_out,
+        "apc_share_any_below_f_min": a["share_any_below_f_min"],
+        "apc_share_any_above_f_max": a["share_any_above_f_max"],
+        "apc_min_force_outside_jam_N": a["min_N_outside"],
+        "apc_max_force_outside_jam_N": a["max_N_outside"],
+        "apc_max_force_N": a["max_N"],
+        "apc_share_above_f_max_per_cable": a["share_above_f_max"],
+        "jam_window_s": per["apc"]["exclude_s"],
+        "std_share_min": std_share_min,
+        "apc_share_max": apc_share_max,
+    }
+    ok = (std_share is not None and apc_out is not None and std_share >= std_share_min
+          and apc_out <= apc_share_max)
+    above = [i + 1 for i, v in enumerate(a["share_above_f_max"]) if v > 0]
+    ev = (f"STD below f_min {_pct(std_share)} of the time (min {_fmt(s['min_N'])} N); APC outside the limits "
+          f"{_pct(apc_out)} of the time outside the jam (forces {_fmt(a['min_N_outside'])}-"
+          f"{_fmt(a['max_N_outside'])} N), max {_fmt(a['max_N'])} N overall"
+          + (f", above f_max on cables {above}" if above else ", never above f_max"))
+    return ClaimCheck("std_below_fmin_apc_inside", claim, bool(ok), ev, nums, crit)
+
+
+_POSE_KEYS = ("position_max_m", "position_rms_m", "rotation_max_rad", "rotation_rms_rad")
+
+
+def _claim_pose(handling: dict[str, Any], pose_ratio_max: float) -> ClaimCheck:
+    claim = ("APC changes the preload without loss of pose accuracy: its pose errors (from the encoders) "
+             "stay within the tolerance of STD operation.")
+    crit = (f"APC/STD ratio of max and RMS pose errors (FK of encoders; position and rotation) "
+            f"<= {pose_ratio_max:g}")
+    cmp = handling.get("apc_vs_std")
+    if not cmp:
+        return ClaimCheck("apc_pose_within_std", claim, None, "needs both controllers", {}, crit)
+    per = handling["controllers"]
+    r = cmp["pose_error_fk"]
+    ratios = [v for v in r.values() if v is not None]
+    ok = bool(ratios) and max(ratios) <= pose_ratio_max
+    s, a = per["std"]["pose_error_fk"], per["apc"]["pose_error_fk"]
+    rt = cmp["pose_error_true"]["position_max_m"]
+    ev = (f"position max {1e3 * a['position_max_m']:.3g} mm (APC) vs {1e3 * s['position_max_m']:.3g} mm "
+          f"(STD), ratio {_fmt(r['position_max_m'], 3)}; RMS ratio {_fmt(r['position_rms_m'], 3)}; rotation "
+          f"max ratio {_fmt(r['rotation_max_rad'], 3)}, RMS ratio {_fmt(r['rotation_rms_rad'], 3)}; true "
+          f"pose (with cable elongation): position max ratio {_fmt(rt, 3)}")
+    nums = {"ratios_fk": r, "ratios_true": cmp["pose_error_true"], "pose_ratio_max": pose_ratio_max,
+            "std_fk": {k: s[k] for k in _POSE_KEYS}, "apc_fk": {k: a[k] for k in _POSE_KEYS}}
+    return ClaimCheck("apc_pose_within_std", claim, ok, ev, nums, crit)
+
+
+def check_claims(
+    path_summary: dict[str, Any],
+    handling_summary: dict[str, Any],
+    *,
+    cf_tol: float = 1e-6,
+    std_share_min: float = 0.01,
+    apc_share_max: float = 0.005,
+    pose_ratio_max: float = 1.5,
+) -> list[ClaimCheck]:
+    """Check the paper's four claims (see the module docstring) against the two summaries.
+
+    Parameters
+    ----------
+    path_summary : dict
+        :func:`cablerobot.studies.path_study.summarize_path_study` of the vertical path.
+    handling_summary : dict
+        :func:`cablerobot.studies.handling.summarize_handling` with both controllers.
+    cf_tol : float, N
+    std_share_min, apc_share_max : float, share of time in [0, 1]
+    pose_ratio_max : float
+
+    Returns
+    -------
+    list of ClaimCheck, in the order of :data:`CLAIM_KEYS`
+    """
+    return [
+        _claim_cf(path_summary, cf_tol),
+        _claim_limit(path_summary),
+        _claim_forces(handling_summary, std_share_min, apc_share_max),
+        _claim_pose(handling_summary, pose_ratio_max),
+    ]
+
+
+def _verdict(c: ClaimCheck) -> str:
+    return {True: "reproduced", False: "not reproduced", None: "undecided"}[c.reproduced]
+
+
+def format_claims(claims: list[ClaimCheck]) -> str:
+    """The claims as a markdown list: verdict, claim, criterion and evidence."""
+    lines = []
+    for k, c in enumerate(claims):
+        lines += [f"{k + 1}. **{_verdict(c)}** (`{c.key}`): {c.claim}",
+                  f"   - criterion: {c.criterion}",
+                  f"   - numbers: {c.evidence}"]
+    return "\n".join(lines)
+
+
+# --------------------------------------------------------------------------- running
+
+
+@dataclass(frozen=True)
+class ReproduceSettings:
+    """What :func:`run_reproduce` runs.
+
+    Attributes
+    ----------
+    robot : str
+        Bundled robot or robot file (default ``copacabana``).
+    path_step : float, m
+        Step of the vertical path z = 0..3 m (1 mm as in the paper).
+    cobyla_every, slsqp_every : int
+        Solve COBYLA / SLSQP at every N-th pose of the path.
+    handling_duration : float or None, s
+        Simulated time of the handling task (``None``: the whole scenario).
+    scenario : str or None
+        Scenario file (``None``: the bundled default).
+    seed : int
+    tradeoff_count : int
+        Poses of the preload trade-off along the vertical path.
+    """
+
+    robot: str = "copacabana"
+    path_step: float = 0.001
+    cobyla_every: int = 50
+    slsqp_every: int = 1
+    handling_duration: float | None = None
+    scenario: str | None = None
+    seed: int = 0
+    tradeoff_count: int = 171
+
+    @classmethod
+    def quick(cls) -> ReproduceSettings:
+        """Coarse path (1 cm), COBYLA every 100th pose, 6 s of handling: for tests."""
+        return cls(path_step=0.01, cobyla_every=100, slsqp_every=1, handling_duration=6.0, tradeoff_count=35)
+
+
+def _tradeoff_rows(tr) -> list[list[Any]]:
+    import numpy as np
+
+    rows = []
+    for j, eta in enumerate(tr.etas):
+        ok = tr.feasible[j]
+        k, p = tr.stiffness[j][ok], tr.power[j][ok]
+        rows.append([float(eta), int(ok.sum()), float(np.mean(k)) / 1e3 if ok.any() else None,
+                     float(np.min(k)) / 1e3 if ok.any() else None, float(np.mean(p)) if ok.any() else None,
+                     None if tr.energy is None else float(tr.energy[j])])
+    return rows
+
+
+def run_reproduce(
+    out: str | Path,
+    settings: ReproduceSettings | None = None,
+    *,
+    progress: ProgressFn | None = None,
+    log: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    """Run the studies and write the report into ``out`` (which must exist).
+
+    Parameters
+    ----------
+    out : str or Path
+        Output folder.
+    settings : ReproduceSettings, optional
+    progress : callable, optional
+        ``progress(iterable, total, desc)`` around the loops (e.g. a tqdm wrapper).
+    log : callable, optional
+        Receives one line per stage (e.g. ``print`` to stderr).
+
+    Returns
+    -------
+    dict
+        The content of ``summary.json``: ``settings``, ``path_study``, ``handling``,
+        ``preload_tradeoff``, ``claims``, ``timing_s``, ``files``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from cablerobot.cli._common import load_cli_robot
+    from cablerobot.studies.handling import (
+        format_handling_summary,
+        run_handling_study,
+        save_trace_npz,
+        summarize_handling,
+    )
+    from cablerobot.studies.handling_plots import plot_handling
+    from cablerobot.studies.path_plots import plot_path_study
+    from cablerobot.studies.path_study import format_path_summary, run_path_study, summarize_path_study
+    from cablerobot.studies.report_utils import markdown_table, write_json
+    from cablerobot.studies.workspace import vertical_path_tradeoff
+    from cablerobot.studies.workspace_plots import plot_preload_tradeoff
+
+    s = settings or ReproduceSettings()
+    out = Path(out)
+    say = log or (lambda _msg: None)
+    robot = load_cli_robot(s.robot)
+    timing: dict[str, float] = {}
+    files: list[str] = []
+
+    say(f"[1/4] path study: vertical path z = 0..3 m, step {s.path_step:g} m")
+    t0 = time.perf_counter()
+    path_res = run_path_study(robot, [0.0] * 6, [0.0, 0.0, 3.0, 0.0, 0.0, 0.0], step=s.path_step,
+                              etas=(0.2, 0.5, 0.8), cobyla_every=s.cobyla_every, slsqp_every=s.slsqp_every,
+                              progress=progress)
+    path_summary = summarize_path_study(path_res)
+    plt.close(plot_path_study(path_res, out / "path_study.png"))
+    files.append("path_study.png")
+    timing["path_study"] = time.perf_counter() - t0
+
+    dur = "whole scenario" if s.handling_duration is None else f"first {s.handling_duration:g} s"
+    say(f"[2/4] handling task: STD and APC, {dur}, seed {s.seed}")
+    t0 = time.perf_counter()
+    hres = run_handling_study(robot, s.scenario, "both", seed=s.seed, duration=s.handling_duration,
+                              progress=progress)
+    handling_summary = summarize_handling(hres)
+    lo, hi = handling_summary["controllers"]["apc"]["limits_N"]
+    plt.close(plot_handling(list(hres.traces.values()), out / "handling.png", f_min=lo, f_max=hi))
+    files.append("handling.png")
+    for c, tr in hres.traces.items():
+        save_trace_npz(out / f"handling_{c}.npz", tr)
+        files.append(f"handling_{c}.npz")
+    timing["handling"] = time.perf_counter() - t0
+
+    say("[3/4] preload trade-off: stiffness and holding power per eta")
+    t0 = time.perf_counter()
+    trade = vertical_path_tradeoff(robot, count=s.tradeoff_count)
+    fig = plot_preload_tradeoff([trade], labels=["vertical path z = 0.3..2 m"])
+    fig.savefig(out / "preload_tradeoff.png", dpi=110)
+    plt.close(fig)
+    files.append("preload_tradeoff.png")
+    trade_header = ["eta", "feasible poses", "mean stiffness kN/m", "min stiffness kN/m",
+                    "mean holding power W", "holding energy J"]
+    trade_rows = _tradeoff_rows(trade)
+    timing["preload_tradeoff"] = time.perf_counter() - t0
+
+    say("[4/4] claims and report")
+    claims = check_claims(path_summary, handling_summary)
+    summary = {
+        "settings": asdict(s),
+        "robot": robot.name,
+        "path_study": path_summary,
+        "handling": handling_summary,
+        "preload_tradeoff": {"header": trade_header, "rows": trade_rows},
+        "claims": [asdict(c) for c in claims],
+        "timing_s": timing,
+        "files": [*files, "report.md", "report.html", "summary.json"],
+    }
+    write_json(out / "summary.json", summary)
+    write_report(out, summary, path_text=format_path_summary(path_summary),
+                 handling_text=format_handling_summary(handling_summary),
+                 tradeoff_text=markdown_table(trade_header, trade_rows), claims=claims)
+    return summary
+
+
+def write_report(
+    out: Path,
+    summary: dict[str, Any],
+    *,
+    path_text: str,
+    handling_text: str,
+    tradeoff_text: str,
+    claims: list[ClaimCheck],
+) -> Path:
+    """Write ``report.md`` and ``report.html`` into ``out``; returns the markdown file."""
+    s = summary["settings"]
+    n_ok = sum(c.reproduced is True for c in claims)
+    t = summary["timing_s"]
+    hd = s["handling_duration"]
+    dur = "the whole scenario" if hd is None else f"the first {hd:g} s"
+    lines = [
+        "# cablerobot: reproducing *Adaptive Preload Control of Cable-Driven Parallel Robots for "
+        "Handling Task*",
+        "",
+        f"Robot `{summary['robot']}`, simulated (plant with model mismatch, seed {s['seed']}); path study on "
+        f"the vertical path z = 0..3 m in {1e3 * s['path_step']:g} mm steps; handling task over {dur}. "
+        f"Every number below is in `summary.json`. Run time: path study {t['path_study']:.1f} s, handling "
+        f"{t['handling']:.1f} s, preload trade-off {t['preload_tradeoff']:.1f} s.",
+        "",
+        f"## Claims of the paper ({n_ok} of {len(claims)} reproduced)",
+        "",
+        format_claims(claims),
+        "",
+        "The robot's geometry is the public 2016 COPacabana data set, not the paper's rebuilt robot, so "
+        "absolute numbers (such as the height of the feasibility limit) differ; the behaviour is what is "
+        "checked.",
+        "",
+        "## Path study (paper Fig. 3)",
+        "",
+        "![path study](path_study.png)",
+        "",
+        path_text.replace("## Path study", "### Path study", 1),
+        "",
+        "## Handling task (paper Fig. 5)",
+        "",
+        "Measured cable forces with the limits (red dashed) and APC's target forces (thin dashed), pose "
+        "errors e = y_tar - y_DK from the encoders by forward kinematics (the dotted grey line is the norm "
+        "of the true error, which includes cable elongation), observed wrench w_c and eta over time; STD "
+        "left, APC right.",
+        "",
+        "![handling task](handling.png)",
+        "",
+        handling_text.replace("## Handling task", "### Handling task", 1),
+        "",
+        "Energy proxy: motor copper losses sum_i (tau_i / k_t)^2 R with tau_i = f_i R_D / i_G from the true "
+        "cable forces, integrated over time.",
+        "",
+        "## What preload buys and what it costs",
+        "",
+        "![preload trade-off](preload_tradeoff.png)",
+        "",
+        "Exact adaptive preload along the vertical path z = 0.3..2 m: translational stiffness in the worst "
+        "direction against the holding power (copper losses) per eta.",
+        "",
+        tradeoff_text,
+        "",
+        "## Files",
+        "",
+        ", ".join(f"`{f}`" for f in summary["files"]),
+        "",
+    ]
+    text = "\n".join(lines)
+    md = out / "report.md"
+    md.write_text(text, encoding="utf-8")
+    (out / "report.html").write_text(markdown_to_html(text, title="cablerobot reproduce"), encoding="utf-8")
+    return md
+
+
+# --------------------------------------------------------------------------- html
+
+_INLINE = [
+    (re.compile(r"`([^`]+)`"), r"<code>\1</code>"),
+    (re.compile(r"\*\*([^*]+)\*\*"), r"<strong>\1</strong>"),
+    (re.compile(r"(?<![\w*])\*([^*\s][^*]*)\*(?![\w*])"), r"<em>\1</em>"),
+]
+
+
+def _inline(text: str) -> str:
+    out = html.escape(text, quote=False)
+    for pat, rep in _INLINE:
+        out = pat.sub(rep, out)
+    return out
+
+
+def markdown_to_html(text: str, title: str = "report") -> str:
+    """HTML for the small markdown subset the report uses.
+
+    Headings (``#``...), paragraphs, images on their own line, ``|`` tables, numbered
+    and bulleted lists (one nesting level), inline code, bold and italics.
+
+    Examples
+    --------
+    >>> body = markdown_to_html("# T\\n\\n| a | b |\\n|---|---|\\n| 1 | `x` |", "t").split("<body>")[1]
+    >>> print(body.split("</body>")[0].strip())
+    <h1>T</h1>
+    <table><tr><th>a</th><th>b</th></tr>
+    <tr><td>1</td><td><code>x</code></td></tr></table>
+    """
+    body: list[str] = []
+    lines = text.split("\n")
+    i = 0
+    img = re.compile(r"^!\[([^\]]*)\]\(([^)]+)\)$")
+    while i < len(lines):
+        line = lines[i]
+        if not line.strip():
+            i += 1
+            continue
+        if m := re.match(r"^(#{1,6}) (.*)$", line):
+            level = len(m.group(1))
+            body.append(f"<h{level}>{_inline(m.group(2))}</h{level}>")
+            i += 1
+        elif m := img.match(line.strip()):
+            body.append(f'<p><img src="{html.escape(m.group(2))}" alt="{html.escape(m.group(1))}" '
+                        'style="max-width:100%"></p>')
+            i += 1
+        elif line.startswith("|"):
+            rows = []
+            while i < len(lines) and lines[i].startswith("|"):
+                rows.append(lines[i])
+                i += 1
+            cells = [[c.strip() for c in r.strip().strip("|").split("|")] for r in rows]
+            out = ["<table><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in cells[0]) + "</tr>"]
+            for r in cells[2:]:
+                out.append("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>")
+            body.append("\n".join(out) + "</table>")
+        elif re.match(r"^(\d+\.|-) ", line):
+            tag = "ol" if line[0].isdigit() else "ul"
+            items: list[str] = []
+            while i < len(lines) and (re.match(r"^(\d+\.|-) ", lines[i]) or lines[i].startswith("   ")):
+                cur = lines[i]
+                if cur.startswith("   "):
+                    sub = re.sub(r"^\s*- ", "", cur)
+                    items[-1] += f"<br>{_inline(sub)}"
+                else:
+                    items.append(_inline(re.sub(r"^(\d+\.|-) ", "", cur)))
+                i += 1
+            body.append(f"<{tag}>" + "".join(f"<li>{it}</li>" for it in items) + f"</{tag}>")
+        else:
+            para = []
+            while i < len(lines) and lines[i].strip() and not re.match(r"^(#|\||!\[|\d+\. |- )", lines[i]):
+                para.append(lines[i])
+                i += 1
+            body.append(f"<p>{_inline(' '.join(para))}</p>")
+    style = ("body{font-family:sans-serif;max-width:80em;margin:2em auto;line-height:1.4}"
+             "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px}"
+             "code{background:#f3f3f3}")
+    return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
+            f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
