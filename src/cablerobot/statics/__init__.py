@@ -1,3 +1,40 @@
-"""statics layer (public names re-exported by cablerobot/__init__.py)."""
+"""Statics: wrenches, nullspace extension, preload optimisation, closed forms, feasibility.
 
-__all__: list[str] = []
+Public names are re-exported by ``cablerobot/__init__.py``.
+"""
+
+from cablerobot.statics.closed_form import closed_form_forces
+from cablerobot.statics.exact import FEAS_RTOL, ExactPreload, minimax_forces, preload_exact, project_preload
+from cablerobot.statics.feasibility import force_distribution_exists
+from cablerobot.statics.nullspace import (
+    RANK_TOL,
+    advanced_structure_matrix,
+    align_nullspace,
+    inverse_advanced_structure_matrix,
+    nullspace,
+    pseudo_inverse_and_nullspace,
+)
+from cablerobot.statics.preload import SCIPY_RTOL, preload_forces
+from cablerobot.statics.result import STATUS_CODES, PreloadResult
+from cablerobot.statics.wrench import gravity_wrench
+
+__all__ = [
+    "FEAS_RTOL",
+    "RANK_TOL",
+    "SCIPY_RTOL",
+    "STATUS_CODES",
+    "ExactPreload",
+    "PreloadResult",
+    "advanced_structure_matrix",
+    "align_nullspace",
+    "closed_form_forces",
+    "force_distribution_exists",
+    "gravity_wrench",
+    "inverse_advanced_structure_matrix",
+    "minimax_forces",
+    "nullspace",
+    "preload_exact",
+    "preload_forces",
+    "project_preload",
+    "pseudo_inverse_and_nullspace",
+]
