@@ -108,11 +108,12 @@ def pulley_geometry(r, R, a, b, RA, rp, l, u, rb) -> int:
         lf = math.sqrt(BM * BM - rpi * rpi)
         # beta = acos(lf / BM) + acos(vz / BM), by the angle sum (one atan2
         # instead of two acos, a cos and a sin): sin of the first angle is
-        # rp / BM, of the second |rho - rp| / BM.
+        # rp / BM, of the second (rho - rp) / BM (signed, as in kinematics.inverse: the
+        # tangent point also for rho < rp).
         c1 = lf / BM
         s1 = rpi / BM
         c2 = vz / BM
-        s2 = abs(rho - rpi) / BM
+        s2 = (rho - rpi) / BM
         cb = c1 * c2 - s1 * s2
         sb = s1 * c2 + c1 * s2
         beta = math.atan2(sb, cb)

@@ -1,0 +1,399 @@
+"""Closed-loop handling simulation: plant + STD/APC controller on the scenario's timeline."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from cablerobot.control import ApcController, SampledReference, StdController
+from cablerobot.control._kernels import kernels as _ctl_kernels
+from cablerobot.errors import ModelError, ScenarioError
+from cablerobot.kinematics.drives import motor_angles_from_lengths
+from cablerobot.kinematics.inverse import cable_lengths
+from cablerobot.model.io import load_robot
+from cablerobot.model.robot import Robot
+from cablerobot.simulation.mismatch import perturbed_robot
+from cablerobot.simulation.plant import Plant, static_distribution
+from cablerobot.simulation.scenario import Scenario, load_scenario
+
+__all__ = ["CONTROLLERS", "ControllerName", "SimulationLog", "load_log", "run_handling"]
+
+ControllerName = Literal["std", "apc"]
+CONTROLLERS: tuple[str, ...] = ("std", "apc")
+
+
+@dataclass(frozen=True, eq=False)
+class SimulationLog:
+    """Time series of one closed-loop run, sampled every ``log_interval``.
+
+    Arrays have ``K`` rows (log samples) unless noted; forces in N, poses as
+    ``[x, y, z, alpha, beta, gamma]`` (m, rad).
+
+    Attributes
+    ----------
+    t : (K,) s
+    target_pose, true_pose : (K, 6)
+    encoder_pose : (K, 6)
+        Forward kinematics (controller's model) of the encoder angles, as the
+        real experiment measured the pose.
+    forces_true : (K, m)
+        Cable forces at the platform.
+    forces_measured : (K, m)
+        Winch force sensors (friction, bias, noise).
+    forces_target : (K, m)
+        APC's ``f_tar``; NaN for STD (no force target).
+    eta : (K,)
+    observed_wrench : (K, 6)
+        ``A^T(y_tar) f_meas``.
+    feasible : (K,) bool
+        False if some control step since the previous sample had no feasible
+        force distribution (always True for STD).
+    motor_angles : (K, m) rad
+    omega_cmd : (K, m) rad/s
+    motor_torques : (K, m) N m
+    load_share : (K,)
+        Share of the object's weight on the hook.
+    jam_force : (K,) N
+        Magnitude of the extra downward pull.
+    step_times : (S,) s
+        Wall time of every controller ``step`` (S control cycles).
+    controller, scenario, robot, cable_names, seed, control_period, log_interval,
+    f_min, f_max, wall_time, jam_window, load_window, unload_window
+        Metadata; ``wall_time`` is the run's wall-clock time (s).
+    """
+
+    t: np.ndarray
+    target_pose: np.ndarray
+    true_pose: np.ndarray
+    encoder_pose: np.ndarray
+    forces_true: np.ndarray
+    forces_measured: np.ndarray
+    forces_target: np.ndarray
+    eta: np.ndarray
+    observed_wrench: np.ndarray
+    feasible: np.ndarray
+    motor_angles: np.ndarray
+    omega_cmd: np.ndarray
+    motor_torques: np.ndarray
+    load_share: np.ndarray
+    jam_force: np.ndarray
+    step_times: np.ndarray
+    controller: str = ""
+    scenario: str = ""
+    robot: str = ""
+    cable_names: tuple[str, ...] = ()
+    seed: int = 0
+    control_period: float = 1e-3
+    log_interval: float = 1e-2
+    f_min: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    f_max: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    wall_time: float = 0.0
+    load_window: tuple[float, float] = (np.inf, np.inf)
+    unload_window: tuple[float, float] = (np.inf, np.inf)
+    jam_window: tuple[float, float] = (np.inf, np.inf)
+
+    @property
+    def duration(self) -> float:
+        """Simulated time (s)."""
+        return float(self.step_times.size * self.control_period)
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time over wall time (> 1: faster than real time)."""
+        return self.duration / self.wall_time if self.wall_time > 0 else float("inf")
+
+    @property
+    def has_force_target(self) -> bool:
+        """True for controllers with a force target (APC)."""
+        return bool(np.all(np.isfinite(self.forces_target)))
+
+    def save_npz(self, path: str | Path) -> None:
+        """Write all arrays and metadata to a compressed ``.npz`` file (see :func:`load_log`)."""
+        data = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            data[f.name] = np.asarray(v)
+        np.savez_compressed(path, **data)
+
+
+def load_log(path: str | Path) -> SimulationLog:
+    """Read a log written by :meth:`SimulationLog.save_npz`."""
+    with np.load(path, allow_pickle=False) as z:
+        kw = {}
+        for f in fields(SimulationLog):
+            v = z[f.name]
+            if f.name in ("controller", "scenario", "robot"):
+                kw[f.name] = str(v)
+            elif f.name == "cable_names":
+                kw[f.name] = tuple(str(c) for c in v)
+            elif f.name == "seed":
+                kw[f.name] = int(v)
+            elif f.name in ("control_period", "log_interval", "wall_time"):
+                kw[f.name] = float(v)
+            elif f.name.endswith("_window"):
+                kw[f.name] = (float(v[0]), float(v[1]))
+            else:
+                kw[f.name] = v
+    return SimulationLog(**kw)
+
+
+def _smoothstep(x: float) -> float:
+    x = min(max(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+class _Events:
+    """Load share and jam force of the scenario's object over time."""
+
+    def __init__(self, sc: Scenario) -> None:
+        o = sc.object
+        self.has = o is not None
+        if o is None:
+            self.load = self.unload = self.jam = (np.inf, np.inf)
+            return
+        self.o = o
+        self.load = (o.load_time, o.load_time + o.load_ramp)
+        self.unload = (o.unload_time, o.unload_time + o.unload_ramp)
+        js = sc.jam_start()
+        self.jam = (js, js + o.jam_duration) if o.jam_force > 0 and o.jam_duration > 0 else (np.inf, np.inf)
+
+    def share(self, t: float) -> float:
+        if not self.has or t < self.load[0]:
+            return 0.0
+        if t < self.unload[0]:
+            return _smoothstep((t - self.load[0]) / self.o.load_ramp)
+        return 1.0 - _smoothstep((t - self.unload[0]) / self.o.unload_ramp)
+
+    def jam_force(self, t: float) -> float:
+        a, b = self.jam
+        if not (a <= t <= b):
+            return 0.0
+        r = self.o.jam_ramp
+        return self.o.jam_force * min(_smoothstep((t - a) / r), _smoothstep((b - t) / r))
+
+
+def _controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenario) -> StdController:
+    c = sc.controller
+    if kind == "std":
+        return StdController(robot, ref, kv=c.kv, velocity_feedforward=c.velocity_feedforward)
+    return ApcController(
+        robot,
+        ref,
+        kv=c.kv,
+        kp=c.kp,
+        ki=c.ki,
+        kd=c.kd,
+        output_limit=c.output_limit,
+        f_min=c.f_min,
+        f_max=c.f_max,
+        velocity_feedforward=c.velocity_feedforward,
+    )
+
+
+def run_handling(
+    robot: Robot | str | None = None,
+    scenario: Scenario | str | Path | None = None,
+    controller: ControllerName = "apc",
+    *,
+    seed: int | None = None,
+    duration: float | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimulationLog:
+    """Simulate the handling scenario in closed loop with the STD or APC controller.
+
+    The plant is the controller's robot with the scenario's seeded model
+    mismatch (the same for both controllers with the same seed), referenced
+    (homed) at the home pose with the equilibrium preload of ``eta(0)`` when
+    ``plant.calibrate_at_home`` is set. Every control period: read the
+    quantised encoders and the noisy winch force sensors, call
+    ``controller.step``, and integrate the plant over the period with the
+    command held.
+
+    Parameters
+    ----------
+    robot : Robot, str or None
+        The controller's model (a bundled name or file path); None loads the
+        scenario's ``robot``.
+    scenario : Scenario, path, bundled name or None
+        None: the bundled default.
+    controller : {"std", "apc"}
+    seed : int, optional
+        Overrides the scenario's seed (mismatch, sensor bias and noise).
+    duration : float, s, optional
+        Simulate only the first ``duration`` seconds (short runs for tests).
+    progress : callable, optional
+        Called with the fraction done (0..1) about 100 times.
+
+    Returns
+    -------
+    SimulationLog
+
+    Raises
+    ------
+    ScenarioError
+        Unknown controller name or bad duration.
+    PoseError
+        If the plant leaves the region where its geometry is defined.
+
+    Examples
+    --------
+    >>> log = run_handling(None, None, "apc", duration=0.05)
+    >>> log.t.shape, log.forces_true.shape
+    ((5,), (5, 8))
+    """
+    if controller not in CONTROLLERS:
+        raise ScenarioError(f"controller must be one of {list(CONTROLLERS)}, got {controller!r}")
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if robot is None:
+        robot = sc.robot
+    model = robot if isinstance(robot, Robot) else load_robot(robot)
+    if model.motion_pattern != "3R3T":
+        raise ModelError(
+            f"run_handling needs a spatial robot (3R3T); {model.name!r} is {model.motion_pattern}"
+        )
+    seed = sc.seed if seed is None else int(seed)
+    total = sc.total_duration()
+    if duration is not None:
+        if not (np.isfinite(duration) and duration > 0):
+            raise ScenarioError(f"duration must be > 0, got {duration!r}")
+        total = min(total, float(duration))
+    dt = sc.control_period
+    n_steps = max(1, round(total / dt))
+    log_every = round(sc.log_interval / dt)
+    m = model.m
+
+    ss = np.random.SeedSequence(seed)
+    rng_mm, rng_bias, rng_noise = (np.random.default_rng(s) for s in ss.spawn(3))
+    true_robot = perturbed_robot(model, sc.mismatch(), rng_mm)
+    plant = Plant(true_robot, sc.plant_options(), sc.payload())
+
+    traj = sc.build_trajectory()
+    times = np.arange(n_steps + 1) * dt
+    ref = SampledReference(0.0, dt, traj.poses(times), np.clip(sc.eta_schedule()(times), 0.0, 1.0))
+    ctl = _controller(controller, model, ref, sc)
+
+    home = traj.start
+    f0 = static_distribution(true_robot, home, float(ref.etas[0]))
+    if sc.plant.calibrate_at_home:
+        plant.set_rest(home, f0, motor_angles=motor_angles_from_lengths(model, cable_lengths(model, home)))
+    else:
+        plant.set_rest(home, f0)
+
+    q = 2.0 * np.pi / sc.plant.encoder_counts
+    bias = rng_bias.standard_normal(m) * sc.plant.force_bias_std
+    noise = rng_noise.standard_normal((n_steps, m)) * sc.plant.force_noise_std
+    ev = _Events(sc)
+
+    n_log = (n_steps - 1) // log_every + 1
+    L = {
+        "t": np.empty(n_log),
+        "target_pose": np.empty((n_log, 6)),
+        "true_pose": np.empty((n_log, 6)),
+        "encoder_pose": np.empty((n_log, 6)),
+        "forces_true": np.empty((n_log, m)),
+        "forces_measured": np.empty((n_log, m)),
+        "forces_target": np.empty((n_log, m)),
+        "eta": np.empty(n_log),
+        "observed_wrench": np.empty((n_log, 6)),
+        "feasible": np.ones(n_log, dtype=bool),
+        "motor_angles": np.empty((n_log, m)),
+        "omega_cmd": np.empty((n_log, m)),
+        "motor_torques": np.empty((n_log, m)),
+        "load_share": np.empty(n_log),
+        "jam_force": np.empty(n_log),
+    }
+    step_times = np.empty(n_steps)
+    fk = _ctl_kernels()["fk_gauss_newton"]
+    a, b = np.ascontiguousarray(model.frame_anchors), np.ascontiguousarray(model.platform_anchors)
+    RA, rp = np.ascontiguousarray(model.pulley_rotations), np.ascontiguousarray(model.pulley_radii)
+    l0, c_len = model.length_offsets, model.drum_radii / model.gear_ratios
+    fk_pose = home.astype(float).copy()
+    fk_out = np.empty(6)
+    enc = np.empty(m)
+    fmeas = np.empty(m)
+    jam0 = np.zeros(3)
+    jam1 = np.zeros(3)
+    infeasible_seen = 0
+    next_progress = 0
+    perf = time.perf_counter
+    t_wall0 = perf()
+    j = 0
+    s_prev = 0.0
+    jf_prev = 0.0
+    for k in range(n_steps):
+        t = k * dt
+        # events: hook the object on when loading starts, off when unloading ends
+        if ev.has:
+            if not plant.payload_attached and ev.load[0] <= t < ev.unload[1]:
+                plant.attach_payload()
+            elif plant.payload_attached and t >= ev.unload[1]:
+                plant.detach_payload()
+        np.multiply(plant.motor_angles, 1.0 / q, out=enc)
+        np.round(enc, out=enc)
+        enc *= q
+        np.add(plant.f_winch, bias, out=fmeas)
+        fmeas += noise[k]
+        t1 = perf()
+        omega = ctl.step(t, enc, fmeas)
+        step_times[k] = perf() - t1
+        if not ctl.feasible:
+            infeasible_seen += 1
+        s1 = ev.share(t + dt)
+        jf1 = ev.jam_force(t + dt)
+        if k % log_every == 0:
+            L["t"][j] = t
+            L["target_pose"][j] = ctl.target_pose
+            L["true_pose"][j] = plant.pose()
+            fk(l0 + c_len * enc, fk_pose, a, b, RA, rp, 8, 1e-10, fk_out)
+            fk_pose[:] = fk_out
+            L["encoder_pose"][j] = fk_out
+            L["forces_true"][j] = plant.f_plat
+            L["forces_measured"][j] = fmeas
+            L["forces_target"][j] = ctl.forces_target
+            L["eta"][j] = ctl.eta
+            L["observed_wrench"][j] = ctl.observed_wrench
+            L["feasible"][j] = infeasible_seen == 0
+            infeasible_seen = 0
+            L["motor_angles"][j] = enc
+            L["omega_cmd"][j] = omega
+            L["motor_torques"][j] = plant.tau
+            L["load_share"][j] = s_prev
+            L["jam_force"][j] = jf_prev
+            j += 1
+        jam0[2] = -jf_prev
+        jam1[2] = -jf1
+        plant.advance(omega, dt, (s_prev, s1), (jam0, jam1))
+        s_prev, jf_prev = s1, jf1
+        if progress is not None and k >= next_progress:
+            progress(k / n_steps)
+            next_progress += max(1, n_steps // 100)
+    wall = perf() - t_wall0
+    if progress is not None:
+        progress(1.0)
+    f_min = np.broadcast_to(model.f_min if sc.controller.f_min is None else sc.controller.f_min, (m,)).copy()
+    f_max = np.broadcast_to(model.f_max if sc.controller.f_max is None else sc.controller.f_max, (m,)).copy()
+    for v in L.values():
+        if v.dtype.kind == "f":
+            v.setflags(write=False)
+    return SimulationLog(
+        **L,
+        step_times=step_times,
+        controller=controller,
+        scenario=sc.name,
+        robot=model.name,
+        cable_names=tuple(model.cable_names),
+        seed=seed,
+        control_period=dt,
+        log_interval=log_every * dt,
+        f_min=f_min,
+        f_max=f_max,
+        wall_time=wall,
+        load_window=tuple(map(float, ev.load)),
+        unload_window=tuple(map(float, ev.unload)),
+        jam_window=tuple(map(float, ev.jam)),
+    )
