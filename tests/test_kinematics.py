@@ -290,3 +290,20 @@ def test_bundled_copacabana_loads_with_paper_values():
     np.testing.assert_array_equal(r.drum_radii, 0.05)
     np.testing.assert_array_equal(r.gear_ratios, 5.0)
     np.testing.assert_array_equal(r.EA, 6e5)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_fast_kernel_agrees_near_the_swivel_axis(pointmass4, backend):
+    """The single-pose fast kernel uses the same (signed) wrap angle as cable_geometry."""
+    from cablerobot.kinematics.fast import FastRobot, fast_kinematics, numba_available
+
+    if backend == "numba" and not numba_available():
+        pytest.skip("numba not installed")
+    eye = np.broadcast_to(np.eye(3), (4, 3, 3))
+    robot = pointmass4.replace(pulley_radii=np.full(4, 0.25), pulley_rotations=eye)
+    fast = FastRobot.from_robot(robot)
+    for offset in ([0.05, 0.0, -1.0], [0.02, 0.01, 1.0], [0.6, 0.1, 0.3]):
+        pose = robot.frame_anchors[3] + np.array(offset)
+        lengths, AT = fast_kinematics(fast, pose, backend)
+        np.testing.assert_allclose(lengths, cable_lengths(robot, pose), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(AT, structure_matrix(robot, pose), rtol=0, atol=1e-12)

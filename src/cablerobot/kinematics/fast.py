@@ -212,8 +212,8 @@ def _ik_loops(pose6, a, b, rp, RA, pattern, swivel_tol, lengths, AT):  # pragma:
             gam = math.atan2(vy, vx)
             lf = math.sqrt(BM * BM - r * r)
             q1 = min(1.0, max(-1.0, lf / BM))
-            q2 = min(1.0, max(-1.0, vz / BM))
-            beta = math.acos(q1) + math.acos(q2)
+            # signed second angle, mod 2 pi: as in kinematics.inverse (tangent point also for rho < r_p)
+            beta = (math.acos(q1) + math.atan2(rho - r, vz)) % (2.0 * math.pi)
             lengths[i] = lf + r * beta
             loc_r = r * (1.0 - math.cos(beta))
             lx = math.cos(gam) * loc_r
@@ -294,7 +294,8 @@ def _ik_numpy(pose6, a, b, rp, RA, pattern, swivel_tol, lengths, AT):
         return 3000 + int(np.argmax(bad))
     gam = np.where(has, np.arctan2(v[:, 1], v[:, 0]), 0.0)
     lf = np.sqrt(BM**2 - rp**2)
-    beta = np.arccos(np.clip(lf / BM, -1.0, 1.0)) + np.arccos(np.clip(v[:, 2] / BM, -1.0, 1.0))
+    # signed second angle, mod 2 pi: as in kinematics.inverse (tangent point also for rho < r_p)
+    beta = np.mod(np.arccos(np.clip(lf / BM, -1.0, 1.0)) + np.arctan2(rho_eff - rp, v[:, 2]), 2.0 * np.pi)
     beta = np.where(has, beta, 0.0)
     lengths[:] = lf + rp * beta
     loc_r = rp * (1.0 - np.cos(beta))
