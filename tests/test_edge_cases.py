@@ -310,3 +310,16 @@ def test_zero_wrench_gives_the_projected_reference():
     if np.all(expected >= r.f_min) and np.all(expected <= r.f_max):
         np.testing.assert_allclose(res.forces, expected, atol=1e-8)
     np.testing.assert_allclose(AT @ res.forces, 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("method", ["exact", "slsqp", "cobyla", "cf", "icf"])
+def test_empty_batch_gives_empty_results(method):
+    """A batch of zero poses is a valid batch (found by fuzzing: the summary message crashed on it)."""
+    r = cr.load_robot("copacabana")
+    poses, w = np.zeros((0, 6)), np.zeros((0, 6))
+    if method in ("cf", "icf"):
+        res = cr.closed_form_forces(r, poses, w, improved=method == "icf")
+    else:
+        res = cr.preload_forces(r, poses, w, 0.5, method=method)
+    assert res.forces.shape == (0, r.m) and res.lam.shape == (0, r.redundancy)
+    assert res.feasible.shape == (0,) and "0 distributions" in res.message

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 
 import cablerobot as cr
-from cablerobot.errors import CableRobotError
+from cablerobot.errors import CableRobotError, PoseError
 from cablerobot.model.schema import robot_to_dict
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -338,3 +338,73 @@ def assert_valid_robot(r: cr.Robot) -> None:
     assert np.allclose(J, J.T, rtol=1e-9, atol=1e-12 * max(1.0, np.max(np.abs(J))))
     assert np.min(np.linalg.eigvalsh(J)) > 0
     assert len(set(r.cable_names)) == m
+
+
+# ---------------------------------------------------------------------------------------------
+# statics cases and an independent LP reference
+# ---------------------------------------------------------------------------------------------
+
+#: boxes well beyond the interior (poses where no distribution exists, near the workspace border)
+WIDE = {
+    "copacabana": (np.array([-1.6, -1.1, -0.4, -0.6, -0.6, -0.8]), np.array([1.6, 1.1, 2.7, 0.6, 0.6, 0.8])),
+    "planar4": (np.array([-0.95, -0.95, -1.0]), np.array([0.95, 0.95, 1.0])),
+    "pointmass4": (np.array([-1.0, -0.7, 0.05]), np.array([1.0, 1.4, 2.45])),
+}
+
+
+@st.composite
+def wide_poses(draw: Callable, name: str) -> np.ndarray:
+    lo, hi = WIDE[name]
+    u = np.array(draw(st.lists(st.floats(0.0, 1.0), min_size=len(lo), max_size=len(lo))))
+    return lo + u * (hi - lo)
+
+
+@st.composite
+def statics_cases(draw: Callable, name: str) -> tuple[np.ndarray, np.ndarray, float, Any, Any]:
+    """``(pose, w_c, eta, f_min, f_max)`` with random payloads, disturbance wrenches, eta and limits."""
+    r = robot(name)
+    pose = draw(st.one_of(interior_poses(name), wide_poses(name), near_singular_poses(name)))
+    payload = draw(st.sampled_from([0.0, 0.0, 1.0, 5.0, 50.0]))
+    try:
+        w = cr.gravity_wrench(r, pose, payload_mass=payload)
+    except PoseError:
+        w = np.zeros(r.n)
+    direction = np.array(draw(st.lists(st.floats(-1.0, 1.0), min_size=r.n, max_size=r.n)))
+    w = w + direction * draw(st.sampled_from([0.0, 1e-6, 1.0, 30.0, 300.0, 1e5]))
+    eta = draw(st.one_of(st.sampled_from([0.0, 1.0, 0.5]), st.floats(0.0, 1.0)))
+    kind = draw(st.sampled_from(["robot", "scalar", "per-cable"]))
+    if kind == "robot":
+        return pose, w, eta, None, None
+    f_min = draw(st.one_of(st.just(0.0), st.floats(0.0, 500.0)))
+    width = draw(st.one_of(st.sampled_from([1e-6, 1e-3, 1.0, 1e3]), st.floats(1e-3, 2e3)))
+    if kind == "scalar":
+        return pose, w, eta, f_min, f_min + width
+    lo = np.array(draw(st.lists(st.floats(0.0, 300.0), min_size=r.m, max_size=r.m)))
+    hi = lo + np.array(draw(st.lists(st.floats(1e-3, 1e3), min_size=r.m, max_size=r.m)))
+    return pose, w, eta, lo, hi
+
+
+def minimax_violation(AT: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float | None:
+    """LP (HiGHS): min over ``A^T f = w`` of the largest limit violation (negative: the best margin).
+
+    None if HiGHS does not solve it or its solution does not balance ``w`` to 1e-9 relative (an
+    undecided case is skipped, never guessed).
+    """
+    from scipy.optimize import linprog
+
+    n, m = AT.shape
+    c = np.zeros(m + 1)
+    c[-1] = 1.0
+    eye = np.eye(m)
+    A_ub = np.block([[-eye, -np.ones((m, 1))], [eye, -np.ones((m, 1))]])
+    b_ub = np.concatenate([-lo, hi])
+    A_eq = np.hstack([AT, np.zeros((n, 1))])
+    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=w, bounds=[(None, None)] * (m + 1), method="highs")
+    if res.status != 0:
+        return None
+    # HiGHS meets equalities to ~1e-7 absolute: on an ill-conditioned A^T (rows of size 1e-9 far outside
+    # the workspace) that drops constraints, so its answer is only a reference if it balances w_c
+    scale = max(1.0, float(np.max(np.abs(res.x[:-1]))), float(np.max(np.abs(w))))
+    if np.max(np.abs(AT @ res.x[:-1] - w), initial=0.0) > 1e-9 * scale:
+        return None
+    return float(res.x[-1])
