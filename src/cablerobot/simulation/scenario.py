@@ -283,7 +283,8 @@ def _check_semantics(sc: Scenario, source: str) -> None:
             raise _fail(
                 source,
                 "object.jam_time",
-                f"the jam [{js}, {js + o.jam_duration}] s must lie within unloading [{o.unload_time}, {unload_end}] s",
+                f"the jam [{js}, {js + o.jam_duration}] s must lie within unloading "
+                f"[{o.unload_time}, {unload_end}] s",
             )
         if 2.0 * o.jam_ramp > o.jam_duration:
             raise _fail(source, "object.jam_ramp", "must be at most half of object.jam_duration")
