@@ -39,6 +39,7 @@ from cablerobot.model.robot import Robot
 
 __all__ = [
     "CONTROLLERS",
+    "JAM_SETTLE",
     "HandlingController",
     "HandlingStudyResult",
     "HandlingTrace",
@@ -46,9 +47,11 @@ __all__ = [
     "compare_controllers",
     "format_handling_summary",
     "load_trace_npz",
+    "run_handling_study",
     "save_trace_npz",
     "summarize_handling",
     "summarize_trace",
+    "trace_from_log",
     "trace_table",
 ]
 
@@ -120,6 +123,9 @@ class HandlingTrace:
         Wall time of every controller step of the run.
     wall_time : float, s
         Wall time of the whole run.
+    simulated_time : float, s
+        Simulated time of the run (default: ``t[-1] - t[0]``); the real-time factor is
+        ``simulated_time / wall_time``.
     pose_names : tuple of str
         Names of the pose components, e.g. ``("x", "y", "z", "alpha", "beta", "gamma")``.
     exclude : tuple of (float, float)
@@ -141,6 +147,7 @@ class HandlingTrace:
     feasible: np.ndarray | None = None
     step_times: np.ndarray | None = None
     wall_time: float = math.nan
+    simulated_time: float = math.nan
     pose_names: tuple[str, ...] = _FULL_POSE_NAMES
     exclude: tuple[tuple[float, float], ...] = ()
     events: dict[str, float] = field(default_factory=dict)
@@ -359,6 +366,7 @@ def summarize_trace(
     power = copper_losses(robot, np.clip(ft, 0.0, None))
     energy = float(path_energy(power, t))
     wall = float(trace.wall_time)
+    sim = float(trace.simulated_time) if math.isfinite(trace.simulated_time) else trace.duration
     return to_jsonable({
         "controller": trace.controller,
         "duration_s": trace.duration,
@@ -374,7 +382,8 @@ def summarize_trace(
         "energy_J": energy,
         "mean_copper_loss_W": energy / trace.duration,
         "wall_time_s": wall if math.isfinite(wall) else None,
-        "real_time_factor": trace.duration / wall if math.isfinite(wall) and wall > 0 else None,
+        "simulated_time_s": sim,
+        "real_time_factor": sim / wall if math.isfinite(wall) and wall > 0 else None,
         "step_time": _step_block(trace.step_times),
     })
 
@@ -562,6 +571,7 @@ def save_trace_npz(path: str | Path, trace: HandlingTrace) -> Path:
     arrays["controller"] = np.array(trace.controller)
     arrays["pose_names"] = np.array(trace.pose_names)
     arrays["wall_time"] = np.array(float(trace.wall_time))
+    arrays["simulated_time"] = np.array(float(trace.simulated_time))
     arrays["exclude"] = np.array(trace.exclude, dtype=float).reshape(-1, 2)
     arrays["event_names"] = np.array(list(trace.events), dtype=str)
     arrays["event_times"] = np.array(list(trace.events.values()), dtype=float)
@@ -576,5 +586,112 @@ def load_trace_npz(path: str | Path) -> HandlingTrace:
         kw: dict[str, Any] = {k: (z[k] if k in z.files else None) for k in _NPZ_ARRAYS}
         return HandlingTrace(
             controller=str(z["controller"]), pose_names=tuple(str(s) for s in z["pose_names"]),
-            wall_time=float(z["wall_time"]), exclude=tuple((float(a), float(b)) for a, b in z["exclude"]),
+            wall_time=float(z["wall_time"]), simulated_time=float(z["simulated_time"]),
+            exclude=tuple((float(a), float(b)) for a, b in z["exclude"]),
             events={str(n): float(v) for n, v in zip(z["event_names"], z["event_times"], strict=True)}, **kw)
+
+
+# --------------------------------------------------------------------------- running
+
+#: time after the jam's end still counted as "around the jam", s
+JAM_SETTLE = 0.5
+
+
+def trace_from_log(log: Any, jam_settle: float = JAM_SETTLE) -> HandlingTrace:
+    """The :class:`HandlingTrace` of a :class:`cablerobot.simulation.SimulationLog`.
+
+    The excluded window is the log's jam window extended by ``jam_settle`` seconds
+    (the forces settle after the object comes free); the events are the starts of
+    loading and unloading.
+    """
+    if not (math.isfinite(jam_settle) and jam_settle >= 0):
+        raise ValueError(f"jam_settle must be >= 0 s, got {jam_settle!r}")
+    a, b = log.jam_window
+    exclude = ((float(a), float(b) + jam_settle),) if math.isfinite(a) and math.isfinite(b) else ()
+    events = {}
+    for name, win in (("load", log.load_window), ("unload", log.unload_window)):
+        if math.isfinite(win[0]):
+            events[name] = float(win[0])
+    ftar = np.asarray(log.forces_target, dtype=float)
+    apc = log.controller == "apc"
+    return HandlingTrace(
+        controller=log.controller, t=log.t, pose_target=log.target_pose, pose_fk=log.encoder_pose,
+        pose_true=log.true_pose, forces_true=log.forces_true, forces_measured=log.forces_measured,
+        forces_target=ftar if apc else None, eta=log.eta, wrench_observed=log.observed_wrench,
+        feasible=np.asarray(log.feasible, dtype=bool) if apc else None, step_times=log.step_times,
+        wall_time=float(log.wall_time), simulated_time=float(log.duration), exclude=exclude, events=events,
+    )
+
+
+def _fraction_bar(progress: ProgressFn | None, desc: str):
+    """A ``callback(fraction)`` that advances ``progress(range(100), 100, desc)``, and a closer."""
+    if progress is None:
+        return None, lambda: None
+    it = iter(progress(range(100), 100, desc))
+    done = [0]
+
+    def callback(frac: float) -> None:
+        while done[0] < int(100 * frac):
+            next(it, None)
+            done[0] += 1
+
+    def close() -> None:
+        for _ in it:
+            pass
+
+    return callback, close
+
+
+def run_handling_study(
+    robot: Robot,
+    scenario: Any = None,
+    controllers: str | Sequence[str] = "both",
+    *,
+    seed: int | None = None,
+    duration: float | None = None,
+    progress: ProgressFn | None = None,
+    jam_settle: float = JAM_SETTLE,
+) -> HandlingStudyResult:
+    """Run the handling task once per controller.
+
+    Parameters
+    ----------
+    robot : Robot
+        The controller's model (the plant differs by the scenario's mismatch).
+    scenario : Scenario, str, Path or None
+        A scenario, a scenario TOML file, or ``None`` for the bundled default.
+    controllers : "both", "std", "apc" or sequence of them
+    seed : int, optional
+        Seed of the plant's mismatch and sensor noise (default: the scenario's);
+        the same seed gives the same run, bit for bit.
+    duration : float, s, optional
+        Simulate only the first ``duration`` seconds (default: the whole scenario).
+    progress : callable, optional
+        ``progress(iterable, total, desc)`` (e.g. a tqdm wrapper); one bar per controller.
+    jam_settle : float, s
+        See :func:`trace_from_log`.
+
+    Returns
+    -------
+    HandlingStudyResult
+    """
+    from cablerobot.simulation import Scenario, load_scenario, run_handling
+
+    names = check_controllers(controllers)
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
+    scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    traces: dict[str, HandlingTrace] = {}
+    used_seed = scen.seed if seed is None else int(seed)
+    for c in names:
+        callback, close = _fraction_bar(progress, f"handling {c.upper()}")
+        log = run_handling(robot, scen, c, seed=used_seed, duration=duration, progress=callback)
+        close()
+        traces[c] = trace_from_log(log, jam_settle)
+    first = traces[names[0]]
+    options = {"duration_s": first.simulated_time, "control_period_s": scen.control_period,
+               "log_interval_s": float(first.t[1] - first.t[0]), "jam_settle_s": jam_settle,
+               "exclude_s": [list(w) for w in first.exclude], "events_s": dict(first.events),
+               "scenario_source": scen.source or "bundled default"}
+    return HandlingStudyResult(robot=robot, scenario_name=scen.name, seed=used_seed, traces=traces,
+                               options=options)

@@ -279,7 +279,8 @@ class ReproduceSettings:
         Simulated time of the handling task (``None``: the whole scenario).
     scenario : str or None
         Scenario file (``None``: the bundled default).
-    seed : int
+    seed : int or None
+        Seed of the handling simulation (``None``: the scenario's).
     tradeoff_count : int
         Poses of the preload trade-off along the vertical path.
     """
@@ -290,7 +291,7 @@ class ReproduceSettings:
     slsqp_every: int = 1
     handling_duration: float | None = None
     scenario: str | None = None
-    seed: int = 0
+    seed: int | None = None
     tradeoff_count: int = 171
 
     @classmethod
@@ -374,7 +375,7 @@ def run_reproduce(
     timing["path_study"] = time.perf_counter() - t0
 
     dur = "whole scenario" if s.handling_duration is None else f"first {s.handling_duration:g} s"
-    say(f"[2/4] handling task: STD and APC, {dur}, seed {s.seed}")
+    say(f"[2/4] handling task: STD and APC, {dur}")
     t0 = time.perf_counter()
     hres = run_handling_study(robot, s.scenario, "both", seed=s.seed, duration=s.handling_duration,
                               progress=progress)
@@ -437,7 +438,8 @@ def write_report(
         "# cablerobot: reproducing *Adaptive Preload Control of Cable-Driven Parallel Robots for "
         "Handling Task*",
         "",
-        f"Robot `{summary['robot']}`, simulated (plant with model mismatch, seed {s['seed']}); path study on "
+        f"Robot `{summary['robot']}`, simulated (plant with model mismatch, seed "
+        f"{summary['handling']['seed']}); path study on "
         f"the vertical path z = 0..3 m in {1e3 * s['path_step']:g} mm steps; handling task over {dur}. "
         f"Every number below is in `summary.json`. Run time: path study {t['path_study']:.1f} s, handling "
         f"{t['handling']:.1f} s, preload trade-off {t['preload_tradeoff']:.1f} s.",

@@ -1,0 +1,100 @@
+"""``cablerobot handling``: the paper's handling task (Fig. 5) in the closed-loop simulation.
+
+Runs STD (position control) and/or APC (adaptive preload control) on a handling
+scenario (default: the bundled one: load 15.2 kg at ~22 s, move with rotations,
+unload with a 0.5 s jam at ~55.4 s, return) and writes into ``--out``:
+``handling.png`` (Fig. 5 style), ``handling_<ctrl>.npz`` (the full logs),
+``handling_<ctrl>.csv`` (the logs at ``--csv-rate``), ``summary.json``, and prints the
+summary table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from cablerobot.cli._common import add_out_arguments, add_robot_argument
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``handling`` subcommand."""
+    p = subparsers.add_parser(
+        "handling",
+        help="handling task: STD and APC in the closed-loop simulation (paper Fig. 5)",
+        description="Simulate the handling task (load an object, move it with rotations, unload it with a "
+                    "jam) under STD position control and/or adaptive preload control; write logs, a "
+                    "Fig. 5 style figure and summary.json.",
+    )
+    add_robot_argument(p)
+    p.add_argument("--scenario", default=None, metavar="FILE",
+                   help="scenario TOML file (default: the bundled handling scenario)")
+    p.add_argument("--controller", choices=("std", "apc", "both"), default="both",
+                   help="controller(s) to run (default: both)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of model mismatch and sensor noise (default: the scenario's)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="simulate only the first S seconds (default: the whole scenario)")
+    p.add_argument("--csv-rate", type=float, default=100.0, metavar="HZ",
+                   help="sample rate of the CSV logs in Hz, 0 for none (default 100; the .npz has every "
+                        "sample)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_out_arguments(p, "handling")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the handling task; returns 0."""
+    import sys
+    from pathlib import Path
+
+    from cablerobot.cli._common import load_cli_robot, prepare_out_dir, progress
+
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise ValueError(f"--duration must be a positive number of seconds, got {args.duration:g}")
+    if not (math.isfinite(args.csv_rate) and args.csv_rate >= 0):
+        raise ValueError(f"--csv-rate must be >= 0 Hz, got {args.csv_rate:g}")
+    if args.scenario is not None and not Path(args.scenario).is_file():
+        raise FileNotFoundError(f"--scenario {args.scenario}: no such file")
+    robot = load_cli_robot(args.robot)
+    from cablerobot.simulation import load_scenario
+
+    scenario = load_scenario(args.scenario)  # validate before touching --out
+    out = prepare_out_dir(args.out, args.force)
+
+    from cablerobot.studies.handling import (
+        format_handling_summary,
+        run_handling_study,
+        save_trace_npz,
+        summarize_handling,
+        trace_table,
+    )
+    from cablerobot.studies.handling_plots import plot_handling
+    from cablerobot.studies.report_utils import write_csv, write_json
+
+    def bar(items, total, desc):
+        return progress(items, total=total, desc=desc, enabled=not args.no_progress)
+
+    print(f"cablerobot: simulating {args.controller} on {robot.name!r} ...", file=sys.stderr)
+    res = run_handling_study(robot, scenario, args.controller, seed=args.seed, duration=args.duration,
+                             progress=bar)
+    summary = summarize_handling(res)
+    written = []
+    for c, tr in res.traces.items():
+        written.append(save_trace_npz(out / f"handling_{c}.npz", tr))
+        if args.csv_rate > 0:
+            dt = float(tr.t[1] - tr.t[0])
+            every = max(1, round(1.0 / (args.csv_rate * dt)))
+            header, rows = trace_table(tr, every=every)
+            written.append(write_csv(out / f"handling_{c}.csv", header, rows, digits=9))
+    written.append(write_json(out / "summary.json", summary))
+    lo, hi = summary["controllers"][next(iter(res.traces))]["limits_N"]
+    fig = plot_handling(list(res.traces.values()), out / "handling.png", f_min=lo, f_max=hi)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    written.append(out / "handling.png")
+    print(format_handling_summary(summary))
+    print("\nwrote " + ", ".join(str(p) for p in written))
+    return 0
