@@ -287,3 +287,42 @@ def test_bad_options(robot, kwargs, match):
 
 def test_methods_constant():
     assert PATH_METHODS == ("exact", "slsqp", "cobyla", "cf", "icf")
+
+
+def test_default_path_continuity_at_1mm(robot):
+    """On the paper's 1 mm path the largest jump halves with the step (no jump the step does not explain)."""
+    jumps = {}
+    for h in (0.002, 0.001):
+        res = run_path_study(robot, START, END, step=h, methods=("exact", "cf", "icf"))
+        for row in summarize_path_study(res)["series"]:
+            jumps[h, row["label"]] = row["max_jump_N"]
+    assert res.n_poses == 3001
+    for label in ("exact eta=0.2", "exact eta=0.5", "exact eta=0.8", "cf", "icf"):
+        assert 0.4 * jumps[0.002, label] <= jumps[0.001, label] <= 0.6 * jumps[0.002, label], label
+    assert jumps[0.001, "exact eta=0.5"] < 5.0  # N per mm, even where forces rise towards the limit
+
+
+def test_feasibility_matches_statics_lp_oracle(coarse, robot):
+    from cablerobot.statics import force_distribution_exists, gravity_wrench
+
+    AT = structure_matrix(robot, coarse.poses)
+    w = gravity_wrench(robot, coarse.poses)
+    ok, margin = force_distribution_exists(AT, w, coarse.f_min, coarse.f_max)
+    clear = np.abs(margin) > 1e-6
+    for e in coarse.etas:
+        ex = coarse.get("exact", e)
+        np.testing.assert_array_equal(ex.feasible[clear], ok[clear])
+
+
+def test_payload_enters_the_wrench(robot):
+    from cablerobot.statics import gravity_wrench
+
+    light = run_path_study(robot, START, END, step=0.1, methods=("exact",), etas=(0.5,))
+    heavy = run_path_study(robot, START, END, step=0.1, methods=("exact",), etas=(0.5,), payload_mass=8.0)
+    ex = heavy.get("exact", 0.5)
+    P = heavy.poses[ex.feasible]
+    AT = structure_matrix(robot, P)
+    np.testing.assert_allclose(np.einsum("kij,kj->ki", AT, ex.forces[ex.feasible]),
+                               gravity_wrench(robot, P, payload_mass=8.0), atol=1e-8)
+    assert not np.allclose(ex.forces, light.get("exact", 0.5).forces)
+    assert summarize_path_study(heavy)["payload_kg"] == 8.0
