@@ -83,3 +83,30 @@ def test_alignment_makes_basis_continuous():
     assert step < 0.01, step
     # alignment is the identity on an already aligned sequence
     np.testing.assert_allclose(align_nullspace(A), A, atol=1e-12)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_qr_pseudo_inverse_and_nullspace(backend):
+    if backend == "numba":
+        pytest.importorskip("numba")
+    from cablerobot import gravity_wrench, preload_forces
+    from cablerobot.statics import pseudo_inverse_and_nullspace_qr
+
+    robot = load_robot("copacabana")
+    poses = _poses(robot, np.random.default_rng(4), 30)
+    AT = structure_matrix(robot, poses)
+    P, N = pseudo_inverse_and_nullspace_qr(AT, backend=backend)
+    np.testing.assert_allclose(P, np.linalg.pinv(AT), atol=1e-10)
+    np.testing.assert_allclose(AT @ N, 0.0, atol=1e-12)
+    np.testing.assert_allclose(np.swapaxes(N, -1, -2) @ N, np.broadcast_to(np.eye(2), (30, 2, 2)), atol=1e-12)
+    Ns = nullspace(AT)  # same span as the SVD basis
+    np.testing.assert_allclose(N @ np.swapaxes(N, -1, -2), Ns @ np.swapaxes(Ns, -1, -2), atol=1e-12)
+    # the result's lam is expressed in the result's basis
+    w = gravity_wrench(robot, poses)
+    res = preload_forces(robot, poses, w, 0.3, backend=backend)
+    fp = np.einsum("kmn,kn->km", np.linalg.pinv(AT), w)
+    np.testing.assert_allclose(np.einsum("kmr,km->kr", res.basis, res.forces - fp), res.lam, atol=1e-8)
+    bad = AT.copy()
+    bad[3, 5] = 0.0
+    with pytest.raises(PoseError, match=r"batch index \(3,\)"):
+        pseudo_inverse_and_nullspace_qr(bad, backend=backend)

@@ -13,6 +13,7 @@ from cablerobot.statics.nullspace import (
     inverse_advanced_structure_matrix,
     nullspace,
     pseudo_inverse_and_nullspace,
+    pseudo_inverse_and_nullspace_qr,
 )
 from cablerobot.statics.preload import SCIPY_RTOL, preload_forces
 from cablerobot.statics.result import STATUS_CODES, PreloadResult
@@ -37,4 +38,5 @@ __all__ = [
     "preload_forces",
     "project_preload",
     "pseudo_inverse_and_nullspace",
+    "pseudo_inverse_and_nullspace_qr",
 ]

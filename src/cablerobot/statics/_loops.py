@@ -356,17 +356,17 @@ def minimax_batch(N, fp, fmin, fmax, lam, f, tstar):  # pragma: no cover - jitte
         tstar[b] = minimax_small(N[b], fp[b], fmin[b], fmax[b], lam[b], f[b])
 
 
-def qr_particular_nullspace(AT, w, rank_tol, N, fp):  # pragma: no cover - jitted
-    """Householder QR of ``A = AT^T``: orthonormal ``N = Q[:, n:]`` and ``fp = Q_1 R^-T w``.
+def _householder_qr(AT, rank_tol, Q, W):  # pragma: no cover - jitted
+    """``A = AT^T = Q R`` (Householder, LAPACK's sign choice); ``W[:n]`` holds ``R``.
 
     Returns 0, or 1 if ``min |R_jj| <= rank_tol * max |R_jj|`` (rank deficient).
     """
     n, m = AT.shape
-    W = np.empty((m, n))
     for i in range(m):
         for j in range(n):
             W[i, j] = AT[j, i]
-    Q = np.eye(m)
+        for j in range(m):
+            Q[i, j] = 1.0 if i == j else 0.0
     v = np.empty(m)
     for j in range(n):
         norm = 0.0
@@ -376,30 +376,28 @@ def qr_particular_nullspace(AT, w, rank_tol, N, fp):  # pragma: no cover - jitte
         if norm == 0.0:
             return 1
         alpha = -norm if W[j, j] >= 0.0 else norm
-        vv = 0.0
         for i in range(j, m):
             v[i] = W[i, j]
         v[j] -= alpha
+        vv = 0.0
         for i in range(j, m):
             vv += v[i] * v[i]
         if vv == 0.0:
             continue
-        # W <- H W on rows j.., columns j..
-        for c in range(j, n):
+        for c in range(j, n):  # W <- H W
             s = 0.0
             for i in range(j, m):
                 s += v[i] * W[i, c]
             s *= 2.0 / vv
             for i in range(j, m):
                 W[i, c] -= s * v[i]
-        # Q <- Q H on columns j..
-        for rrow in range(m):
+        for r in range(m):  # Q <- Q H
             s = 0.0
             for i in range(j, m):
-                s += Q[rrow, i] * v[i]
+                s += Q[r, i] * v[i]
             s *= 2.0 / vv
             for i in range(j, m):
-                Q[rrow, i] -= s * v[i]
+                Q[r, i] -= s * v[i]
     dmax = 0.0
     dmin = np.inf
     for j in range(n):
@@ -408,7 +406,11 @@ def qr_particular_nullspace(AT, w, rank_tol, N, fp):  # pragma: no cover - jitte
         dmin = min(dmin, d)
     if dmin <= rank_tol * dmax:
         return 1
-    # solve R^T y = w (R^T lower triangular)
+    return 0
+
+
+def _solve_rt(W, Q, w, n, m, fp):  # pragma: no cover - jitted
+    """``fp = Q_1 R^-T w`` (forward substitution with ``R^T``)."""
     y = np.empty(n)
     for j in range(n):
         s = w[j]
@@ -420,9 +422,54 @@ def qr_particular_nullspace(AT, w, rank_tol, N, fp):  # pragma: no cover - jitte
         for j in range(n):
             s += Q[i, j] * y[j]
         fp[i] = s
+
+
+def qr_particular_nullspace(AT, w, rank_tol, N, fp):  # pragma: no cover - jitted
+    """Householder QR of ``A = AT^T``: orthonormal ``N = Q[:, n:]`` and ``fp = Q_1 R^-T w``.
+
+    ``fp`` is the minimum-norm solution of ``A^T f = w``. Returns 0, or 1 if
+    ``min |R_jj| <= rank_tol * max |R_jj|`` (rank deficient).
+    """
+    n, m = AT.shape
+    Q = np.empty((m, m))
+    W = np.empty((m, n))
+    if _householder_qr(AT, rank_tol, Q, W) != 0:
+        return 1
+    _solve_rt(W, Q, w, n, m, fp)
+    for i in range(m):
         for j in range(m - n):
             N[i, j] = Q[i, n + j]
     return 0
+
+
+def qr_pinv_nullspace(AT, rank_tol, P, N):  # pragma: no cover - jitted
+    """``P = Q_1 R^-T`` (``= A^{T+}``, ``(m, n)``) and ``N = Q_2`` from one Householder QR.
+
+    Returns 0, or 1 if rank deficient.
+    """
+    n, m = AT.shape
+    Q = np.empty((m, m))
+    W = np.empty((m, n))
+    if _householder_qr(AT, rank_tol, Q, W) != 0:
+        return 1
+    e = np.zeros(n)
+    col = np.empty(m)
+    for c in range(n):
+        e[:] = 0.0
+        e[c] = 1.0
+        _solve_rt(W, Q, e, n, m, col)
+        for i in range(m):
+            P[i, c] = col[i]
+    for i in range(m):
+        for j in range(m - n):
+            N[i, j] = Q[i, n + j]
+    return 0
+
+
+def qr_pinv_nullspace_batch(AT, rank_tol, P, N, bad):  # pragma: no cover - jitted
+    """:func:`qr_pinv_nullspace` over a flat batch; ``bad[b] = 1`` marks rank deficiency."""
+    for b in range(AT.shape[0]):
+        bad[b] = qr_pinv_nullspace(AT[b], rank_tol, P[b], N[b])
 
 
 def preload_chain(AT, w, fref, fmin, fmax, rank_tol, rtol, max_iter, N, fp, lam, f):  # pragma: no cover
@@ -485,7 +532,11 @@ KERNELS = (
     "project_batch",
     "minimax_small",
     "minimax_batch",
+    "_householder_qr",
+    "_solve_rt",
     "qr_particular_nullspace",
+    "qr_pinv_nullspace",
+    "qr_pinv_nullspace_batch",
     "relaxed_projection",
     "relaxed_batch",
     "preload_chain",

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from cablerobot.kinematics.fast import Backend
 from cablerobot.kinematics.inverse import KinematicsModel
 from cablerobot.model.robot import Robot
 from cablerobot.statics._checks import prepare
 from cablerobot.statics.exact import FEAS_RTOL
-from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace
+from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_qr
 from cablerobot.statics.preload import force_scale
 from cablerobot.statics.result import PreloadResult, make_result
 
@@ -37,6 +38,7 @@ def closed_form_forces(
     AT: np.ndarray | None = None,
     tol: float = FEAS_RTOL,
     rank_tol: float = RANK_TOL,
+    backend: Backend = "auto",
 ) -> PreloadResult:
     """Closed-form (``improved=False``) or improved closed-form force distribution.
 
@@ -58,6 +60,8 @@ def closed_form_forces(
         Relative feasibility tolerance (times ``max(1, |f_min|, |f_max|)``).
     rank_tol : float
         Relative rank tolerance of ``A^T`` (also of the reduced matrices in ICF).
+    backend : {"auto", "numba", "numpy"}
+        Backend of the QR pseudo-inverse.
 
     Returns
     -------
@@ -78,7 +82,7 @@ def closed_form_forces(
     prob = prepare(robot, poses, w_c, None, f_min, f_max, model, AT)
     m, n = robot.m, robot.n
     batch = prob.batch
-    pinv, N = pseudo_inverse_and_nullspace(prob.AT, rank_tol)
+    pinv, N = pseudo_inverse_and_nullspace_qr(prob.AT, rank_tol, backend)
     AT = np.broadcast_to(prob.AT, (*batch, n, m))
     pinv = np.broadcast_to(pinv, (*batch, m, n))
     lo, hi, w = prob.f_min, prob.f_max, prob.w_c
@@ -104,6 +108,7 @@ def closed_form_forces(
         tol=atol,
         labels=tuple(robot.cable_label(i) for i in range(m)),
         note=note,
+        basis=N,
     )
 
 

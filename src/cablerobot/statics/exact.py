@@ -21,8 +21,8 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from cablerobot.kinematics.fast import Backend, jit_kernels, resolve_backend
-from cablerobot.statics import _loops
+from cablerobot.kinematics.fast import Backend, resolve_backend
+from cablerobot.statics._jit import kernels
 from cablerobot.statics._numpy_kernels import minimax_batch_numpy, project_batch_numpy
 from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace
 
@@ -37,15 +37,12 @@ __all__ = [
 #: default relative feasibility tolerance of the exact solver
 FEAS_RTOL = 1e-9
 
-_STATE: dict[str, Any] = {}
+#: backend name -> resolved backend (cached for the per-cycle path)
+_RESOLVED: dict[str, str] = {}
 
 
 def _kernels(backend: str) -> dict[str, Any]:
-    if resolve_backend(backend) == "numba":
-        if "numba" not in _STATE:
-            _STATE["numba"] = jit_kernels(vars(_loops), _loops.KERNELS)
-        return _STATE["numba"]
-    return _loops.PY_KERNELS
+    return kernels(backend)
 
 
 class ExactPreload(NamedTuple):
@@ -298,10 +295,10 @@ def preload_exact(
         and np.ndim(f_min) <= 1
         and np.ndim(f_max) <= 1
     ):
-        be = _STATE.get(backend) or _STATE.setdefault(backend, resolve_backend(backend))
+        be = _RESOLVED.get(backend) or _RESOLVED.setdefault(backend, resolve_backend(backend))
         n, m = AT.shape
         if be == "numba":
-            k = _STATE.get("numba") or _kernels("numba")
+            k = kernels("numba")
             N, fp, lam, f = np.empty((m, m - n)), np.empty(m), np.empty(m - n), np.empty(m)
             fref, fmin, fmax = _vec(f_ref, m), _vec(f_min, m), _vec(f_max, m)
             st, it, v = k["preload_chain"](

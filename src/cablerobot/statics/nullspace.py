@@ -20,6 +20,7 @@ __all__ = [
     "inverse_advanced_structure_matrix",
     "nullspace",
     "pseudo_inverse_and_nullspace",
+    "pseudo_inverse_and_nullspace_qr",
 ]
 
 #: default relative rank tolerance: ``A^T`` counts as rank deficient when
@@ -108,6 +109,55 @@ def pseudo_inverse_and_nullspace(AT: np.ndarray, rank_tol: float = RANK_TOL) -> 
     V1 = np.swapaxes(Vt[..., :n, :], -1, -2)
     pinv = (V1 / s[..., None, :]) @ np.swapaxes(U, -1, -2)
     return pinv, np.swapaxes(Vt[..., n:, :], -1, -2).copy()
+
+
+def pseudo_inverse_and_nullspace_qr(
+    AT: np.ndarray, rank_tol: float = RANK_TOL, backend: str = "auto"
+) -> tuple[np.ndarray, np.ndarray]:
+    """``A^{T+}`` ``(..., m, n)`` and an orthonormal ``N`` ``(..., m, rho)`` from a Householder QR.
+
+    Faster than the SVD for batches (numba kernel or numpy's batched QR; both
+    use LAPACK's reflector signs). ``N`` spans the same nullspace as
+    :func:`nullspace` but is a different orthonormal basis.
+
+    Raises
+    ------
+    PoseError
+        If some ``A^T`` is rank deficient: ``min |R_jj| <= rank_tol max |R_jj|``
+        implies ``sigma_min <= rank_tol sigma_max``, so the SVD check reports it.
+    """
+    from cablerobot.kinematics.fast import resolve_backend
+
+    AT = _check_AT(AT)
+    if not rank_tol >= 0.0:
+        raise ValueError(f"rank_tol must be >= 0, got {rank_tol!r}")
+    n, m = AT.shape[-2:]
+    batch = AT.shape[:-2]
+    if resolve_backend(backend) == "numba":
+        from cablerobot.statics._jit import kernels
+
+        B = int(np.prod(batch))
+        flat = np.array(AT.reshape(B, n, m), dtype=np.float64, order="C")
+        P, N = np.empty((B, m, n)), np.empty((B, m, m - n))
+        bad = np.zeros(B, dtype=np.int64)
+        kernels("numba")["qr_pinv_nullspace_batch"](flat, float(rank_tol), P, N, bad)
+        bad = bad.reshape(batch).astype(bool)
+        P, N = P.reshape(*batch, m, n), N.reshape(*batch, m, m - n)
+    else:
+        Q, R = np.linalg.qr(np.swapaxes(AT, -1, -2), mode="complete")
+        R1 = R[..., :n, :]
+        d = np.abs(np.diagonal(R1, axis1=-2, axis2=-1))
+        bad = d.min(axis=-1) <= rank_tol * d.max(axis=-1)
+        if not np.any(bad):
+            P = np.swapaxes(np.linalg.solve(R1, np.swapaxes(Q[..., :n], -1, -2)), -1, -2)
+        N = Q[..., n:].copy()
+    if np.any(bad):
+        sub = AT[bad] if batch else AT
+        _svd_checked(AT, rank_tol)  # raises with the batch index
+        raise PoseError(  # pragma: no cover - the SVD check above is the stricter one
+            f"structure matrix A^T is rank deficient (QR diagonal, rank_tol = {rank_tol:g}); {sub.shape}"
+        )
+    return P, N
 
 
 def advanced_structure_matrix(AT: np.ndarray, N: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ from cablerobot.kinematics.inverse import KinematicsModel
 from cablerobot.model.robot import Robot
 from cablerobot.statics._checks import check_method, prepare
 from cablerobot.statics.exact import FEAS_RTOL, project_preload
-from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace
+from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_qr
 from cablerobot.statics.result import PreloadResult, make_result
 
 __all__ = ["SCIPY_RTOL", "preload_forces"]
@@ -91,7 +91,7 @@ def preload_forces(
         Precomputed structure matrices (skips the inverse kinematics).
     N : (..., m, rho) array_like, optional
         Orthonormal nullspace basis (e.g. aligned along a path) in which
-        ``lam`` is reported; default the SVD basis of :func:`cablerobot.nullspace`.
+        ``lam`` is reported; default a Householder-QR basis (see ``basis`` of the result).
     warm_start : (..., m) array_like, N, optional
         Previous forces: start of SLSQP/COBYLA (``lam = N^T (f_prev - f_p)``).
         The exact method does not need one (ignored). Default start: ``lam = 0``.
@@ -99,9 +99,11 @@ def preload_forces(
         Relative feasibility tolerance (times ``max(1, |f_min|, |f_max|)``
         gives newtons): 1e-9 for ``"exact"``, 1e-6 for the scipy methods.
     rank_tol : float
-        Relative rank tolerance for ``A^T`` (see :func:`cablerobot.nullspace`).
+        Relative rank tolerance for ``A^T``: rank deficient if
+        ``min |R_jj| <= rank_tol max |R_jj|`` in its QR (which implies the SVD
+        criterion of :func:`cablerobot.nullspace`).
     backend : {"auto", "numba", "numpy"}
-        Kernel backend of the exact method.
+        Kernel backend (nullspace and exact method).
 
     Returns
     -------
@@ -134,10 +136,10 @@ gravity_wrench(robot, pose)))
     prob = prepare(robot, poses, w_c, eta, f_min, f_max, model, AT)
     m, n = robot.m, robot.n
     rho = m - n
-    pinv, Nsvd = pseudo_inverse_and_nullspace(prob.AT, rank_tol)
-    Nb = Nsvd if N is None else _check_basis(N, prob.AT, m, rho)
+    pinv, Nqr = pseudo_inverse_and_nullspace_qr(prob.AT, rank_tol, backend)
+    Nb = Nqr if N is None else _check_basis(N, prob.AT, m, rho)
     batch = prob.batch
-    fp = np.einsum("...mn,...n->...m", pinv, prob.w_c)
+    fp = (pinv @ prob.w_c[..., None])[..., 0]
     fp = np.broadcast_to(fp, (*batch, m))
     e = prob.eta[..., None]
     fref = e * prob.f_max + (1.0 - e) * prob.f_min
@@ -158,6 +160,7 @@ gravity_wrench(robot, pose)))
             method="exact",
             tol=rtol * scale,
             labels=labels,
+            basis=Nb,
         )
     from cablerobot.statics.scipy_methods import solve_scipy
 
@@ -191,6 +194,7 @@ gravity_wrench(robot, pose)))
         tol=rtol * scale,
         labels=labels,
         note=note,
+        basis=Nb,
     )
 
 

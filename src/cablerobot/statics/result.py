@@ -30,8 +30,10 @@ class PreloadResult:
         Cable forces. ``A^T f = w_c`` holds for the exact solver and the closed
         forms in every case (also when infeasible); never NaN.
     lam : (..., rho) ndarray, N
-        Nullspace coordinates ``N^T (f - f_p)`` in the basis used (the SVD basis
-        of :func:`cablerobot.nullspace` unless one was passed).
+        Nullspace coordinates ``N^T (f - f_p)`` in the basis :attr:`basis`
+        (the one passed as ``N``, else a Householder-QR basis; use
+        :func:`cablerobot.align_nullspace` and pass ``N`` for a basis that is
+        continuous along a path).
     feasible : bool or (...) ndarray of bool
         All forces within ``[f_min - tol, f_max + tol]``.
     status : str or (...) ndarray of str
@@ -48,6 +50,8 @@ class PreloadResult:
         ``"exact"``, ``"slsqp"``, ``"cobyla"``, ``"cf"`` or ``"icf"``.
     tol : float, N
         Absolute feasibility tolerance used.
+    basis : (..., m, rho) ndarray or None
+        Orthonormal nullspace basis of ``lam`` (broadcastable to the batch).
     """
 
     forces: np.ndarray
@@ -60,6 +64,7 @@ class PreloadResult:
     iterations: int | np.ndarray
     method: str
     tol: float
+    basis: np.ndarray | None = None
 
     @property
     def batch_shape(self) -> tuple[int, ...]:
@@ -83,6 +88,7 @@ def make_result(
     tol: float,
     labels: tuple[str, ...] | None = None,
     note: str = "",
+    basis: np.ndarray | None = None,
 ) -> PreloadResult:
     """Build a :class:`PreloadResult`: margins, violations and the summary message.
 
@@ -100,6 +106,8 @@ def make_result(
         Cable labels for the message.
     note : str
         Extra text appended to the message.
+    basis : ndarray, optional
+        Nullspace basis of ``lam``.
     """
     forces = np.asarray(forces, dtype=float)
     if not np.all(np.isfinite(forces)):
@@ -115,7 +123,8 @@ def make_result(
     n_bad = int(total - np.count_nonzero(feasible))
     if n_bad == 0:
         msg = f"{method}: feasible" if not batch else f"{method}: all {total} distributions feasible"
-        msg += f" (smallest margin {margin.min():.6g} N)"
+        if total:  # an empty batch has no margin to report
+            msg += f" (smallest margin {margin.min():.6g} N)"
     else:
         flat = np.argmax(np.where(feasible, -np.inf, viol_raw).reshape(-1))
         idx = np.unravel_index(flat, batch) if batch else ()
@@ -139,4 +148,5 @@ def make_result(
         iterations=_scalar(np.asarray(iterations, dtype=np.int64)),
         method=method,
         tol=float(tol),
+        basis=basis,
     )
