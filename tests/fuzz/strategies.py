@@ -12,6 +12,7 @@ import copy
 import json
 import math
 from collections.abc import Callable
+from datetime import timedelta
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,10 @@ WIREX_FILES = sorted((ROOT.parent / "shared" / "data" / "wirex").glob("*.wcrfx")
 BUNDLED = ("copacabana", "planar4", "pointmass4")
 
 
+#: per-example time limit (s) of every fuzz property; exceeding it (twice) fails the property
+HANG_DEADLINE_S = 20.0
+
+
 def examples(base: int, **kw: Any) -> settings:
     """Settings with ``base`` examples under the ``ci`` profile, scaled under other profiles.
 
@@ -37,6 +42,8 @@ def examples(base: int, **kw: Any) -> settings:
     ``k * base`` examples per property.
     """
     scale = settings.default.max_examples / 100.0
+    # hang detector, not a speed test: generous enough for a loaded machine and a first JIT compile
+    kw.setdefault("deadline", timedelta(seconds=HANG_DEADLINE_S))
     kw.setdefault("suppress_health_check", [HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
                                             HealthCheck.filter_too_much, HealthCheck.data_too_large])
     return settings(max_examples=max(1, round(base * scale)), **kw)

@@ -25,6 +25,19 @@ if not hasattr(cr, "preload_forces"):  # pragma: no cover - while the statics la
     pytest.skip("cablerobot.preload_forces not available yet", allow_module_level=True)
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _compiled():
+    """Run each solver once before the properties: a first JIT compile must not count against the
+    per-example hang deadline."""
+    r = fz.robot("copacabana")
+    pose = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    w = cr.gravity_wrench(r, pose)
+    for method in ("exact", "slsqp"):
+        cr.preload_forces(r, pose, w, 0.5, method=method)
+        cr.preload_forces(r, np.stack([pose, pose]), np.stack([w, w]), 0.5, method=method)
+    cr.closed_form_forces(r, pose, w, improved=True)
+
+
 def _limits(r: cr.Robot, lo, hi) -> tuple[np.ndarray, np.ndarray]:
     lo = np.broadcast_to(np.asarray(r.f_min if lo is None else lo, dtype=float), (r.m,))
     hi = np.broadcast_to(np.asarray(r.f_max if hi is None else hi, dtype=float), (r.m,))
