@@ -377,11 +377,12 @@ def run_path_study(
     varying = np.flatnonzero(np.abs(poses[-1] - poses[0]) > 0.0)
     if len(varying) == 1:
         axis_name = _pose_names(robot)[int(varying[0])]
-        axis_values = poses[:, int(varying[0])].copy()
+        # rounded to 12 decimals so that summaries read z = 2.959, not 2.9589999999999996
+        axis_values = np.round(poses[:, int(varying[0])], 12)
     else:
         axis_name = "s"
         axis_values = np.linspace(0.0, 1.0, n_poses)
-    actual_step = float(np.max(np.abs(poses[-1] - poses[0]))) / max(n_poses - 1, 1)
+    actual_step = round(float(np.max(np.abs(poses[-1] - poses[0]))) / max(n_poses - 1, 1), 15)
 
     valid_idx = np.flatnonzero(ok)
     w_all = np.zeros((n_poses, robot.n))
@@ -421,7 +422,7 @@ def run_path_study(
     # one untimed solve per method first, so that JIT compilation is not counted as solve time
     if len(valid_idx):
         for meth in meths:
-            solve(meth, etas_t[0] if meth in ETA_METHODS else None, valid_idx[:1])
+            solve(meth, etas_t[0] if meth in ETA_METHODS else None, valid_idx[:2])
 
     parts: list[list[Any]] = [[] for _ in plan]
     seconds = [0.0] * len(plan)
@@ -505,7 +506,7 @@ def _max_jump(res: PathStudyResult, s: PathSeries) -> dict[str, Any]:
     if not np.any(both):
         return {"max_jump_N": None, "at": None, "spacing": None}
     k = int(np.flatnonzero(both)[np.argmax(d[both])])
-    spacing = float(abs(res.axis_values[s.indices[k + 1]] - res.axis_values[s.indices[k]]))
+    spacing = round(float(abs(res.axis_values[s.indices[k + 1]] - res.axis_values[s.indices[k]])), 12)
     return {"max_jump_N": float(d[k]), "at": float(res.axis_values[s.indices[k]]), "spacing": spacing}
 
 
