@@ -41,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--quick", action="store_true", help="simulate the first 10 s only")
     p.add_argument("--duration", type=float, default=None, help="simulated seconds (default: whole scenario)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=None, help="seed (default: the scenario's)")
     p.add_argument("--no-check", action="store_true", help="exit 0 even if a target is missed")
     args = p.parse_args(argv)
     duration = 10.0 if args.quick and args.duration is None else args.duration
@@ -60,13 +60,14 @@ def main(argv: list[str] | None = None) -> int:
         s = summarize_trace(robot, tr)
         st = s["step_time"]
         rtf = s["real_time_factor"]
-        rows.append((c.upper(), st["steps"], st["median_s"], st["p99_s"], st["max_s"], tr.duration,
+        rows.append((c.upper(), st["steps"], st["median_s"], st["p99_s"], st["max_s"], s["simulated_time_s"],
                      tr.wall_time, rtf))
         if c == "apc":
             ok &= st["median_s"] <= TARGET_APC_MEDIAN_S and st["p99_s"] <= TARGET_APC_P99_S
         ok &= rtf >= TARGET_REAL_TIME_FACTOR
 
-    print(f"## Closed-loop simulation (copacabana, scenario {scenario.name!r}, seed {args.seed})\n")
+    seed = scenario.seed if args.seed is None else args.seed
+    print(f"## Closed-loop simulation (copacabana, scenario {scenario.name!r}, seed {seed})\n")
     print("| controller | steps | step median us | step p99 us | step max us | simulated s | wall s | "
           "real-time factor |")
     print("|---|---|---|---|---|---|---|---|")

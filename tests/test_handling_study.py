@@ -79,6 +79,19 @@ def test_exclude_window():
     assert s["max_N_outside"] == 300.0
 
 
+def test_band_shares_ignore_small_excursions():
+    k = 1000
+    f = np.full((k, 8), 300.0)
+    f[:200, 0] = 45.0  # 5 N below f_min: strict only
+    f[200:300, 1] = 35.0  # 15 N below: strict and band
+    f[300:350, 2] = 715.0  # 15 N above: strict and band
+    s = summarize_trace(ROBOT, make_trace(forces_measured=f), band=10.0)["forces"]
+    assert s["share_any_below_f_min"] == pytest.approx(0.3)
+    assert s["share_any_below_f_min_band"] == pytest.approx(0.1)
+    assert s["share_any_above_f_max_band"] == pytest.approx(0.05)
+    assert s["share_any_outside_limits_outside_band"] == pytest.approx(0.15)
+
+
 def test_force_tracking_rms():
     k = 1000
     fm = np.full((k, 8), 300.0)

@@ -40,6 +40,7 @@ from cablerobot.model.robot import Robot
 __all__ = [
     "CONTROLLERS",
     "JAM_SETTLE",
+    "LIMIT_BAND",
     "HandlingController",
     "HandlingStudyResult",
     "HandlingTrace",
@@ -60,6 +61,9 @@ HandlingController = Literal["std", "apc"]
 CONTROLLERS: tuple[str, ...] = get_args(HandlingController)
 
 _FULL_POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
+
+#: default margin of the ``*_band`` limit shares, N (see :func:`summarize_trace`)
+LIMIT_BAND = 10.0
 
 ProgressFn = Callable[[Iterable[Any], int, str], Iterable[Any]]
 
@@ -245,9 +249,11 @@ def _wrms(values: np.ndarray, w: np.ndarray) -> float:
 
 
 def _force_block(f: np.ndarray, w: np.ndarray, outside: np.ndarray, f_min: float, f_max: float,
-                 tol: float) -> dict[str, Any]:
+                 tol: float, band: float) -> dict[str, Any]:
     below = f < f_min - tol
     above = f > f_max + tol
+    below_band = f < f_min - band
+    above_band = f > f_max + band
     wo = w[outside]
     out = {
         "share_below_f_min": _wshare(below, w),
@@ -258,6 +264,9 @@ def _force_block(f: np.ndarray, w: np.ndarray, outside: np.ndarray, f_min: float
         "max_force_N": f.max(axis=0),
         "min_N": float(f.min()),
         "max_N": float(f.max()),
+        "band_N": band,
+        "share_any_below_f_min_band": _wshare(below_band.any(axis=1), w),
+        "share_any_above_f_max_band": _wshare(above_band.any(axis=1), w),
     }
     if wo.size and wo.sum() > 0:
         out.update({
@@ -266,13 +275,16 @@ def _force_block(f: np.ndarray, w: np.ndarray, outside: np.ndarray, f_min: float
             "share_any_below_f_min_outside": _wshare(below[outside].any(axis=1), wo),
             "share_any_above_f_max_outside": _wshare(above[outside].any(axis=1), wo),
             "share_any_outside_limits_outside": _wshare((below | above)[outside].any(axis=1), wo),
+            "share_any_outside_limits_outside_band":
+                _wshare((below_band | above_band)[outside].any(axis=1), wo),
             "min_N_outside": float(f[outside].min()),
             "max_N_outside": float(f[outside].max()),
         })
     else:
         out.update({k: None for k in (
             "share_below_f_min_outside", "share_above_f_max_outside", "share_any_below_f_min_outside",
-            "share_any_above_f_max_outside", "share_any_outside_limits_outside", "min_N_outside",
+            "share_any_above_f_max_outside", "share_any_outside_limits_outside",
+            "share_any_outside_limits_outside_band", "min_N_outside",
             "max_N_outside")})
     return out
 
@@ -308,6 +320,7 @@ def summarize_trace(
     f_min: float | None = None,
     f_max: float | None = None,
     tol: float = 1e-9,
+    band: float = LIMIT_BAND,
 ) -> dict[str, Any]:
     """The summary figures of one run (see the module docstring), JSON-ready.
 
@@ -321,6 +334,10 @@ def summarize_trace(
         Force limits (default: the smallest ``robot.f_min`` and largest ``robot.f_max``).
     tol : float, N
         A force counts as below ``f_min`` if ``f < f_min - tol`` (above likewise).
+    band : float, N
+        The ``*_band`` shares count only forces more than ``band`` outside the limits
+        (sensor noise and bias, a few newtons, put measured forces of a cable held at a
+        limit on both sides of it half of the time).
 
     Returns
     -------
@@ -373,8 +390,8 @@ def summarize_trace(
         "samples": int(t.size),
         "limits_N": [lo, hi],
         "exclude_s": [list(x) for x in trace.exclude],
-        "forces": _force_block(fm, w, outside, lo, hi, tol),
-        "forces_true": _force_block(ft, w, outside, lo, hi, tol),
+        "forces": _force_block(fm, w, outside, lo, hi, tol, band),
+        "forces_true": _force_block(ft, w, outside, lo, hi, tol, band),
         "force_tracking": tracking,
         "feasible_share": None if trace.feasible is None else _wshare(np.asarray(trace.feasible, bool), w),
         "pose_error_fk": _pose_block(trace.pose_error_fk, trace.pose_names, w),
@@ -476,6 +493,8 @@ def format_handling_summary(summary: dict[str, Any]) -> str:
     lo, hi = first["limits_N"]
     lines = [f"## Handling task: {summary['robot']}, scenario {summary['scenario']!r}, "
              f"seed {summary['seed']}, {first['duration_s']:.2f} s simulated, limits {lo:g}-{hi:g} N", ""]
+    lines += [f"Measured forces; 'beyond band' counts only forces more than {first['forces']['band_N']:g} N "
+              "outside the limits (sensor noise and bias).", ""]
     if first["exclude_s"]:
         windows = ", ".join(f"{a:.2f}-{b:.2f} s" for a, b in first["exclude_s"])
         lines += [f"'outside jam' leaves out {windows}", ""]
@@ -487,7 +506,9 @@ def format_handling_summary(summary: dict[str, Any]) -> str:
         fk, tr = s["pose_error_fk"], s["pose_error_true"]
         rows.append([
             c.upper(), _pct(f["share_any_below_f_min"]), _pct(f["share_any_above_f_max"]),
-            _pct(f["share_any_outside_limits_outside"]), format_number(f["min_N"]), format_number(f["max_N"]),
+            f"{_pct(f['share_any_outside_limits_outside'])} / "
+            f"{_pct(f['share_any_outside_limits_outside_band'])}",
+            format_number(f["min_N"]), format_number(f["max_N"]),
             format_number(ft["rms_N"]),
             f"{_mm(fk['position_max_m'])} / {_mm(fk['position_rms_m'])}",
             f"{_mrad(fk['rotation_max_rad'])} / {_mrad(fk['rotation_rms_rad'])}",
@@ -497,8 +518,9 @@ def format_handling_summary(summary: dict[str, Any]) -> str:
             _us(s["step_time"]["median_s"]), _us(s["step_time"]["p99_s"]),
         ])
     lines.append(markdown_table(
-        ["ctrl", "any cable < f_min", "any cable > f_max", "outside limits (outside jam)", "min f N",
-         "max f N", "RMS f_tar-f_meas N", "pos err FK max/RMS mm", "rot err FK max/RMS mrad",
+        ["ctrl", "any cable < f_min", "any cable > f_max",
+         "outside limits, outside jam (strict / beyond band)", "min f N", "max f N", "RMS f_tar-f_meas N",
+         "pos err FK max/RMS mm", "rot err FK max/RMS mrad",
          "pos err true max/RMS mm", "rot err true max/RMS mrad", "copper loss J",
          "real-time factor", "step median us", "step p99 us"],
         rows))
