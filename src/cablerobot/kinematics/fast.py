@@ -252,6 +252,8 @@ def _ik_loops(pose6, a, b, rp, RA, pattern, swivel_tol, lengths, AT):  # pragma:
 
 
 _KERNELS = ("_ik_loops",)
+#: backend name -> IK kernel (resolved once)
+_IK: dict[str, Callable[..., Any]] = {}
 _PY_KERNELS = {name: globals()[name] for name in _KERNELS}
 
 
@@ -377,8 +379,11 @@ def fast_kinematics(
         lengths, AT = np.empty(robot.m), np.empty((robot.n, robot.m))
     else:
         lengths, AT = out
-    be = resolve_backend(backend)
-    kern = _numba_kernels()["_ik_loops"] if be == "numba" else _ik_numpy
+    kern = _IK.get(backend)
+    if kern is None:
+        kern = _IK.setdefault(
+            backend, _numba_kernels()["_ik_loops"] if resolve_backend(backend) == "numba" else _ik_numpy
+        )
     code = kern(
         pose6,
         robot.frame_anchors,

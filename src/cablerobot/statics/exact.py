@@ -24,7 +24,11 @@ import numpy as np
 from cablerobot.kinematics.fast import Backend, resolve_backend
 from cablerobot.statics._jit import kernels
 from cablerobot.statics._numpy_kernels import minimax_batch_numpy, project_batch_numpy
-from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace
+from cablerobot.statics.nullspace import (
+    RANK_TOL,
+    pseudo_inverse_and_nullspace,
+    pseudo_inverse_and_nullspace_qr,
+)
 
 __all__ = [
     "FEAS_RTOL",
@@ -37,8 +41,9 @@ __all__ = [
 #: default relative feasibility tolerance of the exact solver
 FEAS_RTOL = 1e-9
 
-#: backend name -> resolved backend (cached for the per-cycle path)
+#: backend name -> resolved backend, and the compiled chain (cached for the per-cycle path)
 _RESOLVED: dict[str, str] = {}
+_CHAIN: dict[str, Any] = {}
 
 
 def _kernels(backend: str) -> dict[str, Any]:
@@ -248,7 +253,7 @@ def preload_exact(
 
     One pose ``AT (n, m)`` runs the fused kernel (Householder QR nullspace,
     particular solution, projection; ~1-3 us with numba). A batch
-    ``(..., n, m)`` uses the SVD and :func:`project_preload`. Inputs are not
+    ``(..., n, m)`` uses the batched QR and :func:`project_preload`. Inputs are not
     validated beyond shapes: the caller guarantees finite values and
     ``f_min < f_max`` (use :func:`cablerobot.preload_forces` for checked input).
 
@@ -268,8 +273,8 @@ def preload_exact(
     Returns
     -------
     ExactPreload
-        ``lam`` refers to the basis the solver computed (QR for one pose, SVD
-        for a batch); the forces do not depend on it.
+        ``lam`` refers to the Householder-QR basis of ``ker A^T`` (see
+        :func:`pseudo_inverse_and_nullspace_qr`); the forces do not depend on it.
 
     Raises
     ------
@@ -298,10 +303,10 @@ def preload_exact(
         be = _RESOLVED.get(backend) or _RESOLVED.setdefault(backend, resolve_backend(backend))
         n, m = AT.shape
         if be == "numba":
-            k = kernels("numba")
+            chain = _CHAIN.get("k") or _CHAIN.setdefault("k", kernels("numba")["preload_chain"])
             N, fp, lam, f = np.empty((m, m - n)), np.empty(m), np.empty(m - n), np.empty(m)
             fref, fmin, fmax = _vec(f_ref, m), _vec(f_min, m), _vec(f_max, m)
-            st, it, v = k["preload_chain"](
+            st, it, v = chain(
                 AT if AT.flags.c_contiguous and AT.flags.writeable else np.array(AT),
                 _vec(w_c, n),
                 fref,
@@ -321,6 +326,6 @@ def preload_exact(
             if st == 1 and m - n >= 3:
                 return project_preload(N, fp, fref, fmin, fmax, rtol=rtol, backend=be)
             return ExactPreload(f, lam, np.int64(st), np.int64(it), np.float64(v))
-    pinv, N = pseudo_inverse_and_nullspace(AT, rank_tol)
-    fp = np.einsum("...mn,...n->...m", pinv, np.asarray(w_c, dtype=float))
+    pinv, N = pseudo_inverse_and_nullspace_qr(AT, rank_tol, backend)
+    fp = (pinv @ np.asarray(w_c, dtype=float)[..., None])[..., 0]
     return project_preload(N, fp, f_ref, f_min, f_max, rtol=rtol, backend=backend)
