@@ -87,8 +87,10 @@ def test_alignment_makes_basis_continuous():
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 def test_qr_pseudo_inverse_and_nullspace(backend):
-    if backend == "numba":
-        pytest.importorskip("numba")
+    from cablerobot.kinematics.fast import numba_available
+
+    if backend == "numba" and not numba_available():
+        pytest.skip("numba not available (or CABLEROBOT_DISABLE_NUMBA set)")
     from cablerobot import gravity_wrench, preload_forces
     from cablerobot.statics import pseudo_inverse_and_nullspace_qr
 

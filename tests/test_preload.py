@@ -18,6 +18,7 @@ from cablerobot import (
     preload_forces,
     structure_matrix,
 )
+from cablerobot.kinematics.fast import numba_available
 from cablerobot.statics import align_nullspace, preload_exact, pseudo_inverse_and_nullspace
 
 PER_CABLE = (
@@ -236,7 +237,8 @@ def test_batch_equals_loop_and_eta_broadcast():
 
 @pytest.mark.parametrize("name", ["copacabana", "copacabana7", "spatial9", "planar10"])
 def test_numba_and_numpy_backends_agree(name):
-    pytest.importorskip("numba")
+    if not numba_available():
+        pytest.skip("numba not available (or CABLEROBOT_DISABLE_NUMBA set)")
     robot, poses, w, eta = random_case(name, np.random.default_rng(9), 150, 0.6)
     a = preload_forces(robot, poses, w, eta, backend="numba")
     b = preload_forces(robot, poses, w, eta, backend="numpy")
