@@ -212,7 +212,13 @@ def project_preload(
     bad = np.flatnonzero(status != 0)
     if bad.size:
         Nb, fpb, frb, lob, hib = Nf[bad], fp[bad], fref[bad], fmin[bad], fmax[bad]
-        lam_b, _, tstar = minimax_forces(Nb, fpb, lob, hib, backend=backend)
+        # the minimax problem does not depend on f_ref: solve it once per distinct problem
+        # (e.g. once per pose for several eta)
+        key = np.concatenate([Nb.reshape(bad.size, -1), fpb, lob, hib], axis=1)
+        _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        lam_u, _, t_u = minimax_forces(Nb[first], fpb[first], lob[first], hib[first], backend=backend)
+        inv = inv.reshape(-1)
+        lam_b, tstar = np.ascontiguousarray(lam_u[inv]), np.ascontiguousarray(t_u[inv])
         # among the minimax distributions, the one nearest f_ref
         k = _kernels(be)
         f_b = np.empty_like(fpb)
