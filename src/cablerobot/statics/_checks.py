@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -12,7 +13,8 @@ from cablerobot.statics.nullspace import _check_AT
 
 __all__ = ["PreloadMethod", "Problem", "check_method", "prepare"]
 
-PRELOAD_METHODS = ("exact", "slsqp", "cobyla")
+PreloadMethod = Literal["exact", "slsqp", "cobyla"]
+PRELOAD_METHODS: tuple[str, ...] = get_args(PreloadMethod)
 
 
 def check_method(method: str) -> str:
@@ -20,9 +22,6 @@ def check_method(method: str) -> str:
     if method not in PRELOAD_METHODS:
         raise ValueError(f"method must be one of {PRELOAD_METHODS}, got {method!r}")
     return method
-
-
-PreloadMethod = str
 
 
 def _limits(robot: Robot, value: object, name: str) -> np.ndarray:

@@ -15,19 +15,17 @@
 
 from __future__ import annotations
 
-from typing import Literal
-
 import numpy as np
 
 from cablerobot.kinematics.fast import Backend
 from cablerobot.kinematics.inverse import KinematicsModel
 from cablerobot.model.robot import Robot
-from cablerobot.statics._checks import check_method, prepare
+from cablerobot.statics._checks import PreloadMethod, check_method, prepare
 from cablerobot.statics.exact import FEAS_RTOL, project_preload
 from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_qr
 from cablerobot.statics.result import PreloadResult, make_result
 
-__all__ = ["SCIPY_RTOL", "preload_forces"]
+__all__ = ["SCIPY_RTOL", "force_scale", "preload_forces"]
 
 #: default relative feasibility tolerance when checking SLSQP/COBYLA results
 SCIPY_RTOL = 1e-6
@@ -59,7 +57,7 @@ def preload_forces(
     eta: float | np.ndarray,
     f_min: float | np.ndarray | None = None,
     f_max: float | np.ndarray | None = None,
-    method: Literal["exact", "slsqp", "cobyla"] = "exact",
+    method: PreloadMethod = "exact",
     *,
     model: KinematicsModel = "pulley",
     AT: np.ndarray | None = None,
@@ -197,5 +195,3 @@ gravity_wrench(robot, pose)))
         basis=Nb,
     )
 
-
-__all__ += ["force_scale"]
