@@ -194,4 +194,3 @@ gravity_wrench(robot, pose)))
         note=note,
         basis=Nb,
     )
-
