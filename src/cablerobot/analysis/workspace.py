@@ -94,6 +94,10 @@ class WorkspaceResult:
     forces : (E, *G, m) ndarray, N (NaN where infeasible)
     oracle : (*G,) ndarray of bool or None
         LP oracle (``force_distribution_exists``) if computed (``verify=True``).
+    oracle_margin : (*G,) ndarray, N, or None
+        The LP's capacity margin (largest achievable smallest distance of the
+        forces to their limits; negative: smallest achievable violation), NaN
+        where the kinematics is invalid.
     """
 
     grid: WorkspaceGrid
@@ -109,6 +113,7 @@ class WorkspaceResult:
     power: np.ndarray
     forces: np.ndarray
     oracle: np.ndarray | None = None
+    oracle_margin: np.ndarray | None = None
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -194,7 +199,7 @@ def evaluate_poses(
     -------
     dict
         ``valid (N,)``, ``feasible, margin, stiffness, power (E, N)``,
-        ``forces (E, N, m)`` and, with ``verify``, ``oracle (N,)``; see the
+        ``forces (E, N, m)`` and, with ``verify``, ``oracle, oracle_margin (N,)``; see the
         module docstring for the NaN convention.
     """
     from cablerobot.statics import force_distribution_exists, gravity_wrench, preload_forces
@@ -216,34 +221,55 @@ def evaluate_poses(
            "power": power, "forces": forces}
     if verify:
         out["oracle"] = np.zeros(N, dtype=bool)
+    if verify:
+        out["oracle_margin"] = np.full(N, np.nan)
     vi = np.flatnonzero(valid)
     if vi.size == 0:
         return out
-    pv = poses[vi]
-    geo = cable_geometry(robot, pv)
-    w_c = gravity_wrench(robot, pv, payload_mass=pm, payload_cog=pc)
-    for e, eta in enumerate(etas):
-        res = preload_forces(robot, pv, w_c, float(eta), f_min=lo, f_max=hi, method="exact")
-        feas = np.broadcast_to(np.asarray(res.feasible, dtype=bool), (vi.size,))
-        feasible[e, vi] = feas
-        mg = np.broadcast_to(np.asarray(res.margin, dtype=float), (vi.size,))
-        margin[e, vi] = np.where(np.isfinite(mg), mg, np.nan)
-        fi = np.flatnonzero(feas)
+    geo = cable_geometry(robot, poses[vi])
+    AT = structure_matrix_from_geometry(robot, geo)
+    w_c = gravity_wrench(robot, poses[vi], payload_mass=pm, payload_cog=pc)
+
+    def solve(a: np.ndarray, w: np.ndarray, eta: np.ndarray) -> Any:
+        return preload_forces(robot, None, w, eta, f_min=lo, f_max=hi, method="exact", AT=a)
+
+    # all etas at once: eta (E, 1) broadcasts with the (Nv,) batch of poses
+    try:
+        res = solve(AT, w_c, etas[:, None])
+    except PoseError:  # a rank-deficient A^T somewhere: find it, mark it invalid, solve the rest
+        ok = np.ones(vi.size, dtype=bool)
+        for j in range(vi.size):
+            try:
+                solve(AT[j], w_c[j], etas[0])
+            except PoseError:
+                ok[j] = False
+        valid[vi[~ok]] = False
+        vi = vi[ok]
+        if vi.size == 0:
+            return out
+        geo, AT, w_c = _geometry_subset(geo, np.flatnonzero(ok)), AT[ok], w_c[ok]
+        res = solve(AT, w_c, etas[:, None])
+    feas = np.asarray(res.feasible, dtype=bool).reshape(E, vi.size)
+    feasible[:, vi] = feas
+    mg = np.asarray(res.margin, dtype=float).reshape(E, vi.size)
+    margin[:, vi] = np.where(np.isfinite(mg), mg, np.nan)
+    f_all = np.asarray(res.forces, dtype=float).reshape(E, vi.size, m)
+    for e in range(E):
+        fi = np.flatnonzero(feas[e])
         if fi.size == 0:
             continue
-        f = np.asarray(res.forces, dtype=float).reshape(vi.size, m)[fi]
+        f = f_all[e, fi]
         forces[e, vi[fi]] = f
         power[e, vi[fi]] = copper_losses(robot, f)
-        sub = _geometry_subset(geo, fi)
-        K = stiffness_matrix_from_geometry(robot, sub, f)
+        K = stiffness_matrix_from_geometry(robot, _geometry_subset(geo, fi), f)
         try:
             stiffness[e, vi[fi]] = translational_stiffness(robot, K)[0]
         except ValueError as exc:  # name the pose, not the index inside this chunk
             raise ValueError(f"{exc} (chunk starting at pose {poses[0].tolist()})") from exc
     if verify:
-        AT = structure_matrix_from_geometry(robot, geo)
-        for j, i in enumerate(vi):
-            out["oracle"][i] = bool(force_distribution_exists(AT[j], w_c[j], lo, hi))
+        exists, lp_margin = force_distribution_exists(AT, w_c, lo, hi)
+        out["oracle"][vi] = np.asarray(exists, dtype=bool)
+        out["oracle_margin"][vi] = np.asarray(lp_margin, dtype=float)
     return out
 
 
@@ -303,6 +329,7 @@ def compute_workspace(
     num_workers: int | None = None,
     verify: bool = False,
     progress: ProgressFn | None = None,
+    connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
 ) -> WorkspaceResult:
     """Evaluate the workspace on a grid for each eta, chunked through Dask.
 
@@ -331,6 +358,8 @@ def compute_workspace(
         Also compute the LP oracle per pose (``result.oracle``).
     progress : callable, optional
         Called with the number of chunks just finished (for a progress bar).
+    connect_timeout : float, s
+        How long to wait for a scheduler given by address.
 
     Returns
     -------
@@ -360,7 +389,7 @@ def compute_workspace(
         info["scheduler"] = scheduler
     else:
         own = isinstance(client, str)
-        cl = connect_scheduler(client) if own else client
+        cl = connect_scheduler(client, connect_timeout) if own else client
         try:
             parts = _run_distributed(cl, robot, pieces, etas, kwargs, progress)
             info["scheduler"] = str(cl.scheduler.address) if getattr(cl, "scheduler", None) else "distributed"
@@ -375,7 +404,10 @@ def _run_local(robot, pieces, etas, kwargs, scheduler, num_workers, progress):
     import dask
     from dask.callbacks import Callback
 
-    tasks = [dask.delayed(evaluate_poses, pure=True)(robot, p, etas, **kwargs) for p in pieces]
+    if scheduler == "threads" and pieces:
+        # compile the solver's numba kernels once here, not concurrently in every thread
+        evaluate_poses(robot, pieces[0][:1], etas[:1], **{**kwargs, "verify": False})
+    tasks = [dask.delayed(evaluate_poses, pure=False)(robot, p, etas, **kwargs) for p in pieces]
 
     class _Count(Callback):
         def _posttask(self, key, result, dsk, state, worker_id):  # dask's signature
@@ -396,7 +428,7 @@ def _run_distributed(client, robot, pieces, etas, kwargs, progress):
     [robot_f] = client.scatter([robot], broadcast=True)
     futures = [client.submit(evaluate_poses, robot_f, p, etas, **kwargs, pure=False) for p in pieces]
     try:
-        for _ in distributed.as_completed(futures):
+        for _ in distributed.as_completed(futures, loop=client.loop):
             if progress is not None:
                 progress(1)
         return client.gather(futures)
@@ -419,5 +451,6 @@ def _assemble(robot, grid, etas, pm, pc, lo, hi, parts, verify, info) -> Workspa
     power = cat("power", 1).reshape(E, *G)
     forces = cat("forces", 1).reshape(E, *G, robot.m)
     oracle = cat("oracle", 0).reshape(G) if verify else None
+    oracle_margin = cat("oracle_margin", 0).reshape(G) if verify else None
     return WorkspaceResult(grid, etas, pm, pc, lo, hi, valid, feasible, margin, stiffness, power, forces,
-                           oracle, info)
+                           oracle, oracle_margin, info)

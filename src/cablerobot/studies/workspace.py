@@ -1,0 +1,341 @@
+"""Workspace study and "what preload buys and what it costs".
+
+- :func:`summarize_workspace` condenses a :class:`~cablerobot.analysis.WorkspaceResult`
+  (feasible points and volume per eta, margin, stiffness and power ranges, LP
+  oracle agreement); :func:`format_workspace_table` prints it;
+  :func:`save_workspace_results` writes the grid results (``workspace.npz``,
+  plus ``workspace.parquet`` when pyarrow is installed) and ``summary.json``.
+- :func:`preload_tradeoff` evaluates stiffness and holding power per eta along
+  any sequence of poses (a trajectory); :func:`vertical_path_tradeoff` along the
+  path study's vertical path (x = y = 0, z from 0.3 to 2.0 m, no rotation).
+
+Figures are drawn by :mod:`cablerobot.studies.workspace_plots`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cablerobot.analysis import (
+    DEFAULT_TEST_FORCE,
+    WorkspaceResult,
+    copper_losses,
+    mass_matrix,
+    natural_frequencies,
+    path_energy,
+    stiffness_matrix_from_geometry,
+    translational_stiffness,
+)
+from cablerobot.kinematics import cable_geometry
+from cablerobot.kinematics.poses import check_poses
+from cablerobot.model.robot import Robot
+from cablerobot.studies.report_utils import format_number, markdown_table, write_json
+
+__all__ = [
+    "DEFAULT_PATH_SPEED",
+    "PreloadTradeoff",
+    "format_workspace_table",
+    "preload_tradeoff",
+    "save_workspace_results",
+    "summarize_workspace",
+    "vertical_path_poses",
+    "vertical_path_tradeoff",
+]
+
+#: speed (m/s) at which the vertical path is traversed to turn holding power into energy
+DEFAULT_PATH_SPEED = 0.1
+
+
+def _range(values: np.ndarray) -> list[float] | None:
+    v = values[np.isfinite(values)]
+    return [float(v.min()), float(v.max())] if v.size else None
+
+
+def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
+    """Summary of a workspace evaluation (JSON-ready; no NaN).
+
+    The feasible volume is the number of feasible grid points times the cell
+    measure (product of the grid steps of the axes with more than one value,
+    in ``m^d``); "all orientations" counts a position only if every
+    orientation of the grid is feasible there.
+
+    Returns
+    -------
+    dict
+        ``robot``-independent keys ``grid``, ``payload_mass``, ``f_min``, ``f_max``,
+        ``per_eta`` (list of dicts), ``oracle_disagreements`` and ``info``.
+    """
+    grid = result.grid
+    cell, dim = grid.cell_measure
+    per_eta = []
+    for e, eta in enumerate(result.etas):
+        feas = result.feasible[e]
+        all_ori = np.all(feas, axis=0)
+        per_eta.append({
+            "eta": float(eta),
+            "feasible_points": int(feas.sum()),
+            "points": int(feas.size),
+            "feasible_fraction": float(feas.mean()),
+            "feasible_positions_all_orientations": int(all_ori.sum()),
+            "feasible_volume": float(all_ori.sum() * cell),
+            "volume_unit": f"m^{dim}",
+            "margin_range_N": _range(np.where(feas, result.margin[e], np.nan)),
+            "stiffness_range_N_per_m": _range(result.stiffness[e]),
+            "displacement_under_10N_range_m": _range(DEFAULT_TEST_FORCE / result.stiffness[e][
+                np.isfinite(result.stiffness[e]) & (result.stiffness[e] > 0)]),
+            "power_range_W": _range(result.power[e]),
+        })
+    return {
+        "grid": {
+            "axes": {name: [float(a[0]), float(a[-1]), int(a.size)] for name, a in
+                     zip(grid.axis_names, grid.axes, strict=True)},
+            "orientations": grid.orientations.tolist(),
+            "shape": list(grid.shape),
+            "poses": grid.size,
+        },
+        "etas": result.etas.tolist(),
+        "payload_mass": result.payload_mass,
+        "payload_cog": result.payload_cog.tolist(),
+        "f_min": result.f_min.tolist(),
+        "f_max": result.f_max.tolist(),
+        "invalid_kinematics_points": int((~result.valid).sum()),
+        "per_eta": per_eta,
+        "oracle_disagreements": result.oracle_disagreements,
+        "info": dict(result.info),
+    }
+
+
+def format_workspace_table(summary: dict[str, Any]) -> str:
+    """Markdown table of a :func:`summarize_workspace` summary (one row per eta)."""
+    head = ["eta", "feasible", "fraction", "volume", "margin N", "stiffness N/m", "power W"]
+
+    def rng(r: list[float] | None) -> str:
+        return "-" if r is None else f"{format_number(r[0])} .. {format_number(r[1])}"
+
+    rows = []
+    for s in summary["per_eta"]:
+        rows.append([
+            format_number(s["eta"]), f"{s['feasible_points']}/{s['points']}",
+            format_number(s["feasible_fraction"]),
+            f"{format_number(s['feasible_volume'])} {s['volume_unit']}", rng(s["margin_range_N"]),
+            rng(s["stiffness_range_N_per_m"]), rng(s["power_range_W"]),
+        ])
+    return markdown_table(head, rows)
+
+
+def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Path]:
+    """Write ``workspace.npz`` (grid-shaped arrays), ``workspace.parquet`` (one row per
+    eta, orientation and position; only if pyarrow is installed) and ``summary.json``.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    out = Path(out)
+    grid = result.grid
+    arrays: dict[str, np.ndarray] = {
+        "etas": result.etas, "orientations": grid.orientations, "valid": result.valid,
+        "feasible": result.feasible, "margin": result.margin, "stiffness": result.stiffness,
+        "power": result.power, "forces": result.forces, "f_min": result.f_min, "f_max": result.f_max,
+        "payload_mass": np.array(result.payload_mass), "payload_cog": result.payload_cog,
+    }
+    for name, axis in zip(grid.axis_names, grid.axes, strict=True):
+        arrays[name] = axis
+    if result.oracle is not None:
+        arrays["oracle"] = result.oracle
+        arrays["oracle_margin"] = result.oracle_margin
+    files = [out / "workspace.npz"]
+    np.savez_compressed(files[0], **arrays)
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        pass
+    else:
+        poses = grid.poses().reshape(-1, grid.poses().shape[-1])
+        E, P = result.etas.size, poses.shape[0]
+        cols: dict[str, Any] = {"eta": np.repeat(result.etas, P)}
+        names = [*grid.axis_names, *(["alpha", "beta", "gamma"][: grid.orientations.shape[1]]
+                                     if grid.orientations.shape[1] != 1 else ["phi"])]
+        for j, name in enumerate(names):
+            cols[name] = np.tile(poses[:, j], E)
+        cols["valid"] = np.tile(result.valid.reshape(-1), E)
+        for name in ("feasible", "margin", "stiffness", "power"):
+            cols[name] = getattr(result, name).reshape(-1)
+        f = result.forces.reshape(E * P, -1)
+        for i in range(f.shape[1]):
+            cols[f"f{i}"] = f[:, i]
+        files.append(out / "workspace.parquet")
+        pq.write_table(pa.table(cols), files[-1])
+    files.append(out / "summary.json")
+    write_json(files[-1], summarize_workspace(result))
+    return files
+
+
+@dataclass(frozen=True)
+class PreloadTradeoff:
+    """Stiffness and holding power per eta along a sequence of poses (``E`` etas, ``k`` poses).
+
+    Attributes
+    ----------
+    poses : (k, pose_size) ndarray
+    etas : (E,) ndarray
+    feasible : (E, k) ndarray of bool
+    stiffness : (E, k) ndarray, N/m
+        Translational stiffness in the worst direction (NaN where infeasible).
+    displacement : (E, k) ndarray, m
+        Displacement under the test force (default 10 N) in the worst direction
+        (NaN where infeasible or unstable).
+    lowest_frequency : (E, k) ndarray, Hz
+        Lowest natural frequency (NaN where infeasible or not positive definite).
+    power : (E, k) ndarray, W
+        Holding power (copper losses; NaN where infeasible).
+    times : (k,) ndarray or None, s
+    energy : (E,) ndarray or None, J
+        Holding energy along the path (needs ``times`` and every pose feasible
+        for that eta; NaN otherwise).
+    axis : (k,) ndarray
+        A scalar coordinate for plots (``z`` of the vertical path, or the pose index).
+    axis_label : str
+    """
+
+    poses: np.ndarray
+    etas: np.ndarray
+    feasible: np.ndarray
+    stiffness: np.ndarray
+    displacement: np.ndarray
+    lowest_frequency: np.ndarray
+    power: np.ndarray
+    times: np.ndarray | None
+    energy: np.ndarray | None
+    axis: np.ndarray
+    axis_label: str
+
+
+def preload_tradeoff(
+    robot: Robot,
+    poses: np.ndarray,
+    etas: Sequence[float],
+    times: np.ndarray | None = None,
+    payload_mass: float = 0.0,
+    payload_cog: Sequence[float] | None = None,
+    test_force: float = DEFAULT_TEST_FORCE,
+    axis: np.ndarray | None = None,
+    axis_label: str = "pose index",
+) -> PreloadTradeoff:
+    """Stiffness and holding power per eta along poses (a path or trajectory).
+
+    Parameters
+    ----------
+    robot : Robot
+    poses : (k, pose_size) array_like
+    etas : sequence of float in [0, 1]
+    times : (k,) array_like, s, optional
+        Sample times, for the energy along the path.
+    payload_mass : float, kg
+    payload_cog : (3,) array_like, m, optional
+    test_force : float, N
+        Test force of the displacement figure.
+    axis, axis_label : optional
+        Plot coordinate of each pose (default the pose index).
+
+    Returns
+    -------
+    PreloadTradeoff
+    """
+    from cablerobot.analysis.workspace import _etas, _payload
+    from cablerobot.statics import gravity_wrench, preload_forces
+
+    poses = check_poses(robot, poses)
+    if poses.ndim != 2 or poses.shape[0] < 1:
+        raise ValueError(f"poses must be a (k, {robot.pose_size}) array with k >= 1, got {poses.shape}")
+    if not (np.isfinite(test_force) and test_force > 0):
+        raise ValueError(f"test_force must be a positive number of newtons, got {test_force}")
+    e = _etas(etas)
+    pm, pc = _payload(payload_mass, payload_cog)
+    k = poses.shape[0]
+    t = None
+    if times is not None:
+        t = np.asarray(times, dtype=float)
+        if t.shape != (k,):
+            raise ValueError(f"times must have shape ({k},) like the poses, got {t.shape}")
+    geo = cable_geometry(robot, poses)
+    w_c = gravity_wrench(robot, poses, payload_mass=pm, payload_cog=pc)
+    M = mass_matrix(robot, poses, pm, pc)
+    shape = (e.size, k)
+    feasible = np.zeros(shape, dtype=bool)
+    stiff, disp, freq, power = (np.full(shape, np.nan) for _ in range(4))
+    energy = np.full(e.size, np.nan) if t is not None else None
+    for j, eta in enumerate(e):
+        res = preload_forces(robot, poses, w_c, float(eta), method="exact")
+        feas = np.broadcast_to(np.asarray(res.feasible, dtype=bool), (k,))
+        feasible[j] = feas
+        f = np.asarray(res.forces, dtype=float).reshape(k, robot.m)
+        idx = np.flatnonzero(feas)
+        if idx.size == 0:
+            continue
+        fi = f[idx]
+        K = stiffness_matrix_from_geometry(robot, geo, np.where(feas[:, None], f, robot.f_min))[idx]
+        kt = translational_stiffness(robot, K)[0]
+        stiff[j, idx] = kt
+        disp[j, idx] = np.where(kt > 0, test_force / np.where(kt > 0, kt, 1.0), np.nan)
+        Ks = 0.5 * (K + np.swapaxes(K, -1, -2))
+        pd = np.linalg.eigvalsh(Ks)[:, 0] > 0
+        if np.any(pd):
+            freq[j, idx[pd]] = natural_frequencies(robot, K[pd], M[idx[pd]])[:, 0]
+        power[j, idx] = copper_losses(robot, fi)
+        if t is not None and feas.all():
+            energy[j] = path_energy(power[j], t)
+    ax = np.arange(k, dtype=float) if axis is None else np.asarray(axis, dtype=float)
+    return PreloadTradeoff(poses, e, feasible, stiff, disp, freq, power, t, energy, ax, axis_label)
+
+
+def vertical_path_poses(
+    robot: Robot, z_min: float = 0.3, z_max: float = 2.0, count: int = 171
+) -> np.ndarray:
+    """The path study's vertical path (x = y = 0, no rotation) from ``z_min`` to ``z_max``.
+
+    Returns
+    -------
+    (count, pose_size) ndarray
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> vertical_path_poses(load_robot("copacabana"), count=3)[:, 2].tolist()
+    [0.3, 1.15, 2.0]
+    """
+    if robot.motion_pattern == "1R2T":
+        raise ValueError("a vertical path in z needs a spatial or point-mass robot "
+                         "(planar robots move in x-y)")
+    if not (np.isfinite(z_min) and np.isfinite(z_max) and z_min < z_max):
+        raise ValueError(f"need finite z_min < z_max, got {z_min}, {z_max}")
+    if int(count) != count or count < 2:
+        raise ValueError(f"count must be an integer >= 2, got {count}")
+    poses = np.zeros((int(count), robot.pose_size))
+    poses[:, 2] = np.linspace(z_min, z_max, int(count))
+    return poses
+
+
+def vertical_path_tradeoff(
+    robot: Robot,
+    etas: Sequence[float] = (0.0, 0.25, 0.5, 0.75, 1.0),
+    z_min: float = 0.3,
+    z_max: float = 2.0,
+    count: int = 171,
+    speed: float = DEFAULT_PATH_SPEED,
+    payload_mass: float = 0.0,
+) -> PreloadTradeoff:
+    """:func:`preload_tradeoff` along the vertical path, traversed at ``speed`` (m/s) for the energy."""
+    if not (np.isfinite(speed) and speed > 0):
+        raise ValueError(f"speed must be positive (m/s), got {speed}")
+    poses = vertical_path_poses(robot, z_min, z_max, count)
+    z = poses[:, 2]
+    return preload_tradeoff(robot, poses, etas, times=(z - z[0]) / speed, payload_mass=payload_mass,
+                            axis=z, axis_label="z (m)")

@@ -1,0 +1,100 @@
+"""``cablerobot workspace``: files, table, errors (exit code 2, one line, no traceback), Dask scheduler."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cablerobot.cli.main import main
+
+GRID = ["--grid", "-0.4", "0.4", "3", "-0.4", "0.4", "3", "0.5", "1.7", "3"]
+
+
+def _run(capsys, *argv):
+    rc = main(["workspace", *argv, "--no-progress"])
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err
+    return rc, out, err
+
+
+def test_writes_results_figures_and_summary(tmp_path, capsys):
+    out = tmp_path / "ws"
+    rc, text, _ = _run(capsys, *GRID, "--eta", "0.2", "0.8", "--orientations", "0,0,0", "0,0,10",
+                       "--degrees", "--payload", "1.5", "--verify", "--out", str(out))
+    assert rc == 0
+    names = ("workspace.npz", "workspace.parquet", "summary.json", "slices_eta0.20.png", "slices_eta0.80.png")
+    for name in names:
+        assert (out / name).is_file(), name
+    summary = json.loads((out / "summary.json").read_text())
+    assert [s["eta"] for s in summary["per_eta"]] == [0.2, 0.8]
+    assert summary["grid"]["shape"] == [2, 3, 3, 3]
+    assert summary["payload_mass"] == 1.5
+    assert summary["oracle_disagreements"] == 0
+    assert "| eta" in text and "LP oracle disagreements: 0" in text
+    data = np.load(out / "workspace.npz")
+    assert data["feasible"].shape == (2, 2, 3, 3, 3)
+    np.testing.assert_allclose(data["orientations"][1], [0.0, 0.0, np.radians(10.0)])
+    s_low, s_high = summary["per_eta"]
+    assert s_high["power_range_W"][1] > s_low["power_range_W"][1]  # more preload costs more power
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(out / "workspace.parquet")
+    assert table.num_rows == 2 * 2 * 27
+    assert {"eta", "x", "y", "z", "alpha", "feasible", "margin", "stiffness", "power", "f7"} <= set(
+        table.column_names)
+
+
+def test_refuses_non_empty_out_without_force(tmp_path, capsys):
+    out = tmp_path / "ws"
+    out.mkdir()
+    (out / "old.txt").write_text("x")
+    rc, _, err = _run(capsys, *GRID, "--out", str(out), "--no-figures")
+    assert rc == 2 and "--force" in err
+    rc, _, _ = _run(capsys, *GRID, "--out", str(out), "--no-figures", "--force")
+    assert rc == 0
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["--grid", "-0.4", "0.4", "3", "0.4", "-0.4", "3", "0.5", "1.7", "3"], "reversed bounds"),
+        (["--grid", "-0.4", "0.4", "0", "-0.4", "0.4", "3", "0.5", "1.7", "3"], "empty grid"),
+        (["--grid", "-0.4", "nan", "3", "-0.4", "0.4", "3", "0.5", "1.7", "3"], "finite"),
+        (["--grid", "-0.4", "0.4", "3"], "expects 9 numbers"),
+        ([*GRID, "--orientations", "0,0"], "expected 3"),
+        ([*GRID, "--eta", "2"], r"\[0, 1\]"),
+        ([*GRID, "--chunk", "0"], "--chunk"),
+        (["pointmass4"], "--grid is required"),
+        ([*GRID, "--scheduler", "tcp://127.0.0.1:9", "--timeout", "0.5"], "cannot reach the Dask scheduler"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(tmp_path, capsys, argv, match):
+    import re
+
+    rc, _, err = _run(capsys, *argv, "--out", str(tmp_path / "ws"))
+    assert rc == 2
+    assert err.startswith("cablerobot: error:") and re.search(match, err), err
+
+
+def test_scheduler_address_gives_the_same_files(tmp_path, capsys):
+    distributed = pytest.importorskip("distributed")
+    local, remote = tmp_path / "local", tmp_path / "remote"
+    assert _run(capsys, *GRID, "--eta", "0.5", "--chunk", "7", "--no-figures", "--out", str(local))[0] == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        rc, text, _ = _run(capsys, *GRID, "--eta", "0.5", "--chunk", "7", "--no-figures",
+                           "--out", str(remote), "--scheduler", cluster.scheduler_address)
+    assert rc == 0 and cluster.scheduler_address in text
+    a, b = np.load(local / "workspace.npz"), np.load(remote / "workspace.npz")
+    assert sorted(a.files) == sorted(b.files)
+    for k in a.files:
+        assert np.array_equal(a[k], b[k], equal_nan=True), k
+
+
+def test_planar_robot(tmp_path, capsys):
+    rc, text, _ = _run(capsys, "planar4", "--grid", "-0.3", "0.3", "4", "-0.3", "0.3", "4",
+                       "--orientations", "0", "0.2", "--out", str(tmp_path / "p"))
+    assert rc == 0 and (tmp_path / "p" / "slices_eta0.00.png").is_file()
+    assert "m^2" in text
