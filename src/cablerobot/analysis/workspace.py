@@ -425,7 +425,7 @@ def _run_local(robot, pieces, etas, kwargs, scheduler, num_workers, progress):
 def _run_distributed(client, robot, pieces, etas, kwargs, progress):
     import distributed
 
-    [robot_f] = client.scatter([robot], broadcast=True)
+    [robot_f] = client.scatter([robot], broadcast=True, hash=False)  # own key: no clash with a release
     futures = [client.submit(evaluate_poses, robot_f, p, etas, **kwargs, pure=False) for p in pieces]
     try:
         for _ in distributed.as_completed(futures, loop=client.loop):
