@@ -3,7 +3,7 @@
 import numpy as np
 
 from cablerobot import cable_lengths, load_robot, motor_angles_from_lengths, structure_matrix
-from cablerobot.control import ApcController, SampledReference, StdController
+from cablerobot.control import ApcController, SampledReference, StdController, SupervisorOptions
 
 ROBOT = load_robot("copacabana")
 Y = np.array([0.05, -0.05, 1.1, 0.02, -0.01, 0.03])
@@ -22,7 +22,8 @@ def test_std_is_eq10():
 
 def test_apc_force_error_in_nullspace():
     rng = np.random.default_rng(3)
-    ctl = ApcController(ROBOT, _ref(0.5))
+    # random forces every cycle would be implausible jumps for the supervisor: checks off
+    ctl = ApcController(ROBOT, _ref(0.5), supervision=SupervisorOptions(enabled=False))
     phi = motor_angles_from_lengths(ROBOT, cable_lengths(ROBOT, Y))
     AT = structure_matrix(ROBOT, Y)
     for _ in range(20):
@@ -48,7 +49,9 @@ def test_apc_sign_reels_in_when_force_too_low():
 def test_infeasible_and_nan_inputs_never_command_nan():
     ctl = ApcController(ROBOT, _ref(0.5))
     phi = motor_angles_from_lengths(ROBOT, cable_lengths(ROBOT, Y))
-    omega = ctl.step(0.0, phi, np.full(8, 5000.0))  # huge wrench: no distribution inside the limits
+    f_big = np.full(8, 1500.0)
+    f_big[0] = 50.0  # a huge wrench: no distribution inside the limits
+    omega = ctl.step(0.0, phi, f_big)
     assert not ctl.feasible and np.all(np.isfinite(omega))
     assert np.all(ctl.forces_target >= 50.0) and np.all(ctl.forces_target <= 700.0)
     bad = np.full(8, 200.0)

@@ -16,12 +16,20 @@ import numpy as np
 from cablerobot.control._jit import compiled
 
 __all__ = [
+    "check_encoders",
+    "check_forces",
+    "drive_check",
     "euler_matrix",
     "fk_gauss_newton",
+    "guard_command",
     "ik_structure",
     "kernels",
+    "loss_check",
     "matrix_euler",
+    "pid_update",
+    "position_step",
     "pulley_geometry",
+    "wrench_check",
 ]
 
 
@@ -198,7 +206,162 @@ def fk_gauss_newton(lengths, guess, a, b, RA, rp, iterations, tol, out) -> float
     return np.max(np.abs(l - lengths))
 
 
-_NAMES = ("euler_matrix", "matrix_euler", "pulley_geometry", "ik_structure", "fk_gauss_newton")
+
+
+def position_step(pose, a, b, RA, rp, l0, scale, kv, phi, R, l, u, rb, AT, phi_d, omega) -> int:
+    """IK, ``A^T`` and the position law ``omega = Kv (phi_d - phi)`` at one spatial pose.
+
+    ``phi_d = (l - l_0) scale`` with ``scale = i_G / R_D``. Writes ``R``, ``l``,
+    ``u``, ``rb``, ``AT``, ``phi_d`` and ``omega``; returns the status of
+    :func:`pulley_geometry`.
+    """
+    bad = ik_structure(pose, a, b, RA, rp, R, l, u, rb, AT)
+    for i in range(a.shape[0]):
+        phi_d[i] = (l[i] - l0[i]) * scale[i]
+        omega[i] = kv * (phi_d[i] - phi[i])
+    return bad
+
+
+def pid_update(error, kp, ki, kd, dt, alpha, lim, integral, ef, started, active, u) -> None:
+    """One step of the per-cable force PID (see :class:`cablerobot.control.ForcePID`).
+
+    Cables with ``active[i] == 0`` get ``u[i] = 0`` and keep their states.
+    """
+    for i in range(error.shape[0]):
+        if active[i] == 0:
+            u[i] = 0.0
+            continue
+        e = error[i]
+        ui = kp * e
+        if kd > 0.0:
+            if not started:
+                ef[i] = e
+            d = (e - ef[i]) * alpha
+            ui += d * (kd / dt)
+            ef[i] += d
+        tmp = integral[i] + ki * dt * e
+        u_try = ui + tmp
+        if not ((u_try > lim and e > 0.0) or (u_try < -lim and e < 0.0)):
+            integral[i] = tmp
+        ui += integral[i]
+        u[i] = min(lim, max(-lim, ui))
+
+
+def check_forces(f, f_prev, same, lo, hi, max_jump, freeze_n, flags) -> int:
+    """Plausibility of the force readings ``f`` (m,) against range, rate and freezing.
+
+    ``flags[i]`` gets a bit mask: 1 non-finite, 2 outside ``[lo, hi]``, 4 a jump
+    larger than ``max_jump`` since the previous finite reading ``f_prev``, 8 the
+    same value for ``freeze_n`` readings in a row (``same`` counts them).
+    Updates ``f_prev`` and ``same``; returns the number of flagged cables.
+    """
+    count = 0
+    for i in range(f.shape[0]):
+        fl = 0
+        v = f[i]
+        if not math.isfinite(v):
+            fl = 1
+        else:
+            if v < lo or v > hi:
+                fl |= 2
+            p = f_prev[i]
+            if math.isfinite(p):
+                if abs(v - p) > max_jump:
+                    fl |= 4
+                if v == p:
+                    same[i] += 1
+                    if same[i] >= freeze_n:
+                        fl |= 8
+                else:
+                    same[i] = 0
+            f_prev[i] = v
+        flags[i] = fl
+        if fl != 0:
+            count += 1
+    return count
+
+
+def check_encoders(phi, phi_prev, max_step, flags) -> int:
+    """Encoder readings ``phi`` (m,) that moved more than ``max_step`` (rad) in one cycle or are non-finite.
+
+    Sets ``flags[i]`` to 1 for those (else 0), copies ``phi`` into ``phi_prev``
+    and returns the count.
+    """
+    count = 0
+    for i in range(phi.shape[0]):
+        v = phi[i]
+        if not math.isfinite(v) or abs(v - phi_prev[i]) > max_step:
+            flags[i] = 1
+            count += 1
+        else:
+            flags[i] = 0
+        phi_prev[i] = v
+    return count
+
+
+def drive_check(phi, phi_prev, omega_prev, dt, a, thr, err, sat, cable_ok, enc_ok) -> int:
+    """Low-pass ``err`` of (command - encoder speed); count of drives newly beyond ``thr`` (rad/s)."""
+    count = 0
+    for i in range(phi.shape[0]):
+        e = (1.0 - a) * err[i] + a * (omega_prev[i] - (phi[i] - phi_prev[i]) / dt)
+        err[i] = e
+        if abs(e) > thr and not sat[i] and cable_ok[i] == 1 and enc_ok[i]:
+            count += 1
+    return count
+
+
+def loss_check(f, loss_force, cable_ok, low, need) -> int:
+    """Count cycles of finite readings below ``loss_force``; number of cables that reached ``need``."""
+    count = 0
+    for i in range(f.shape[0]):
+        v = f[i]
+        if cable_ok[i] == 1 and math.isfinite(v) and v < loss_force:
+            low[i] += 1
+            if low[i] >= need:
+                count += 1
+        else:
+            low[i] = 0
+    return count
+
+
+def wrench_check(w, w_ref, a) -> float:
+    """Distance of the force part of ``w`` from ``w_ref`` (3,), then low-pass ``w_ref`` by ``a``."""
+    d = 0.0
+    for j in range(3):
+        d += (w[j] - w_ref[j]) ** 2
+        w_ref[j] += a * (w[j] - w_ref[j])
+    return math.sqrt(d)
+
+
+def guard_command(om, speed_max, out_prev) -> int:
+    """Replace non-finite commands by 0, clip to ``speed_max``, copy to ``out_prev``; count of non-finite."""
+    bad = 0
+    for i in range(om.shape[0]):
+        v = om[i]
+        if not math.isfinite(v):
+            v = 0.0
+            bad += 1
+        v = min(speed_max[i], max(-speed_max[i], v))
+        om[i] = v
+        out_prev[i] = v
+    return bad
+
+
+_NAMES = (
+    "euler_matrix",
+    "matrix_euler",
+    "pulley_geometry",
+    "ik_structure",
+    "fk_gauss_newton",
+    "position_step",
+    "pid_update",
+    "check_forces",
+    "check_encoders",
+    "drive_check",
+    "loss_check",
+    "wrench_check",
+    "guard_command",
+)
 
 
 def kernels() -> dict:

@@ -22,16 +22,26 @@ nullspace of ``A^T``: the force loop only changes the internal preload. When
 no feasible distribution exists, the best-effort forces (smallest largest
 violation) are clipped into the limits, the cycle is flagged
 (``feasible = False``) and the loop keeps running; a non-finite measurement is
-replaced by the last finite one so that no NaN reaches the drives.
+replaced by the last plausible one so that no NaN reaches the drives, and the
+speed commands are limited to the motors' speed limits.
+
+Faults (issue 6): a :class:`~cablerobot.control.supervision.Supervisor` checks
+the encoders and force sensors every cycle and records its reactions in
+``controller.events`` (see that module): excluded sensors leave APC's force
+loop, a lost cable leaves the preload plan (re-planned on the remaining
+``m - 1`` cables; without redundancy APC runs as STD), a saturated drive caps
+its cable's ``f_max``.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from cablerobot.control._kernels import kernels as _kernels
 from cablerobot.control.force import ForcePID
 from cablerobot.control.reference import SampledReference
-from cablerobot.errors import ModelError
+from cablerobot.control.supervision import ControlEvent, Supervisor, SupervisorOptions
+from cablerobot.errors import ModelError, PoseError
 from cablerobot.kinematics.fast import FastRobot, fast_kinematics
 from cablerobot.model.robot import Robot
 
@@ -53,10 +63,15 @@ class StdController:
         Add ``dphi_d/dt`` (finite difference of the target angles); off in the paper.
     dt : float, s
         Control period (default: the reference's sample period).
+    supervision : SupervisorOptions, optional
+        Thresholds of the measurement checks (default: :class:`SupervisorOptions()`).
 
     Attributes (updated by every :meth:`step`, read-only for callers)
     ----------
     target_pose, phi_d, observed_wrench, eta
+    events : list of ControlEvent
+        Reactions to implausible measurements and faults (see
+        :mod:`cablerobot.control.supervision`).
     forces_target : (m,) ndarray
         NaN for STD (no force target).
     feasible : bool
@@ -85,6 +100,7 @@ class StdController:
         kv: float = 16.7,
         velocity_feedforward: bool = False,
         dt: float | None = None,
+        supervision: SupervisorOptions | None = None,
     ) -> None:
         if not (np.isfinite(kv) and kv >= 0.0):
             raise ModelError(f"kv must be finite and >= 0, got {kv!r}")
@@ -114,8 +130,29 @@ class StdController:
         self.target_pose = np.zeros(robot.pose_size)
         self.eta = 0.0
         self.feasible = True
-        self._f_last = np.zeros(m)
-        self._phi_last = np.zeros(m)
+        self._speed_max = np.ascontiguousarray(robot.motor_speed_max, dtype=float)
+        self._omega_prev = np.zeros(m)
+        self._phi_prev = np.zeros(m)
+        self._have_phi = False
+        self.supervisor = Supervisor(
+            m, self.dt, self._speed_max, supervision, detect_loss=self.name == "apc"
+        )
+        self._guard = _kernels()["guard_command"]
+        self._spatial = robot.motion_pattern == "3R3T"
+        if self._spatial:
+            self._pos_kernel = _kernels()["position_step"]
+            self._a = np.ascontiguousarray(robot.frame_anchors, dtype=float)
+            self._b = np.ascontiguousarray(robot.platform_anchors, dtype=float)
+            self._RA = np.ascontiguousarray(robot.pulley_rotations, dtype=float)
+            self._rp = np.ascontiguousarray(robot.pulley_radii, dtype=float)
+            self._R = np.empty((3, 3))
+            self._u = np.empty((m, 3))
+            self._rb = np.empty((m, 3))
+
+    @property
+    def events(self) -> list[ControlEvent]:
+        """Reactions recorded so far (the supervisor's list)."""
+        return self.supervisor.events
 
     def reset(self) -> None:
         """Forget the history (feed-forward and integrator states)."""
@@ -128,30 +165,50 @@ class StdController:
         v.setflags(write=False)
         return v
 
-    def _sanitise(self, phi: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if not np.all(np.isfinite(phi)):
-            phi = np.where(np.isfinite(phi), phi, self._phi_last)
-        if not np.all(np.isfinite(f)):
-            f = np.where(np.isfinite(f), f, self._f_last)
-        self._phi_last[:] = phi
-        self._f_last[:] = f
+    def _sanitise(self, t: float, phi: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        phi_in = phi if type(phi) is np.ndarray and phi.dtype == np.float64 else np.asarray(phi, float)
+        f_in = f if type(f) is np.ndarray and f.dtype == np.float64 else np.asarray(f, float)
+        sup = self.supervisor
+        phi = sup.encoders(t, phi_in, self._omega_prev)
+        if self._have_phi:
+            sup.drives(t, phi, self._phi_prev, self._omega_prev)
+        self._have_phi = True
+        self._phi_prev[:] = phi
+        f = sup.forces(t, f_in, getattr(self, "f_min", None))
         return phi, f
 
     def _position_part(self, t: float, phi: np.ndarray, f: np.ndarray) -> None:
         pose, eta = self.reference.target(t)
         self.target_pose = pose
         self.eta = eta
-        fast_kinematics(self._fast, pose, out=(self._lengths, self._AT))
-        np.subtract(self._lengths, self._l0, out=self.phi_d)
-        self.phi_d *= self._scale
-        np.subtract(self.phi_d, phi, out=self.omega)
-        self.omega *= self.kv
+        if self._spatial:
+            bad = self._pos_kernel(
+                pose, self._a, self._b, self._RA, self._rp, self._l0, self._scale, self.kv, phi,
+                self._R, self._lengths, self._u, self._rb, self._AT, self.phi_d, self.omega,
+            )  # fmt: skip
+            if bad >= 0:
+                label = self.robot.cable_label(bad)
+                raise PoseError(f"controller: {label} geometry invalid at target {pose}")
+        else:
+            fast_kinematics(self._fast, pose, out=(self._lengths, self._AT))
+            np.subtract(self._lengths, self._l0, out=self.phi_d)
+            self.phi_d *= self._scale
+            np.subtract(self.phi_d, phi, out=self.omega)
+            self.omega *= self.kv
         if self.velocity_feedforward:
             if self._have_prev:
                 self.omega += (self.phi_d - self._phi_d_prev) / self.dt
             self._phi_d_prev[:] = self.phi_d
             self._have_prev = True
         np.dot(self._AT, f, out=self.observed_wrench)
+        self.supervisor.wrench(t, self.observed_wrench)
+
+    def _finish(self, t: float) -> np.ndarray:
+        """Guard the command: no NaN, within the speed limits; remember it for the checks."""
+        om = self.omega
+        if self._guard(om, self._speed_max, self._omega_prev):  # NaN -> 0, clipped, copied
+            self.supervisor.log(t, "command_guard", -1, "non-finite speed command replaced by 0")
+        return om
 
     def step(self, t: float, encoder_angles: np.ndarray, measured_forces: np.ndarray) -> np.ndarray:
         """One control cycle.
@@ -167,9 +224,9 @@ class StdController:
         (m,) ndarray, rad/s
             Motor speed commands (an internal buffer, overwritten by the next step).
         """
-        phi, f = self._sanitise(np.asarray(encoder_angles, float), np.asarray(measured_forces, float))
+        phi, f = self._sanitise(t, encoder_angles, measured_forces)
         self._position_part(t, phi, f)
-        return self.omega
+        return self._finish(t)
 
 
 class ApcController(StdController):
@@ -187,6 +244,12 @@ class ApcController(StdController):
         Limit of the force loop's motor speed.
     f_min, f_max : float or (m,) array_like, N, optional
         Force limits (default: the robot's).
+    supervision : SupervisorOptions, optional
+    force_margin : float, N
+        The preload is planned inside ``[f_min + margin, f_max - margin]`` so that
+        force tracking errors while moving stay inside the limits (default 0;
+        the bundled scenarios use 10 N). Infeasible problems are clamped into
+        the full limits.
 
     Attributes
     ----------
@@ -198,6 +261,12 @@ class ApcController(StdController):
         Largest limit violation of the solver's (unclipped) distribution.
     infeasible_steps : int
         Count of flagged steps.
+    active : (m,) uint8 ndarray
+        1 for cables in the preload plan (0 after a cable loss).
+    force_loop : (m,) uint8 ndarray
+        1 for cables in the force loop (in the plan and with a plausible sensor).
+    f_max_effective : (m,) ndarray, N
+        Upper limits in use (lowered for a saturated drive).
 
     Examples
     --------
@@ -232,11 +301,12 @@ class ApcController(StdController):
         f_max: float | np.ndarray | None = None,
         velocity_feedforward: bool = False,
         dt: float | None = None,
+        supervision: SupervisorOptions | None = None,
+        force_margin: float = 0.0,
     ) -> None:
-        super().__init__(robot, reference, kv=kv, velocity_feedforward=velocity_feedforward, dt=dt)
-        from cablerobot.statics.exact import preload_exact
-
-        self._solve = preload_exact
+        super().__init__(
+            robot, reference, kv=kv, velocity_feedforward=velocity_feedforward, dt=dt, supervision=supervision
+        )
         m = robot.m
         self.f_min = np.ascontiguousarray(
             np.broadcast_to(robot.f_min if f_min is None else f_min, (m,)), dtype=float
@@ -250,12 +320,97 @@ class ApcController(StdController):
             or np.any(self.f_min >= self.f_max)
         ):
             raise ModelError("force limits must be finite with f_min < f_max for every cable")
+        if not (np.isfinite(force_margin) and 0.0 <= 2.0 * force_margin < np.min(self.f_max - self.f_min)):
+            raise ModelError(f"force_margin must lie in [0, (f_max - f_min) / 2), got {force_margin!r}")
+        self.force_margin = float(force_margin)
         self.pid = ForcePID(m, kp, ki, kd, output_limit, self.dt)
         self.forces_target = np.zeros(m)
         self._fref = np.empty(m)
         self._err = np.empty(m)
         self.violation = 0.0
         self.infeasible_steps = 0
+        self._feasible_run = 0
+        self._infeasible_logged = False
+        self.active = np.ones(m, dtype=np.uint8)
+        self.force_loop = np.ones(m, dtype=np.uint8)
+        self.f_max_effective = self.f_max.copy()
+        self.std_mode = False
+        self._plan(list(range(m)))
+
+    def _plan(self, idx: list[int]) -> None:
+        """Buffers of the preload solver for the planned cables ``idx``."""
+        from cablerobot.kinematics.fast import resolve_backend
+        from cablerobot.statics._jit import kernels as statics_kernels
+
+        n = self.n
+        k = len(idx)
+        self._idx = np.asarray(idx, dtype=np.int64)
+        self._full = k == self.m
+        self._ATa = np.empty((n, k))
+        self._fref_a = np.empty(k)
+        mg = self.force_margin
+        self._fmin_a = np.ascontiguousarray(self.f_min[self._idx] + mg)
+        fmax_a = np.maximum(self.f_max_effective[self._idx] - mg, self._fmin_a + 1.0)
+        self._fmax_a = np.ascontiguousarray(fmax_a)
+        self._lo_a = np.ascontiguousarray(self.f_min[self._idx])
+        self._hi_a = np.ascontiguousarray(self.f_max_effective[self._idx])
+        self._N = np.empty((k, max(k - n, 0)))
+        self._fp, self._lam, self._fa = np.empty(k), np.empty(max(k - n, 0)), np.empty(k)
+        numba = resolve_backend("auto") == "numba"
+        self._chain = statics_kernels("numba")["preload_chain"] if numba else None
+
+    def _solve(self, AT: np.ndarray, w: np.ndarray, fref: np.ndarray) -> tuple[np.ndarray | None, int, float]:
+        """Exact preload for the planned cables: ``(forces or None, status, violation)``."""
+        from cablerobot.statics.exact import FEAS_RTOL, preload_exact
+        from cablerobot.statics.nullspace import RANK_TOL
+
+        k = self._fa.size
+        if self._chain is not None and k - self.n <= 2:
+            st, _it, v = self._chain(
+                AT, w, fref, self._fmin_a, self._fmax_a, RANK_TOL, FEAS_RTOL, 20 * k,
+                self._N, self._fp, self._lam, self._fa,
+            )  # fmt: skip
+            if st == 3:
+                return None, 3, float("inf")
+            return self._fa, int(st), float(v)
+        try:
+            sol = preload_exact(AT, w, fref, self._fmin_a, self._fmax_a)
+        except PoseError:
+            return None, 3, float("inf")
+        return np.asarray(sol.forces), int(sol.status), float(sol.violation)
+
+    def _react(self, t: float) -> None:
+        """Apply the supervisor's findings: plan cables, force loop, limits."""
+        sup = self.supervisor
+        sup.changed = False
+        o = sup.options
+        for i in np.flatnonzero(sup.drive_saturated & (self.f_max_effective == self.f_max)):
+            i = int(i)
+            cap = max(self.f_min[i] + 1.0, min(self.f_max[i], o.drive_force_margin * sup._f_good[i]))
+            self.f_max_effective[i] = cap
+            sup.log(t, "force_limit_reduced", i, f"f_max {self.f_max[i]:.0f} -> {cap:.0f} N")
+        active = sup.cable_ok.copy()
+        idx = [int(i) for i in np.flatnonzero(active)]
+        if not np.array_equal(active, self.active) or len(idx) != self._fa.size:
+            lost = np.flatnonzero((self.active == 1) & (active == 0))
+            self.active[:] = active
+            if len(idx) <= self.n:
+                if not self.std_mode:
+                    self.std_mode = True
+                    sup.log(t, "fallback_std", -1, f"{len(idx)} cables left for n = {self.n}: no redundancy")
+            else:
+                names = ", ".join(self.robot.cable_label(int(j)) for j in lost)
+                why = f"preload on {len(idx)} cables (without {names}), redundancy {len(idx) - self.n}"
+                sup.log(t, "replan", -1, why)
+        if not self.std_mode:
+            self._plan(idx)
+            self.forces_target[self.active == 0] = 0.0
+        self.force_loop[:] = self.active & sup.sensor_ok
+        if not self.std_mode and int(self.force_loop.sum()) == 0:
+            self.std_mode = True
+            sup.log(t, "fallback_std", -1, "no plausible force sensor left")
+        if self.std_mode:
+            self.force_loop[:] = 0
 
     def reset(self) -> None:
         """Clear the force PID and the history."""
@@ -264,23 +419,51 @@ class ApcController(StdController):
 
     def step(self, t: float, encoder_angles: np.ndarray, measured_forces: np.ndarray) -> np.ndarray:
         """One control cycle (see :meth:`StdController.step`)."""
-        phi, f = self._sanitise(np.asarray(encoder_angles, float), np.asarray(measured_forces, float))
+        phi, f = self._sanitise(t, encoder_angles, measured_forces)
         self._position_part(t, phi, f)
+        sup = self.supervisor
+        if sup.changed:
+            self._react(t)
+        if self.std_mode:
+            self.omega[self.active == 0] = 0.0
+            return self._finish(t)
         eta = self.eta
         fref = self._fref
-        np.multiply(self.f_max, eta, out=fref)
+        np.multiply(self.f_max_effective, eta, out=fref)
         fref += (1.0 - eta) * self.f_min
-        sol = self._solve(self._AT, self.observed_wrench, fref, self.f_min, self.f_max)
-        self.feasible = bool(sol.status == 0)
-        self.violation = float(sol.violation)
         ftar = self.forces_target
-        if np.all(np.isfinite(sol.forces)):
-            np.clip(sol.forces, self.f_min, self.f_max, out=ftar)
-        else:  # never expected; keep the last target
+        lo, hi = self._lo_a, self._hi_a
+        if self._full:
+            forces, st, viol = self._solve(self._AT, self.observed_wrench, fref)
+        else:
+            np.take(self._AT, self._idx, axis=1, out=self._ATa)
+            np.take(fref, self._idx, out=self._fref_a)
+            forces, st, viol = self._solve(self._ATa, self.observed_wrench, self._fref_a)
+        # inside the planning limits, or outside them by no more than the margin
+        viol -= self.force_margin
+        self.feasible = st == 0 or (st == 1 and viol <= 1e-9 * self.f_max.max())
+        self.violation = viol
+        if forces is not None and np.isfinite(forces).all():
+            if self._full:
+                np.clip(forces, lo, hi, out=ftar)
+            else:
+                ftar[self._idx] = np.clip(forces, lo, hi)
+        else:  # rank-deficient A^T or a non-finite result: keep the last target
             self.feasible = False
         if not self.feasible:
             self.infeasible_steps += 1
+            self._feasible_run = 0
+            if not self._infeasible_logged:
+                self._infeasible_logged = True
+                sup.log(t, "infeasible", -1, f"largest limit violation {viol:.1f} N; clamped into the limits")
+        elif self._infeasible_logged:
+            self._feasible_run += 1
+            if self._feasible_run >= 50:
+                self._infeasible_logged = False
+                sup.log(t, "feasible", -1, "feasible for 50 cycles")
         np.subtract(ftar, f, out=self._err)
-        u = self.pid.update(self._err)
+        u = self.pid.update(self._err, self.force_loop)
         self.omega -= u
-        return self.omega
+        if not self._full:
+            self.omega[self.active == 0] = 0.0
+        return self._finish(t)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cablerobot.control._kernels import kernels as _kernels
 from cablerobot.errors import ModelError
 
 __all__ = ["ForcePID"]
@@ -67,7 +68,8 @@ class ForcePID:
         self._ef = np.zeros(self.m)
         self._started = False
         self._u = np.zeros(self.m)
-        self._tmp = np.zeros(self.m)
+        self._all = np.ones(self.m, dtype=np.uint8)
+        self._kernel = _kernels()["pid_update"]
 
     def reset(self) -> None:
         """Clear the integral and derivative states."""
@@ -75,28 +77,33 @@ class ForcePID:
         self._ef[:] = 0.0
         self._started = False
 
-    def update(self, error: np.ndarray) -> np.ndarray:
+    def update(self, error: np.ndarray, active: np.ndarray | None = None) -> np.ndarray:
         """One cycle: the limited output ``(m,)`` for the error ``(m,)`` (N).
+
+        Parameters
+        ----------
+        error : (m,) ndarray, N
+        active : (m,) ndarray of uint8, optional
+            Cables with 0 are left out of the loop (output 0, states frozen).
 
         The returned array is reused by the next call.
         """
-        u, tmp = self._u, self._tmp
-        np.multiply(error, self.kp, out=u)
-        if self.kd > 0.0:
-            if not self._started:
-                self._ef[:] = error
-            np.subtract(error, self._ef, out=tmp)
-            tmp *= self._alpha
-            u += tmp * (self.kd / self.dt)
-            self._ef += tmp
+        if active is None:
+            active = self._all
+        err = error if type(error) is np.ndarray and error.dtype == np.float64 else np.asarray(error, float)
+        self._kernel(
+            err,
+            self.kp,
+            self.ki,
+            self.kd,
+            self.dt,
+            self._alpha,
+            self.output_limit,
+            self.integral,
+            self._ef,
+            self._started,
+            active,
+            self._u,
+        )
         self._started = True
-        # tentative integral
-        np.multiply(error, self.ki * self.dt, out=tmp)
-        tmp += self.integral
-        u_try = u + tmp
-        lim = self.output_limit
-        windup = ((u_try > lim) & (error > 0.0)) | ((u_try < -lim) & (error < 0.0))
-        np.copyto(self.integral, tmp, where=~windup)
-        u += self.integral
-        np.clip(u, -lim, lim, out=u)
-        return u
+        return self._u

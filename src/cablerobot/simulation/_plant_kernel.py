@@ -14,8 +14,8 @@ State vector ``x`` (length ``19 + 3 m``), all world frame, SI units:
 ``x[-3:]``          velocity of the hanging object
 ==================  =====================================================
 
-Per-cable parameters ``cp`` (m, 14): ``a`` (3), ``b`` (3), ``r_p``, ``R_D``,
-``i_G``, ``l_0``, ``EA``, ``d``, ``J_m``, ``tau_max``. Scalars ``sp`` (see
+Per-cable parameters ``cp`` (m, 15): ``a`` (3), ``b`` (3), ``r_p``, ``R_D``,
+``i_G``, ``l_0``, ``EA``, ``d``, ``J_m``, ``tau_max``, ``omega_max``. Scalars ``sp`` (see
 :data:`SP` for the index of each entry). Pulley frames ``RA`` (m, 3, 3).
 """
 
@@ -323,13 +323,22 @@ def rk4_advance(x, omc, s0, s1, jam0, jam1, cp, RA, sp, dt, n_sub, f_plat, f_win
     """Advance ``x`` in place by ``n_sub`` RK4 steps of ``dt`` seconds.
 
     The motor commands ``omc`` are held (zero-order hold of the controller);
+    they are clipped on entry to ``[-omega_max, omega_max]`` (``cp[:, 14]``;
+    a non-finite command counts as 0);
     the load share and the jam force are interpolated linearly from ``s0``/
     ``jam0`` at the start to ``s1``/``jam1`` at the end. On return ``f_plat``,
     ``f_winch``, ``tau`` and ``ldot`` hold the values at the final state.
     ``ws`` and ``rk`` are the work spaces of :func:`workspace`.
-    Returns -1, or the index of a cable whose geometry became invalid.
+    Returns -1, the index of a cable whose geometry became invalid, or ``m``
+    if the state became non-finite.
     """
     nx = x.shape[0]
+    for i in range(omc.shape[0]):
+        wmax = cp[i, 14]
+        v = omc[i]
+        if not math.isfinite(v):
+            v = 0.0
+        omc[i] = min(wmax, max(-wmax, v))
     k1 = rk[0]
     k2 = rk[1]
     k3 = rk[2]
@@ -375,6 +384,10 @@ def rk4_advance(x, omc, s0, s1, jam0, jam1, cp, RA, sp, dt, n_sub, f_plat, f_win
     b = evaluate(x, omc, s1, jam, cp, RA, sp, k1, f_plat, f_winch, tau, ldot, ws)
     if b >= 0 and bad < 0:
         bad = b
+    if bad < 0:
+        for j in range(nx):
+            if not math.isfinite(x[j]):
+                return cp.shape[0]  # diverged
     return bad
 
 

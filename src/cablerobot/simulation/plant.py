@@ -23,14 +23,21 @@ Model (DESIGN.md section 3.7):
   bias and white noise (drawn by the caller, see
   :func:`cablerobot.simulation.run_handling`).
 
-Integration: classical RK4 with a fixed sub-step (default 0.25 ms, four per
+Integration: classical RK4 with a fixed sub-step (default 0.5 ms, two per
 1 ms control cycle). With the bundled robot the stiffest modes (cables against
-platform and motor inertia) are below ~500 rad/s, so ``omega dt <= 0.13``, well
-inside RK4's stability region, and energy drift is negligible (see the tests).
+platform and motor inertia) are below ~500 rad/s, so ``omega dt <= 0.25``, well
+inside RK4's stability region (limit ~2.8); energy drift is negligible and the
+closed loop agrees with 0.25 ms sub-steps to ~0.01 N and ~1e-7 m over the
+handling task (see the tests).
+
+Faults (see :mod:`cablerobot.simulation.faults`): :meth:`Plant.set_torque_limit`
+(a weakened drive) and :meth:`Plant.cut_cable` (a broken cable pulls nothing
+from then on).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,7 +113,7 @@ class PlantOptions:
     Attributes
     ----------
     substep : float, s
-        RK4 step (default 0.25 ms).
+        RK4 step (default 0.5 ms).
     cable_damping : float or None, N s/m
         Overrides the robot's per-cable damping ``d_i`` (None keeps it).
     kp_velocity : float, N m s/rad
@@ -121,7 +128,7 @@ class PlantOptions:
         Regularisation speed ``v_eps`` of the friction's sign.
     """
 
-    substep: float = 2.5e-4
+    substep: float = 5e-4
     cable_damping: float | None = None
     kp_velocity: float = 0.3
     ki_velocity: float = 30.0
@@ -252,6 +259,8 @@ class Plant:
         self._jam1 = np.zeros(3)
         self._pk = _plant_kernels()
         self._ck = _ctl_kernels()
+        self._advance = self._pk["rk4_advance"]
+        self._last_duration, self._last_n_sub = -1.0, 1
 
     # ---- set-up --------------------------------------------------------------
     @property
@@ -278,13 +287,13 @@ class Plant:
                     damping,
                     robot.motor_inertias,
                     robot.motor_torque_max,
+                    robot.motor_speed_max,
                 ]
             ),
             dtype=float,
         )
         if np.any(self.cp[:, 12] <= 0.0):
             raise ModelError("the plant needs positive motor inertias for every cable")
-        self._speed_max = np.asarray(robot.motor_speed_max, dtype=float)
         self._ws, self._rk = workspace(self.cp, 19 + 3 * robot.m)
 
     def _set_body(self) -> None:
@@ -415,7 +424,7 @@ class Plant:
         Parameters
         ----------
         omega_cmd : (m,) array_like, rad/s
-            Limited to the motor speed limits.
+            Limited to the motor speed limits; a non-finite entry counts as 0.
         duration : float, s
             Split into equal RK4 sub-steps no longer than ``options.substep``.
         load_share : (float, float)
@@ -429,18 +438,22 @@ class Plant:
         PoseError
             If the platform reached a pose where the pulley geometry is undefined.
         """
-        np.clip(omega_cmd, -self._speed_max, self._speed_max, out=self._omc)
-        n_sub = max(1, int(np.ceil(duration / self.options.substep - 1e-9)))
+        omc = self._omc
+        omc[:] = omega_cmd  # clipped to the speed limits (NaN -> 0) inside the kernel
+        if duration == self._last_duration:
+            n_sub = self._last_n_sub
+        else:
+            n_sub = max(1, math.ceil(duration / self.options.substep - 1e-9))
+            self._last_duration, self._last_n_sub = duration, n_sub
         if jam is None:
             j0 = j1 = self._jam0
             self._jam1[:] = 0.0
         else:
-            j0 = np.asarray(jam[0], dtype=float)
-            j1 = np.asarray(jam[1], dtype=float)
+            j0, j1 = (np.asarray(j, dtype=np.float64) for j in jam)
             self._jam1[:] = j1
-        bad = self._pk["rk4_advance"](
+        bad = self._advance(
             self.x,
-            self._omc,
+            omc,
             float(load_share[0]),
             float(load_share[1]),
             j0,
@@ -457,11 +470,27 @@ class Plant:
             self._ws,
             self._rk,
         )
-        if bad >= 0 or not np.all(np.isfinite(self.x)):
-            raise PoseError(
-                f"plant: {self._robot.cable_label(max(bad, 0))} geometry invalid or state diverged at pose "
-                f"{self.pose()}"
-            )
+        if bad >= 0:
+            what = "state diverged" if bad >= self.m else f"{self._robot.cable_label(bad)} geometry invalid"
+            raise PoseError(f"plant: {what} at pose {self.pose()}")
+
+    # ---- faults --------------------------------------------------------------
+    def set_torque_limit(self, cable: int, torque: float | None) -> None:
+        """Limit drive ``cable``'s torque to ``torque`` (N m); None restores the robot's limit."""
+        tmax = float(self._robot.motor_torque_max[cable]) if torque is None else float(torque)
+        if not (np.isfinite(tmax) and tmax >= 0.0):
+            raise ModelError(f"torque limit of {self._robot.cable_label(cable)} must be >= 0, got {torque!r}")
+        self.cp[cable, 13] = tmax
+
+    def cut_cable(self, cable: int) -> None:
+        """Break cable ``cable``: from now on it pulls nothing (stiffness and damping zero).
+
+        The cut survives later :meth:`attach_payload`/:meth:`detach_payload` calls,
+        not :meth:`set_rest` (which rebuilds the cables).
+        """
+        self.cp[cable, 10] = 0.0
+        self.cp[cable, 11] = 0.0
+        self._evaluate()
 
     # ---- read-out ------------------------------------------------------------
     def rotation(self) -> np.ndarray:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
@@ -10,7 +11,7 @@ from typing import Literal
 
 import numpy as np
 
-from cablerobot.control import ApcController, SampledReference, StdController
+from cablerobot.control import ApcController, ControlEvent, SampledReference, StdController
 from cablerobot.control._kernels import kernels as _ctl_kernels
 from cablerobot.errors import ModelError, ScenarioError
 from cablerobot.kinematics.drives import motor_angles_from_lengths
@@ -62,6 +63,11 @@ class SimulationLog:
         Magnitude of the extra downward pull.
     step_times : (S,) s
         Wall time of every controller ``step`` (S control cycles).
+    events : tuple of ControlEvent
+        The controller's reactions (see :mod:`cablerobot.control.supervision`)
+        and, with kinds ``inject_<fault kind>`` / ``end_<fault kind>``, the
+        start and end of every injected fault of the scenario's ``[[faults]]``,
+        in time order.
     controller, scenario, robot, cable_names, seed, control_period, log_interval,
     f_min, f_max, wall_time, jam_window, load_window, unload_window
         Metadata; ``wall_time`` is the run's wall-clock time (s).
@@ -96,6 +102,7 @@ class SimulationLog:
     load_window: tuple[float, float] = (np.inf, np.inf)
     unload_window: tuple[float, float] = (np.inf, np.inf)
     jam_window: tuple[float, float] = (np.inf, np.inf)
+    events: tuple[ControlEvent, ...] = ()
 
     @property
     def duration(self) -> float:
@@ -117,6 +124,12 @@ class SimulationLog:
         data = {}
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name == "events":
+                data["events_t"] = np.array([e.t for e in v], dtype=float)
+                data["events_kind"] = np.array([e.kind for e in v], dtype=str)
+                data["events_cable"] = np.array([e.cable for e in v], dtype=np.int64)
+                data["events_reason"] = np.array([e.reason for e in v], dtype=str)
+                continue
             data[f.name] = np.asarray(v)
         np.savez_compressed(path, **data)
 
@@ -126,6 +139,16 @@ def load_log(path: str | Path) -> SimulationLog:
     with np.load(path, allow_pickle=False) as z:
         kw = {}
         for f in fields(SimulationLog):
+            if f.name == "events":
+                if "events_t" in z:
+                    kw["events"] = tuple(
+                        ControlEvent(float(t), str(k), int(c), str(r))
+                        for t, k, c, r in zip(
+                            z["events_t"], z["events_kind"], z["events_cable"], z["events_reason"],
+                            strict=True,
+                        )
+                    )
+                continue
             v = z[f.name]
             if f.name in ("controller", "scenario", "robot"):
                 kw[f.name] = str(v)
@@ -177,6 +200,88 @@ class _Events:
         return self.o.jam_force * min(_smoothstep((t - a) / r), _smoothstep((b - t) / r))
 
 
+class _Faults:
+    """The scenario's ``[[faults]]`` applied to the plant and the sensor readings."""
+
+    def __init__(self, sc: Scenario, m: int, total: float, labels: tuple[str, ...]) -> None:
+        self.items = []
+        for i, f in enumerate(sc.faults):
+            if f.cable is not None and f.cable >= m:
+                raise ScenarioError(
+                    f"{sc.source or 'scenario'}: faults[{i}].cable: the robot has {m} cables (0..{m - 1}), "
+                    f"got {f.cable}"
+                )
+            a, b = f.window(total)
+            self.items.append([f, a, b, False, False, 0.0])  # spec, start, end, started, ended, frozen value
+        self.any = bool(self.items)
+        self.next_change = min((it[1] for it in self.items), default=np.inf)
+        self.labels = labels
+        self.events: list[ControlEvent] = []
+        self.sensor = [it for it in self.items if it[0].kind in ("sensor_dropout", "sensor_bias")]
+        self.encoder = [it for it in self.items if it[0].kind == "encoder_glitch"]
+        self.jams = [it for it in self.items if it[0].kind == "jam"]
+
+    def _label(self, f) -> str:
+        return "" if f.cable is None else f" on {self.labels[f.cable]}"
+
+    def update(self, t: float, plant: Plant) -> None:
+        """Start and end faults at ``t`` (plant-side ones act on ``plant``)."""
+        if t < self.next_change:
+            return
+        nxt = np.inf
+        for it in self.items:
+            f, a, b, started, ended, _ = it
+            if not started and t >= a:
+                it[3] = True
+                if f.kind == "sensor_dropout" and f.mode == "freeze":
+                    it[5] = float(plant.f_winch[f.cable])
+                if f.kind == "torque_saturation":
+                    plant.set_torque_limit(f.cable, f.value * float(plant.robot.motor_torque_max[f.cable]))
+                if f.kind == "cable_loss":
+                    plant.cut_cable(f.cable)
+                what = {"sensor_dropout": f"mode {f.mode}", "cable_loss": "permanent"}
+                what = what.get(f.kind, f"{f.value:g}")
+                self.events.append(
+                    ControlEvent(t, f"inject_{f.kind}", -1 if f.cable is None else f.cable,
+                                 f"injected{self._label(f)} ({what}) until {b:g} s")
+                )  # fmt: skip
+            if it[3] and not ended and t >= b and f.kind != "cable_loss":
+                it[4] = True
+                if f.kind == "torque_saturation":
+                    plant.set_torque_limit(f.cable, None)
+                self.events.append(
+                    ControlEvent(t, f"end_{f.kind}", -1 if f.cable is None else f.cable, "fault over")
+                )
+            if not it[3]:
+                nxt = min(nxt, a)
+            elif not it[4] and f.kind != "cable_loss":
+                nxt = min(nxt, b)
+        self.next_change = nxt
+
+    def sensors(self, fmeas: np.ndarray, enc: np.ndarray) -> None:
+        """Corrupt the readings in place while sensor faults are active."""
+        for f, _a, _b, started, ended, frozen in self.sensor:
+            if started and not ended:
+                if f.kind == "sensor_bias":
+                    fmeas[f.cable] += f.value
+                elif f.mode == "nan":
+                    fmeas[f.cable] = np.nan
+                else:
+                    fmeas[f.cable] = frozen
+        for f, _a, _b, started, ended, _ in self.encoder:
+            if started and not ended:
+                enc[f.cable] += f.value
+
+    def jam_force(self, t: float) -> float:
+        """Extra downward pull (N) of the jam faults at ``t``."""
+        out = 0.0
+        for f, a, b, *_ in self.jams:
+            if a <= t <= b:
+                r = f.ramp
+                out += f.value * min(_smoothstep((t - a) / r), _smoothstep((b - t) / r))
+        return out
+
+
 def _controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenario) -> StdController:
     c = sc.controller
     if kind == "std":
@@ -192,6 +297,7 @@ def _controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenario) ->
         f_min=c.f_min,
         f_max=c.f_max,
         velocity_feedforward=c.velocity_feedforward,
+        force_margin=c.force_margin,
     )
 
 
@@ -288,6 +394,7 @@ def run_handling(
     bias = rng_bias.standard_normal(m) * sc.plant.force_bias_std
     noise = rng_noise.standard_normal((n_steps, m)) * sc.plant.force_noise_std
     ev = _Events(sc)
+    fl = _Faults(sc, m, total, tuple(model.cable_label(i) for i in range(m)))
 
     n_log = (n_steps - 1) // log_every + 1
     L = {
@@ -321,57 +428,76 @@ def run_handling(
     infeasible_seen = 0
     next_progress = 0
     perf = time.perf_counter
+    # numba compilation (or cache load) of every kernel before the clock starts
+    ctl_probe = _controller(controller, model, ref, sc)
+    ctl_probe.step(0.0, motor_angles_from_lengths(model, cable_lengths(model, home)), f0)
+    gc_was_enabled = gc.isenabled()
+    gc.disable()  # the loop allocates almost nothing; a collection would only add latency outliers
     t_wall0 = perf()
     j = 0
     s_prev = 0.0
     jf_prev = 0.0
-    for k in range(n_steps):
-        t = k * dt
-        # events: hook the object on when loading starts, off when unloading ends
-        if ev.has:
-            if not plant.payload_attached and ev.load[0] <= t < ev.unload[1]:
-                plant.attach_payload()
-            elif plant.payload_attached and t >= ev.unload[1]:
-                plant.detach_payload()
-        np.multiply(plant.motor_angles, 1.0 / q, out=enc)
-        np.round(enc, out=enc)
-        enc *= q
-        np.add(plant.f_winch, bias, out=fmeas)
-        fmeas += noise[k]
-        t1 = perf()
-        omega = ctl.step(t, enc, fmeas)
-        step_times[k] = perf() - t1
-        if not ctl.feasible:
-            infeasible_seen += 1
-        s1 = ev.share(t + dt)
-        jf1 = ev.jam_force(t + dt)
-        if k % log_every == 0:
-            L["t"][j] = t
-            L["target_pose"][j] = ctl.target_pose
-            L["true_pose"][j] = plant.pose()
-            fk(l0 + c_len * enc, fk_pose, a, b, RA, rp, 8, 1e-10, fk_out)
-            fk_pose[:] = fk_out
-            L["encoder_pose"][j] = fk_out
-            L["forces_true"][j] = plant.f_plat
-            L["forces_measured"][j] = fmeas
-            L["forces_target"][j] = ctl.forces_target
-            L["eta"][j] = ctl.eta
-            L["observed_wrench"][j] = ctl.observed_wrench
-            L["feasible"][j] = infeasible_seen == 0
-            infeasible_seen = 0
-            L["motor_angles"][j] = enc
-            L["omega_cmd"][j] = omega
-            L["motor_torques"][j] = plant.tau
-            L["load_share"][j] = s_prev
-            L["jam_force"][j] = jf_prev
-            j += 1
-        jam0[2] = -jf_prev
-        jam1[2] = -jf1
-        plant.advance(omega, dt, (s_prev, s1), (jam0, jam1))
-        s_prev, jf_prev = s1, jf1
-        if progress is not None and k >= next_progress:
-            progress(k / n_steps)
-            next_progress += max(1, n_steps // 100)
+    inv_q = 1.0 / q
+    motor_angles, f_winch = plant.motor_angles, plant.f_winch
+    try:
+        for k in range(n_steps):
+            t = k * dt
+            # events: hook the object on when loading starts, off when unloading ends
+            if ev.has:
+                if not plant.payload_attached and ev.load[0] <= t < ev.unload[1]:
+                    plant.attach_payload()
+                    motor_angles = plant.motor_angles
+                elif plant.payload_attached and t >= ev.unload[1]:
+                    plant.detach_payload()
+                    motor_angles = plant.motor_angles
+            if fl.any:
+                fl.update(t, plant)
+            np.multiply(motor_angles, inv_q, out=enc)
+            np.round(enc, out=enc)
+            enc *= q
+            np.add(f_winch, bias, out=fmeas)
+            fmeas += noise[k]
+            if fl.any:
+                fl.sensors(fmeas, enc)
+            t1 = perf()
+            omega = ctl.step(t, enc, fmeas)
+            step_times[k] = perf() - t1
+            if not ctl.feasible:
+                infeasible_seen += 1
+            s1 = ev.share(t + dt) if ev.has else 0.0
+            jf1 = ev.jam_force(t + dt) if ev.has else 0.0
+            if fl.jams:
+                jf1 += fl.jam_force(t + dt)
+            if k % log_every == 0:
+                L["t"][j] = t
+                L["target_pose"][j] = ctl.target_pose
+                L["true_pose"][j] = plant.pose()
+                fk(l0 + c_len * enc, fk_pose, a, b, RA, rp, 8, 1e-10, fk_out)
+                fk_pose[:] = fk_out
+                L["encoder_pose"][j] = fk_out
+                L["forces_true"][j] = plant.f_plat
+                L["forces_measured"][j] = fmeas
+                L["forces_target"][j] = ctl.forces_target
+                L["eta"][j] = ctl.eta
+                L["observed_wrench"][j] = ctl.observed_wrench
+                L["feasible"][j] = infeasible_seen == 0
+                infeasible_seen = 0
+                L["motor_angles"][j] = enc
+                L["omega_cmd"][j] = omega
+                L["motor_torques"][j] = plant.tau
+                L["load_share"][j] = s_prev
+                L["jam_force"][j] = jf_prev
+                j += 1
+            jam0[2] = -jf_prev
+            jam1[2] = -jf1
+            plant.advance(omega, dt, (s_prev, s1), (jam0, jam1))
+            s_prev, jf_prev = s1, jf1
+            if progress is not None and k >= next_progress:
+                progress(k / n_steps)
+                next_progress += max(1, n_steps // 100)
+    finally:
+        if gc_was_enabled:
+            gc.enable()
     wall = perf() - t_wall0
     if progress is not None:
         progress(1.0)
@@ -396,4 +522,5 @@ def run_handling(
         load_window=tuple(map(float, ev.load)),
         unload_window=tuple(map(float, ev.unload)),
         jam_window=tuple(map(float, ev.jam)),
+        events=tuple(sorted(fl.events + list(ctl.events), key=lambda e: e.t)),
     )

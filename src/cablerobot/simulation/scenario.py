@@ -22,10 +22,23 @@ from cablerobot.simulation.mismatch import Mismatch
 from cablerobot.simulation.plant import Payload, PlantOptions
 from cablerobot.simulation.trajectory import EtaSchedule, Trajectory
 
-__all__ = ["FORMAT", "Scenario", "load_scenario", "scenario_from_dict"]
+__all__ = ["FAULT_KINDS", "FORMAT", "FaultSpec", "Scenario", "load_scenario", "scenario_from_dict"]
 
 FORMAT = "cablerobot-handling/1"
-_BUNDLED = {"handling_default": "handling_default.toml"}
+_BUNDLED = {"handling_default": "handling_default.toml", "handling_short": "handling_short.toml"}
+
+#: fault kinds of ``[[faults]]`` and the meaning (and default) of their ``magnitude``
+FAULT_KINDS: dict[str, tuple[str, float]] = {
+    "sensor_dropout": ("unused (mode 'nan' or 'freeze')", 0.0),
+    "sensor_bias": ("bias step added to the reading, N", 80.0),
+    "encoder_glitch": ("offset added to the encoder reading, rad", 6.283185307179586),
+    "torque_saturation": ("remaining share of the drive's torque limit, 0..1", 0.25),
+    "jam": ("extra downward pull on the object, N", 600.0),
+    "cable_loss": ("unused (the cable's force goes to zero and stays there)", 0.0),
+}
+FaultKind = Literal[
+    "sensor_dropout", "sensor_bias", "encoder_glitch", "torque_saturation", "jam", "cable_loss"
+]
 
 Finite = Annotated[float, Field(allow_inf_nan=False, ge=-1e9, le=1e9)]
 Positive = Annotated[float, Field(allow_inf_nan=False, gt=0.0, le=1e9)]
@@ -49,6 +62,7 @@ class ControllerSection(_Section):
     velocity_feedforward: bool = False
     f_min: NonNegative | None = None
     f_max: Positive | None = None
+    force_margin: NonNegative = 0.0
 
 
 class MismatchSection(_Section):
@@ -63,7 +77,7 @@ class MismatchSection(_Section):
 class PlantSection(_Section):
     """Plant numerics, drives and sensors (``[plant]``)."""
 
-    substep: Annotated[float, Field(gt=0.0, le=1e-3, allow_inf_nan=False)] = 2.5e-4
+    substep: Annotated[float, Field(gt=0.0, le=1e-3, allow_inf_nan=False)] = 5e-4
     cable_damping: NonNegative | None = None
     kp_velocity: NonNegative = 0.3
     ki_velocity: NonNegative = 30.0
@@ -125,6 +139,29 @@ class TrajectorySection(_Section):
         return np.concatenate([self.home_position, np.radians(self.home_orientation_deg)])
 
 
+class FaultSpec(_Section):
+    """A scheduled fault (``[[faults]]``; see docs/scenario-format.md)."""
+
+    kind: FaultKind
+    cable: Annotated[int, Field(ge=0, le=1000)] | None = None
+    t_start: NonNegative
+    duration: Positive | None = None
+    magnitude: Finite | None = None
+    mode: Literal["nan", "freeze"] = "nan"
+    ramp: Positive = 0.05
+
+    @property
+    def value(self) -> float:
+        """``magnitude`` or the kind's default."""
+        return float(FAULT_KINDS[self.kind][1] if self.magnitude is None else self.magnitude)
+
+    def window(self, total: float) -> tuple[float, float]:
+        """``(start, end)`` in s (a cable loss, or no duration: until ``total``)."""
+        if self.kind == "cable_loss" or self.duration is None:
+            return float(self.t_start), float(max(total, self.t_start))
+        return float(self.t_start), float(self.t_start + self.duration)
+
+
 class EtaKnot(_Section):
     """A knot of the eta schedule (``[[eta]]``)."""
 
@@ -152,6 +189,7 @@ class Scenario(_Section):
     object: ObjectSection | None = None
     trajectory: TrajectorySection = TrajectorySection()
     eta: list[EtaKnot] = [EtaKnot(time=0.0, value=0.2)]
+    faults: list[FaultSpec] = []
     source: str = Field(default="", exclude=True)
 
     # ---- derived objects -----------------------------------------------------
@@ -252,6 +290,7 @@ def _check_semantics(sc: Scenario, source: str) -> None:
     c = sc.controller
     if c.f_min is not None and c.f_max is not None and c.f_min >= c.f_max:
         raise _fail(source, "controller.f_min", f"must be below controller.f_max ({c.f_max}), got {c.f_min}")
+    _check_faults(sc, source, total)
     o = sc.object
     if o is None:
         return
@@ -290,6 +329,36 @@ def _check_semantics(sc: Scenario, source: str) -> None:
             raise _fail(source, "object.jam_ramp", "must be at most half of object.jam_duration")
 
 
+def _check_faults(sc: Scenario, source: str, total: float) -> None:
+    o = sc.object
+    for i, f in enumerate(sc.faults):
+        where = f"faults[{i}]"
+        if f.kind != "jam" and f.cable is None:
+            raise _fail(source, f"{where}.cable", f"a {f.kind} fault needs the cable index")
+        if f.kind == "jam" and f.cable is not None:
+            raise _fail(source, f"{where}.cable", "a jam acts on the object, not on a cable")
+        if f.t_start >= total:
+            raise _fail(source, f"{where}.t_start", f"must lie inside the run ({total} s), got {f.t_start}")
+        if f.kind == "torque_saturation" and not 0.0 <= f.value <= 1.0:
+            msg = f"share of the torque limit must lie in [0, 1], got {f.value}"
+            raise _fail(source, f"{where}.magnitude", msg)
+        if f.kind in ("jam", "sensor_bias") and f.magnitude is not None and f.magnitude == 0.0:
+            raise _fail(source, f"{where}.magnitude", "must not be 0")
+        if f.kind == "jam":
+            if o is None:
+                raise _fail(source, f"{where}.kind", "a jam needs an [object]")
+            a, b = f.window(total)
+            hold = (o.load_time, o.unload_time + o.unload_ramp)
+            if a < hold[0] or b > hold[1]:
+                raise _fail(
+                    source,
+                    f"{where}.t_start",
+                    f"the jam [{a}, {b}] s must lie while the object hangs [{hold[0]}, {hold[1]}] s",
+                )
+            if 2.0 * f.ramp > b - a:
+                raise _fail(source, f"{where}.ramp", "must be at most half of the jam's duration")
+
+
 def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
     """Validate a scenario given as a dict (the parsed TOML).
 
@@ -324,8 +393,9 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     Parameters
     ----------
     path : str, Path or None
-        A ``.toml`` file, a bundled name (``"handling_default"``), or None for
-        the bundled default.
+        A ``.toml`` file, a bundled name (``"handling_default"``, or
+        ``"handling_short"``: the same task compressed to 14.5 s for tests), or
+        None for the bundled default.
 
     Returns
     -------

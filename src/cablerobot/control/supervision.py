@@ -1,0 +1,414 @@
+"""Plausibility checks of the measurements and the reactions' event log (faults, issue 6).
+
+A :class:`Supervisor` sits between the sensors and the control law of
+:class:`~cablerobot.control.StdController` / :class:`~cablerobot.control.ApcController`.
+Every cycle it checks (in compiled kernels; the Python part runs only when a
+check fires):
+
+- force sensors: non-finite value, reading outside ``[force_low, force_high]``,
+  a jump larger than ``max_force_step`` in one cycle, the very same value for
+  ``freeze_cycles`` readings in a row (a real sensor always shows noise). A
+  failed sensor is excluded (latched, as a real controller would wait for a
+  maintenance reset): its reading is replaced by the last plausible one, and
+  APC drops that cable from the force loop (the cable stays position
+  controlled, i.e. it falls back to STD for that cable);
+- cable loss (APC only; STD cables go slack in normal operation): a finite
+  reading below ``loss_force`` for ``loss_time`` on a cable that should carry at
+  least ``f_min``. A reading that drops there in one jump is held (not excluded)
+  while this is decided. APC then re-plans the preload on the remaining cables;
+- encoders: a reading that moved farther in one cycle than the motor can
+  (``encoder_speed_factor`` x the speed limit) is replaced by the prediction
+  ``phi + omega_cmd dt`` until it agrees with it again (``encoder_tolerance``)
+  or ``encoder_timeout`` passes (then it is accepted again: re-referenced);
+- drives: the motor speed (encoder difference) lags the command by more than
+  ``drive_speed_error`` (low-pass over ``drive_time``): a saturated drive. APC
+  caps that cable's ``f_max`` to ``drive_force_margin`` x its measured force;
+- wrench: the observed wrench's force part leaves its low-pass (time constant
+  ``wrench_time_constant``) by more than ``wrench_threshold``: an external load
+  (jam) or a fault the other checks missed. Logged (with its end).
+
+Every reaction is a :class:`ControlEvent` ``(t, kind, cable, reason)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cablerobot.control._kernels import kernels as _kernels
+from cablerobot.errors import ModelError
+
+__all__ = ["EVENT_KINDS", "ControlEvent", "Supervisor", "SupervisorOptions"]
+
+#: kinds of :class:`ControlEvent` and what they mean
+EVENT_KINDS: dict[str, str] = {
+    "sensor_fault": "force sensor excluded (non-finite, range, jump, frozen); cable leaves the force loop",
+    "cable_loss": "cable lost (no tension); preload re-planned on the remaining cables",
+    "replan": "preload distribution re-planned on the remaining cables",
+    "fallback_std": "no redundancy left for the force loop: APC runs as STD",
+    "encoder_glitch": "implausible encoder jump; the reading is replaced by the prediction",
+    "encoder_recovered": "encoder agrees with the prediction again",
+    "encoder_rereferenced": "encoder disagreed for too long; its reading is accepted again",
+    "drive_saturation": "drive does not follow its speed command (torque limit)",
+    "force_limit_reduced": "a cable's f_max capped to what its drive holds; preload re-planned",
+    "wrench_anomaly": "observed wrench jumped (external load, jam)",
+    "wrench_normal": "observed wrench back near its low-pass",
+    "infeasible": "no force distribution inside the limits: best effort clamped into the limits",
+    "feasible": "feasible force distributions again",
+    "command_guard": "non-finite speed command replaced by 0",
+}
+
+
+@dataclass(frozen=True)
+class ControlEvent:
+    """A reaction of the controller.
+
+    Attributes
+    ----------
+    t : float, s
+    kind : str
+        One of :data:`EVENT_KINDS`.
+    cable : int
+        Cable index, -1 if the event concerns no single cable.
+    reason : str
+    """
+
+    t: float
+    kind: str
+    cable: int
+    reason: str
+
+
+@dataclass(frozen=True)
+class SupervisorOptions:
+    """Thresholds of the :class:`Supervisor` (SI units; see the module docstring).
+
+    Attributes
+    ----------
+    enabled : bool
+        False: no checks (non-finite values are still replaced).
+    force_low, force_high : float, N
+        Plausible sensor range.
+    max_force_step : float, N
+        Largest plausible change of a reading in one control cycle.
+    freeze_cycles : int
+        Identical readings in a row that count as a frozen sensor.
+    loss_force : float, N
+    loss_time : float, s
+    encoder_speed_factor : float
+    encoder_tolerance : float, rad
+    encoder_timeout : float, s
+    drive_speed_error : float, rad/s
+    drive_time : float, s
+    drive_force_margin : float
+    wrench_time_constant : float, s
+    wrench_threshold : float, N
+    """
+
+    enabled: bool = True
+    force_low: float = -20.0
+    force_high: float = 2000.0
+    max_force_step: float = 30.0
+    freeze_cycles: int = 50
+    loss_force: float = 15.0
+    loss_time: float = 0.03
+    encoder_speed_factor: float = 1.5
+    encoder_tolerance: float = 0.2
+    encoder_timeout: float = 0.5
+    drive_speed_error: float = 10.0
+    drive_time: float = 0.05
+    drive_force_margin: float = 0.9
+    wrench_time_constant: float = 0.3
+    wrench_threshold: float = 120.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "max_force_step",
+            "loss_time",
+            "encoder_speed_factor",
+            "encoder_tolerance",
+            "encoder_timeout",
+            "drive_speed_error",
+            "drive_time",
+            "wrench_time_constant",
+            "wrench_threshold",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0.0):
+                raise ModelError(f"SupervisorOptions.{name} must be finite and > 0, got {v!r}")
+        if not self.force_low < self.force_high:
+            raise ModelError("SupervisorOptions: force_low must be below force_high")
+        if not 0.0 <= self.loss_force < self.force_high:
+            raise ModelError("SupervisorOptions.loss_force must lie in [0, force_high)")
+        if self.freeze_cycles < 2:
+            raise ModelError("SupervisorOptions.freeze_cycles must be >= 2")
+        if not 0.0 < self.drive_force_margin <= 1.0:
+            raise ModelError("SupervisorOptions.drive_force_margin must lie in (0, 1]")
+
+
+class Supervisor:
+    """Measurement checks and fault state of one controller (see the module docstring).
+
+    Parameters
+    ----------
+    m : int
+        Number of cables.
+    dt : float, s
+        Control period.
+    speed_max : (m,) ndarray, rad/s
+        Motor speed limits.
+    options : SupervisorOptions, optional
+    detect_loss : bool
+        Decide cable losses (APC) or not (STD).
+
+    Attributes
+    ----------
+    events : list of ControlEvent
+    sensor_ok : (m,) uint8 ndarray
+        0 for an excluded force sensor.
+    cable_ok : (m,) uint8 ndarray
+        0 for a lost cable.
+    encoder_ok : (m,) bool ndarray
+        False while an encoder reading is replaced by its prediction.
+    drive_saturated : (m,) bool ndarray
+    wrench_anomaly : bool
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sup = Supervisor(2, 1e-3, np.full(2, 600.0))
+    >>> f = sup.forces(0.0, np.array([100.0, 120.0]))
+    >>> f = sup.forces(1e-3, np.array([100.5, np.nan]))
+    >>> f.tolist(), sup.sensor_ok.tolist(), sup.events[0].kind
+    ([100.5, 120.0], [1, 0], 'sensor_fault')
+    """
+
+    def __init__(
+        self,
+        m: int,
+        dt: float,
+        speed_max: np.ndarray,
+        options: SupervisorOptions | None = None,
+        *,
+        detect_loss: bool = False,
+    ) -> None:
+        self.options = options if options is not None else SupervisorOptions()
+        self.m, self.dt = int(m), float(dt)
+        self.detect_loss = bool(detect_loss)
+        self.speed_max = np.ascontiguousarray(np.broadcast_to(speed_max, (m,)), dtype=float)
+        k = _kernels()
+        self._check_forces, self._check_encoders = k["check_forces"], k["check_encoders"]
+        self._drive_check, self._loss_check = k["drive_check"], k["loss_check"]
+        self._wrench_check = k["wrench_check"]
+        self._max_step = self.options.encoder_speed_factor * float(self.speed_max.max()) * dt
+        self._a_drive = dt / (dt + self.options.drive_time)
+        self._a_wrench = dt / (dt + self.options.wrench_time_constant)
+        self._loss_need = max(1, round(self.options.loss_time / dt))
+        self._n_glitch = 0
+        self.events: list[ControlEvent] = []
+        self.sensor_ok = np.ones(m, dtype=np.uint8)
+        self.cable_ok = np.ones(m, dtype=np.uint8)
+        self.encoder_ok = np.ones(m, dtype=bool)
+        self.drive_saturated = np.zeros(m, dtype=bool)
+        self.wrench_anomaly = False
+        self.changed = False  # usable cables or limits changed (read and cleared by the controller)
+        self._f_prev = np.full(m, np.nan)
+        self._same = np.zeros(m, dtype=np.int64)
+        self._fflags = np.zeros(m, dtype=np.int64)
+        self._f_good = np.zeros(m)
+        self._f_out = np.zeros(m)
+        self._suspect = np.zeros(m, dtype=bool)
+        self._low = np.zeros(m, dtype=np.int64)
+        self._have_f = False
+        self._quiet = True  # no sensor excluded, no cable lost, none suspect
+        self._phi_raw_prev = np.zeros(m)
+        self._phi_out = np.zeros(m)
+        self._phi_pred = np.zeros(m)
+        self._eflags = np.zeros(m, dtype=np.int64)
+        self._glitch_since = np.zeros(m)
+        self._have_phi = False
+        self._speed_err = np.zeros(m)
+        self._w_ref = np.zeros(3)
+        self._have_w = False
+        self.n_excluded = 0
+
+    def log(self, t: float, kind: str, cable: int, reason: str) -> None:
+        """Record an event."""
+        self.events.append(ControlEvent(float(t), kind, int(cable), reason))
+
+    # ---- encoders ----------------------------------------------------------
+    def encoders(self, t: float, phi: np.ndarray, omega_prev: np.ndarray) -> np.ndarray:
+        """Checked encoder angles (m,) (an internal buffer) for the raw reading ``phi``.
+
+        ``omega_prev`` is the previous cycle's (limited) speed command.
+        """
+        out = self._phi_out
+        if not self._have_phi:
+            self._have_phi = True
+            finite = np.isfinite(phi)
+            out[:] = np.where(finite, phi, 0.0)
+            self._phi_raw_prev[:] = out
+            return out
+        o = self.options
+        if not o.enabled:
+            np.copyto(out, phi, where=np.isfinite(phi))
+            return out
+        max_step = self._max_step
+        n = self._check_encoders(phi, self._phi_raw_prev, max_step, self._eflags)
+        if n == 0 and self._n_glitch == 0:
+            out[:] = phi
+            return out
+        pred = self._phi_pred
+        np.multiply(omega_prev, self.dt, out=pred)
+        pred += out
+        for i in range(self.m):
+            v = phi[i]
+            if not self.encoder_ok[i]:
+                if math.isfinite(v) and abs(v - pred[i]) <= o.encoder_tolerance:
+                    self.encoder_ok[i] = True
+                    why = f"reading within {o.encoder_tolerance} rad of the prediction"
+                    self.log(t, "encoder_recovered", i, why)
+                    out[i] = v
+                elif math.isfinite(v) and t - self._glitch_since[i] >= o.encoder_timeout:
+                    self.encoder_ok[i] = True
+                    self.log(
+                        t,
+                        "encoder_rereferenced",
+                        i,
+                        f"{v - pred[i]:+.3f} rad off the prediction for {o.encoder_timeout} s; accepted",
+                    )
+                    out[i] = v
+                else:
+                    out[i] = pred[i]
+            elif self._eflags[i]:
+                self.encoder_ok[i] = False
+                self._glitch_since[i] = t
+                what = "non-finite" if not math.isfinite(v) else f"jump {v - pred[i]:+.3f} rad in one cycle"
+                self.log(t, "encoder_glitch", i, f"{what} (> {max_step:.3f} rad possible); using prediction")
+                out[i] = pred[i]
+            else:
+                out[i] = v
+        self._n_glitch = int(np.count_nonzero(~self.encoder_ok))
+        return out
+
+    def drives(self, t: float, phi: np.ndarray, phi_prev: np.ndarray, omega_prev: np.ndarray) -> None:
+        """Low-pass speed error of each drive; flags a drive that does not follow."""
+        o = self.options
+        if not o.enabled:
+            return
+        n = self._drive_check(
+            phi, phi_prev, omega_prev, self.dt, self._a_drive, o.drive_speed_error, self._speed_err,
+            self.drive_saturated, self.cable_ok, self.encoder_ok,
+        )  # fmt: skip
+        if n:
+            e = self._speed_err
+            bad = np.abs(e) > o.drive_speed_error
+            for i in np.flatnonzero(bad & ~self.drive_saturated & (self.cable_ok == 1) & self.encoder_ok):
+                self.drive_saturated[i] = True
+                self.changed = True
+                self.log(t, "drive_saturation", int(i), f"speed lags the command by {e[i]:+.1f} rad/s")
+
+    # ---- forces ------------------------------------------------------------
+    def forces(self, t: float, f: np.ndarray, f_min: np.ndarray | None = None) -> np.ndarray:
+        """Checked forces (m,) (an internal buffer) for the raw readings ``f`` (N)."""
+        out = self._f_out
+        o = self.options
+        if not self._have_f:
+            self._have_f = True
+            self._f_good[:] = np.where(np.isfinite(f), f, 0.0)
+        if not o.enabled:
+            np.copyto(self._f_good, f, where=np.isfinite(f))
+            out[:] = self._f_good
+            return out
+        n = self._check_forces(
+            f, self._f_prev, self._same, o.force_low, o.force_high, o.max_force_step, o.freeze_cycles,
+            self._fflags,
+        )  # fmt: skip
+        if n == 0 and self._quiet:
+            out[:] = f
+            self._f_good[:] = f
+        else:
+            for i in range(self.m):
+                fl = int(self._fflags[i])
+                v = f[i]
+                if not self.cable_ok[i]:
+                    out[i] = 0.0  # a lost cable carries nothing
+                    continue
+                if not self.sensor_ok[i]:
+                    out[i] = self._f_good[i]
+                    continue
+                low_jump = (
+                    fl == 4 and self.detect_loss and v < o.loss_force
+                )  # possibly a lost cable: hold, decide below
+                if low_jump:
+                    self._suspect[i] = True
+                if self._suspect[i]:
+                    if math.isfinite(v) and v < o.loss_force and (fl & ~4) == 0:
+                        out[i] = self._f_good[i]
+                        continue
+                    self._suspect[i] = False
+                    if fl == 0:
+                        out[i] = v
+                        self._f_good[i] = v
+                        continue
+                if fl:
+                    self.sensor_ok[i] = 0
+                    self.n_excluded += 1
+                    self.changed = True
+                    self.log(t, "sensor_fault", i, self._why(fl, v) + f"; holding {self._f_good[i]:.1f} N")
+                    out[i] = self._f_good[i]
+                else:
+                    out[i] = v
+                    self._f_good[i] = v
+            self._quiet = self.n_excluded == 0 and bool(self.cable_ok.all()) and not self._suspect.any()
+        if self.detect_loss:
+            self._losses(t, f, f_min)
+        return out
+
+    def _why(self, fl: int, v: float) -> str:
+        o = self.options
+        parts = []
+        if fl & 1:
+            parts.append("non-finite reading")
+        if fl & 2:
+            parts.append(f"reading {v:.1f} N outside [{o.force_low}, {o.force_high}] N")
+        if fl & 4:
+            parts.append(f"jump larger than {o.max_force_step} N in one cycle (to {v:.1f} N)")
+        if fl & 8:
+            parts.append(f"frozen for {o.freeze_cycles} cycles at {v:.3f} N")
+        return ", ".join(parts)
+
+    def _losses(self, t: float, f: np.ndarray, f_min: np.ndarray | None) -> None:
+        o = self.options
+        if self._loss_check(f, o.loss_force, self.cable_ok, self._low, self._loss_need) == 0:
+            return
+        for i in np.flatnonzero(self._low >= self._loss_need):
+            i = int(i)
+            self.cable_ok[i] = 0
+            self._suspect[i] = False
+            self._quiet = False
+            self.changed = True
+            fm = "" if f_min is None else f" (should carry >= {float(f_min[i]):.0f} N)"
+            self.log(t, "cable_loss", i, f"reads {f[i]:.1f} N < {o.loss_force} N for {o.loss_time} s{fm}")
+
+    # ---- wrench ------------------------------------------------------------
+    def wrench(self, t: float, w: np.ndarray) -> None:
+        """Compare the observed wrench's force part with its low-pass."""
+        o = self.options
+        if not o.enabled:
+            return
+        if not self._have_w:
+            self._w_ref[:] = w[:3]
+            self._have_w = True
+            return
+        d = self._wrench_check(w, self._w_ref, self._a_wrench)
+        if not self.wrench_anomaly and d > o.wrench_threshold:
+            self.wrench_anomaly = True
+            why = f"force part {d:.0f} N off its low-pass (> {o.wrench_threshold} N)"
+            self.log(t, "wrench_anomaly", -1, why)
+        elif self.wrench_anomaly and d < 0.5 * o.wrench_threshold:
+            self.wrench_anomaly = False
+            why = f"force part within {0.5 * o.wrench_threshold} N of its low-pass"
+            self.log(t, "wrench_normal", -1, why)
