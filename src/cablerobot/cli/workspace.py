@@ -18,8 +18,8 @@ from cablerobot.cli._common import add_out_arguments, add_robot_argument
 
 __all__ = ["DEFAULT_GRID", "register", "run"]
 
-#: default grid (copacabana's interior): x, y in [-0.5, 0.5] (11 each), z in [0.3, 2.0] (18)
-DEFAULT_GRID = (-0.5, 0.5, 11, -0.5, 0.5, 11, 0.3, 2.0, 18)
+#: default grid (copacabana's interior and its border): x, y in [-1, 1] (21 each), z in [0.2, 2.6] (25)
+DEFAULT_GRID = (-1.0, 1.0, 21, -1.0, 1.0, 21, 0.2, 2.6, 25)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -34,7 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_robot_argument(p)
     p.add_argument("--grid", type=float, nargs="+", metavar="V", default=None,
                    help="XMIN XMAX NX YMIN YMAX NY ZMIN ZMAX NZ in m (planar robots: the x and y triples "
-                        "only); default -0.5 0.5 11 -0.5 0.5 11 0.3 2.0 18 (copacabana's interior)")
+                        "only); default -1 1 21 -1 1 21 0.2 2.6 25 (copacabana's interior and border)")
     p.add_argument("--eta", type=float, nargs="+", default=[0.0, 0.5, 1.0],
                    help="preload parameters in [0, 1] (default 0 0.5 1)")
     p.add_argument("--orientations", nargs="+", metavar="A,B,C", default=None,

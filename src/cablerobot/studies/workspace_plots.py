@@ -34,6 +34,10 @@ QUANTITIES: dict[str, tuple[str, str]] = {
 }
 
 
+#: margins (N) smaller than this are drawn as 0 (rounding noise of forces on a limit)
+MARGIN_DISPLAY_TOL = 1e-6
+
+
 def _figure(**kw: Any) -> Any:
     try:
         from matplotlib.figure import Figure
@@ -45,6 +49,8 @@ def _figure(**kw: Any) -> Any:
 def _worst(result: WorkspaceResult, quantity: str, e: int) -> np.ndarray:
     """(*positions) array of the worst value over orientations, NaN where some orientation is infeasible."""
     values = getattr(result, quantity)[e]
+    if quantity == "margin":  # forces on a limit give margins of +-1e-13 N: show them as 0
+        values = np.where(np.abs(values) < MARGIN_DISPLAY_TOL, 0.0, values)
     feas = np.all(result.feasible[e], axis=0)
     red = np.min if QUANTITIES[quantity][1] == "min" else np.max
     out = red(np.where(result.feasible[e], values, np.inf if red is np.min else -np.inf), axis=0)
