@@ -133,6 +133,28 @@ def test_rank_deficient_batch_names_the_batch_index():
         cr.nullspace(np.stack([good, bad, good]))
 
 
+def test_far_pose_rank_deficiency_is_caught_by_every_path():
+    """1e9 m away every cable is parallel to x: sigma_min / sigma_max = 1.5e-11 < RANK_TOL. The QR-diagonal
+    test alone passed it, and the closed forms returned forces off balance by 136 N (found by fuzzing)."""
+    r = cr.load_robot("copacabana")
+    pose = np.array([1e9, -0.2139, 0.4983, 0.0, 0.0, 0.0])
+    w = _wrench(r, pose)
+    AT = cr.structure_matrix(r, pose)
+    s = np.linalg.svd(AT, compute_uv=False)
+    assert s[-1] / s[0] < RANK_TOL
+    with pytest.raises(PoseError, match="rank deficient"):
+        cr.nullspace(AT)
+    with pytest.raises(PoseError, match="rank deficient"):
+        cr.preload_forces(r, pose, w, 0.5)
+    with pytest.raises(PoseError, match=r"rank deficient at batch index \(1,\)"):
+        cr.preload_forces(r, np.stack([Y_COPA, pose]), np.stack([_wrench(r, Y_COPA), w]), 0.5)
+    for improved in (False, True):
+        with pytest.raises(PoseError, match="rank deficient"):
+            cr.closed_form_forces(r, pose, w, improved=improved)
+    with pytest.raises(PoseError, match="rank deficient"):
+        statics.preload_exact(AT, w, np.full(r.m, 375.0), r.f_min, r.f_max)
+
+
 # ---------------------------------------------------------------------------------------------
 # limits so tight that the feasible set is one point
 # ---------------------------------------------------------------------------------------------

@@ -31,8 +31,9 @@ WIREX_FILES = sorted((ROOT.parent / "shared" / "data" / "wirex").glob("*.wcrfx")
 BUNDLED = ("copacabana", "planar4", "pointmass4")
 
 
-#: per-example time limit (s) of every fuzz property; exceeding it (twice) fails the property
-HANG_DEADLINE_S = 20.0
+#: per-example time limit (s) of every fuzz property; exceeding it (twice) fails the property. Generous:
+#: a numba compile of a new signature under a loaded machine took 30-50 s in the campaign
+HANG_DEADLINE_S = 120.0
 
 
 def examples(base: int, **kw: Any) -> settings:
@@ -132,7 +133,8 @@ def mutated_document(draw: Callable, doc: dict[str, Any], allow_none: bool = Tru
             parent.append(copy.deepcopy(target))
         elif op == "unknown" and isinstance(target, dict):
             target[draw(st.sampled_from(["extra", "mass ", "Mass", "f_min_"]))] = 1.0
-        elif op == "scale" and isinstance(target, float | int) and not isinstance(target, bool):
+        elif (op == "scale" and isinstance(target, float | int) and not isinstance(target, bool)
+              and abs(target) < 1e300):  # int(10**400) * float overflows in the strategy itself
             parent[key] = target * draw(st.sampled_from([-1.0, 0.0, 1e-300, 1e300, 1e12, 1 + 1e-12]))
         else:
             parent[key] = draw(bad_values(allow_none))
@@ -391,14 +393,21 @@ def statics_cases(draw: Callable, name: str) -> tuple[np.ndarray, np.ndarray, fl
     return pose, w, eta, lo, hi
 
 
+#: condition number of A^T above which the LP is no reference (HiGHS's 1e-7 tolerances times cond)
+LP_COND_MAX = 1e6
+
+
 def minimax_violation(AT: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float | None:
     """LP (HiGHS): min over ``A^T f = w`` of the largest limit violation (negative: the best margin).
 
-    None if HiGHS does not solve it or its solution does not balance ``w`` to 1e-9 relative (an
-    undecided case is skipped, never guessed).
+    None if ``cond(A^T) > LP_COND_MAX``, HiGHS does not solve it, or its solution does not balance
+    ``w`` to 1e-9 relative (an undecided case is skipped, never guessed).
     """
     from scipy.optimize import linprog
 
+    sv = np.linalg.svd(AT, compute_uv=False)
+    if not sv[-1] * LP_COND_MAX > sv[0]:
+        return None
     n, m = AT.shape
     c = np.zeros(m + 1)
     c[-1] = 1.0

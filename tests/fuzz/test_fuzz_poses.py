@@ -138,7 +138,7 @@ def test_forward_kinematics_of_ik(name, data):
     if np.any(lengths > 1e6):  # beyond any workspace; FK of far-away poses is covered by garbage lengths
         return
     fk = cr.forward_kinematics(r, lengths, max_iterations=50)
-    _check_fk(r, fk, lengths)
+    _check_fk(r, fk, lengths, near=pose)
 
 
 @fz.examples(25)
@@ -158,13 +158,19 @@ def test_forward_kinematics_garbage_lengths(name, data):
     _check_fk(r, fk, lengths)
 
 
-def _check_fk(r: cr.Robot, fk: cr.ForwardKinematicsResult, lengths: np.ndarray) -> None:
+def _check_fk(r: cr.Robot, fk: cr.ForwardKinematicsResult, lengths: np.ndarray,
+              near: np.ndarray | None = None) -> None:
     assert np.all(np.isfinite(fk.pose)), fk
     assert np.isfinite(fk.residual)
     assert isinstance(fk.message, str) and fk.message
     if fk.success:
         assert fk.residual <= 1e-6
-        np.testing.assert_allclose(cr.cable_lengths(r, fk.pose), lengths, atol=1e-6)
+        try:
+            np.testing.assert_allclose(cr.cable_lengths(r, fk.pose), lengths, atol=1e-6)
+        except PoseError:
+            # the generated pose lies exactly on a pulley rim or swivel axis (boundary of the valid set);
+            # FK's angle wrapping moves it by ~1e-16 rad across that boundary
+            assert near is not None and np.max(np.abs(fk.pose - near)) < 1e-9, (fk.pose, near)
 
 
 @fz.examples(60)

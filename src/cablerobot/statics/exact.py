@@ -40,6 +40,8 @@ __all__ = [
 
 #: default relative feasibility tolerance of the exact solver
 FEAS_RTOL = 1e-9
+#: relative residual of ``A^T f = w_c`` above which a single-pose QR-kernel answer is redone with the SVD
+BALANCE_RTOL = 1e-9
 
 #: backend name -> resolved backend, and the compiled chain (cached for the per-cycle path)
 _RESOLVED: dict[str, str] = {}
@@ -244,6 +246,14 @@ def project_preload(
     )
 
 
+def _unbalanced(AT: np.ndarray, f: np.ndarray, w_c: np.ndarray, f_max: np.ndarray) -> bool:
+    """``|A^T f - w_c|_inf > BALANCE_RTOL (1 + |w_c|_inf + |f_max|_inf)``, relative to the problem's
+    scale, not to ``f`` (a rank-deficient ``A^T`` gives huge forces with a small relative residual)."""
+    r = AT @ f - w_c
+    scale = 1.0 + max(w_c.max(), -w_c.min()) + max(f_max.max(), -f_max.min())
+    return bool(max(r.max(), -r.min()) > BALANCE_RTOL * scale)
+
+
 def preload_exact(
     AT: np.ndarray,
     w_c: np.ndarray,
@@ -329,6 +339,12 @@ def preload_exact(
             if st == 3:
                 # the SVD path raises the descriptive error
                 pseudo_inverse_and_nullspace(AT, rank_tol)
+            elif _unbalanced(AT, f, wv := _vec(w_c, n), fmax):
+                # the QR rank test passed an A^T the SVD calls rank deficient (fuzzing, poses 1e9 m away):
+                # the SVD path raises or solves it accurately
+                one = preload_exact(AT[None], wv[None], fref[None], fmin[None],
+                                    fmax[None], rank_tol=rank_tol, rtol=rtol, backend="numpy")
+                return ExactPreload(*(x[0] for x in one))
             if st == 1 and m - n >= 3:
                 return project_preload(N, fp, fref, fmin, fmax, rtol=rtol, backend=be)
             return ExactPreload(f, lam, np.int64(st), np.int64(it), np.float64(v))

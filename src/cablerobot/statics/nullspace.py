@@ -151,6 +151,13 @@ def pseudo_inverse_and_nullspace_qr(
         if not np.any(bad):
             P = np.swapaxes(np.linalg.solve(R1, np.swapaxes(Q[..., :n], -1, -2)), -1, -2)
         N = Q[..., n:].copy()
+    if not np.any(bad):
+        # |R_jj| without pivoting is not rank revealing: a matrix with sigma_min <= rank_tol sigma_max
+        # can pass the diagonal test (found by fuzzing at poses 1e9 m away). 1 / (|P|_F |A^T|_F) is a
+        # lower bound of sigma_min / sigma_max, so a pose failing it gets the exact SVD check.
+        bound = 1.0 / (np.linalg.norm(P, axis=(-2, -1)) * np.linalg.norm(AT, axis=(-2, -1)))
+        if np.any(bound <= rank_tol):
+            _svd_checked(AT, rank_tol)
     if np.any(bad):
         sub = AT[bad] if batch else AT
         _svd_checked(AT, rank_tol)  # raises with the batch index
