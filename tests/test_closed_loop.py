@@ -1,27 +1,37 @@
-"""Closed loop on the first seconds of the default scenario (short for CI)."""
+"""Closed loop on the bundled compressed handling task ``handling_short`` (14.5 s: loading, carry, jam)."""
 
 import numpy as np
 import pytest
 
 from cablerobot.simulation import run_handling
 
-DURATION = 12.0  # s: home dwell and three moves with rotations, default mismatch
 TOL = 5.0  # N: sensor bias (std 2 N) and noise let the true forces sit slightly off the limits
 
 
 @pytest.fixture(scope="module")
 def logs():
-    return {c: run_handling(None, None, c, duration=DURATION) for c in ("std", "apc")}
+    return {c: run_handling(None, "handling_short", c) for c in ("std", "apc")}
 
 
-def test_apc_forces_within_limits(logs):
-    f = logs["apc"].forces_true
+def test_short_scenario_has_loading_jam_unloading(logs):
+    log = logs["apc"]
+    assert log.duration <= 15.0
+    assert log.load_share.max() == pytest.approx(1.0) and log.load_share[-1] == 0.0
+    assert log.jam_force.max() > 250.0
+
+
+def test_apc_forces_within_limits_outside_jam(logs):
+    log = logs["apc"]
+    a, b = log.jam_window
+    outside = (log.t < a) | (log.t > b + 0.1)
+    f = log.forces_true[outside]
     assert f.min() >= 50.0 - TOL and f.max() <= 700.0 + TOL
+    assert log.forces_true[~outside].max() > 700.0 + TOL  # the jam itself is not held inside the limits
 
 
 def test_std_falls_below_fmin(logs):
     share = np.mean(np.any(logs["std"].forces_true < 50.0, axis=1))
-    assert share > 0.05
+    assert share > 0.02
 
 
 def test_apc_pose_error_within_std_tolerance(logs):

@@ -223,6 +223,8 @@ class Supervisor:
         self._low = np.zeros(m, dtype=np.int64)
         self._have_f = False
         self._quiet = True  # no sensor excluded, no cable lost, none suspect
+        self._f_before = np.full(m, np.nan)
+        self._turbulent_until = -np.inf
         self._phi_raw_prev = np.zeros(m)
         self._phi_out = np.zeros(m)
         self._phi_pred = np.zeros(m)
@@ -322,6 +324,7 @@ class Supervisor:
             np.copyto(self._f_good, f, where=np.isfinite(f))
             out[:] = self._f_good
             return out
+        self._f_before[:] = self._f_prev
         n = self._check_forces(
             f, self._f_prev, self._same, o.force_low, o.force_high, o.max_force_step, o.freeze_cycles,
             self._fflags,
@@ -330,6 +333,7 @@ class Supervisor:
             out[:] = f
             self._f_good[:] = f
         else:
+            self._physical_jumps(t, f)
             for i in range(self.m):
                 fl = int(self._fflags[i])
                 v = f[i]
@@ -366,6 +370,30 @@ class Supervisor:
         if self.detect_loss:
             self._losses(t, f, f_min)
         return out
+
+    def _physical_jumps(self, t: float, f: np.ndarray) -> None:
+        """Clear the jump flag where the jump is physical, not a sensor fault.
+
+        A jump counts as a sensor fault only if it is the only one in this cycle,
+        the other readings moved by less than half the threshold, the observed
+        wrench is not anomalous and no such physical event happened in the last
+        50 ms (a lost cable, a jam or a slack cable snapping taut moves several
+        forces at once).
+        """
+        fl = self._fflags
+        jump = (fl & 4) != 0
+        if not jump.any():
+            return
+        o = self.options
+        d = np.abs(f - self._f_before)
+        d[~np.isfinite(d)] = 0.0
+        single = int(np.count_nonzero(jump)) == 1
+        calm = single and float(np.max(np.where(jump, 0.0, d))) < 0.5 * o.max_force_step
+        if calm and not self.wrench_anomaly and t >= self._turbulent_until:
+            return
+        if not single or not calm:
+            self._turbulent_until = t + 0.05
+        fl[jump] &= ~4
 
     def _why(self, fl: int, v: float) -> str:
         o = self.options

@@ -1,0 +1,235 @@
+"""Fault study: each fault of :data:`DEFAULT_FAULTS` on the handling task with STD and APC.
+
+Every fault is injected through the scenario's ``[[faults]]`` (see
+docs/scenario-format.md) into the compressed handling task
+``handling_short`` (14.5 s: loading, rotated carry, unloading with the jam),
+and each run is scored:
+
+- detected: the first controller event of the kind that answers this fault
+  (:data:`DETECTING_EVENTS`) at or after the fault's start, and its delay;
+- within limits: share of the log samples from the fault's start on where every
+  cable still in the plan (a lost cable is left out) carries a true force inside
+  ``[f_min - tol, f_max + tol]`` (``tol`` 5 N allows for the sensor bias);
+- max pose error: largest position error (true pose against target) from the
+  fault's start on;
+- task completed: the run finished and that error stayed below
+  ``completion_tolerance`` (50 mm; the fault-free runs stay near 13 mm).
+
+The lost cable is cable 5 (index 4), a lower cable: losing any other cable of
+the bundled robot leaves no force distribution inside [50, 700] N at most poses
+(checked with the exact solver), so the platform would not be held whatever the
+controller does.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cablerobot.model.robot import Robot
+from cablerobot.simulation import SimulationLog, load_scenario, run_handling
+from cablerobot.simulation.scenario import Scenario
+
+__all__ = [
+    "DEFAULT_FAULTS",
+    "DETECTING_EVENTS",
+    "FaultResult",
+    "run_fault_study",
+    "score_fault_run",
+    "write_fault_report",
+]
+
+#: name -> ``[[faults]]`` entry, timed for the ``handling_short`` scenario
+DEFAULT_FAULTS: dict[str, dict[str, Any]] = {
+    "sensor_dropout_nan": dict(kind="sensor_dropout", cable=2, t_start=3.0, duration=1.0, mode="nan"),
+    "sensor_dropout_freeze": dict(kind="sensor_dropout", cable=2, t_start=3.0, duration=1.0, mode="freeze"),
+    "sensor_bias": {"kind": "sensor_bias", "cable": 2, "t_start": 3.0, "duration": 2.0, "magnitude": 80.0},
+    "encoder_glitch": {"kind": "encoder_glitch", "cable": 2, "t_start": 3.0, "duration": 0.02},
+    "torque_saturation": dict(kind="torque_saturation", cable=2, t_start=3.0, duration=3.0, magnitude=0.25),
+    "jam_long": {"kind": "jam", "t_start": 11.9, "duration": 1.0, "magnitude": 600.0},
+    "cable_loss": {"kind": "cable_loss", "cable": 4, "t_start": 3.0},
+}
+
+#: fault kind -> event kinds that count as its detection (per controller)
+DETECTING_EVENTS: dict[str, dict[str, tuple[str, ...]]] = {
+    "sensor_dropout": {"std": ("sensor_fault",), "apc": ("sensor_fault",)},
+    "sensor_bias": {"std": ("sensor_fault",), "apc": ("sensor_fault",)},
+    "encoder_glitch": {"std": ("encoder_glitch",), "apc": ("encoder_glitch",)},
+    "torque_saturation": {"std": ("drive_saturation",), "apc": ("drive_saturation",)},
+    "jam": {"std": ("wrench_anomaly",), "apc": ("wrench_anomaly", "infeasible")},
+    "cable_loss": {"std": ("sensor_fault",), "apc": ("cable_loss",)},
+}
+
+
+@dataclass(frozen=True)
+class FaultResult:
+    """Score of one run (see the module docstring); times in s, errors in m."""
+
+    fault: str
+    kind: str
+    controller: str
+    cable: int
+    t_start: float
+    detected: bool
+    delay: float | None
+    reaction: str
+    within_limits_share: float
+    max_pose_error: float
+    completed: bool
+    events: int
+
+
+def score_fault_run(
+    name: str,
+    spec: dict[str, Any],
+    log: SimulationLog | None,
+    controller: str,
+    *,
+    force_tolerance: float = 5.0,
+    completion_tolerance: float = 0.05,
+) -> FaultResult:
+    """Score one run (``log`` None: the simulation failed, e.g. the platform left its workspace)."""
+    kind = spec["kind"]
+    cable = int(spec.get("cable", -1) if spec.get("cable") is not None else -1)
+    t0 = float(spec["t_start"])
+    if log is None:
+        return FaultResult(name, kind, controller, cable, t0, False, None, "", 0.0, float("inf"), False, 0)
+    want = DETECTING_EVENTS[kind][controller]
+    hit = next(
+        (e for e in log.events if e.kind in want and e.t >= t0 - 1e-9 and (cable < 0 or e.cable == cable)),
+        None,
+    )
+    reactions = sorted(
+        {e.kind for e in log.events if e.t >= t0 - 1e-9 and not e.kind.startswith(("inject_", "end_"))}
+    )
+    after = log.t >= t0
+    f = log.forces_true[after]
+    keep = np.ones(f.shape[1], dtype=bool)
+    if kind == "cable_loss":
+        keep[cable] = False
+    lo, hi = log.f_min[keep] - force_tolerance, log.f_max[keep] + force_tolerance
+    ok = np.all((f[:, keep] >= lo) & (f[:, keep] <= hi), axis=1)
+    err = np.linalg.norm(log.true_pose[after, :3] - log.target_pose[after, :3], axis=1)
+    max_err = float(err.max()) if err.size else 0.0
+    return FaultResult(
+        name,
+        kind,
+        controller,
+        cable,
+        t0,
+        hit is not None,
+        None if hit is None else float(hit.t - t0),
+        ", ".join(reactions),
+        float(ok.mean()) if ok.size else 1.0,
+        max_err,
+        bool(max_err <= completion_tolerance),
+        len(log.events),
+    )
+
+
+def run_fault_study(
+    robot: Robot | str | None = None,
+    scenario: Scenario | str | Path | None = "handling_short",
+    faults: dict[str, dict[str, Any]] | None = None,
+    controllers: tuple[str, ...] = ("std", "apc"),
+    *,
+    progress: Callable[[str], None] | None = None,
+) -> list[FaultResult]:
+    """Run every fault with every controller and score it.
+
+    Parameters
+    ----------
+    robot : str, optional
+        Robot name or file (default: the scenario's).
+    scenario : Scenario, path or bundled name
+        Base scenario (its own ``[[faults]]`` are replaced); default the compressed
+        ``handling_short``.
+    faults : dict, optional
+        Name -> ``[[faults]]`` entry (default :data:`DEFAULT_FAULTS`).
+    controllers : tuple of {"std", "apc"}
+    progress : callable, optional
+        Called with ``"<fault> <controller>"`` before each run.
+
+    Returns
+    -------
+    list of FaultResult
+    """
+    from cablerobot.errors import PoseError
+
+    base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    faults = DEFAULT_FAULTS if faults is None else faults
+    out = []
+    for name, spec in faults.items():
+        sc = base.with_changes(faults=[spec])
+        for c in controllers:
+            if progress is not None:
+                progress(f"{name} {c}")
+            try:
+                log = run_handling(robot, sc, c)  # type: ignore[arg-type]
+            except PoseError:
+                log = None
+            out.append(score_fault_run(name, spec, log, c))
+    return out
+
+
+_COLUMNS = (
+    ("fault", "fault"),
+    ("controller", "controller"),
+    ("detected", "detected"),
+    ("delay", "delay s"),
+    ("within_limits_share", "forces within limits after"),
+    ("max_pose_error", "max pose error mm"),
+    ("completed", "task completed"),
+    ("reaction", "reactions (events)"),
+)
+
+
+def _cell(key: str, r: FaultResult) -> str:
+    v = getattr(r, key)
+    if key == "detected" or key == "completed":
+        return "yes" if v else "no"
+    if key == "delay":
+        return "-" if v is None else f"{v:.3f}"
+    if key == "within_limits_share":
+        return f"{100 * v:.1f} %"
+    if key == "max_pose_error":
+        return f"{1e3 * v:.1f}"
+    return str(v)
+
+
+def write_fault_report(results: list[FaultResult], out_dir: str | Path, *, scenario: str = "") -> list[Path]:
+    """Write ``faults.csv``, ``faults.md`` and ``summary.json`` into ``out_dir``; return the paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    p_csv, p_md, p_json = out / "faults.csv", out / "faults.md", out / "summary.json"
+    with p_csv.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([k for k, _ in _COLUMNS] + ["kind", "cable", "t_start"])
+        for r in results:
+            w.writerow([_cell(k, r) for k, _ in _COLUMNS] + [r.kind, r.cable, r.t_start])
+    lines = [
+        f"# Fault study ({scenario or 'handling task'})",
+        "",
+        "Each fault is injected once per controller; forces within limits: share of samples after the fault "
+        "with every remaining cable inside [f_min - 5 N, f_max + 5 N]; pose error: true position against "
+        "the target after the fault; task completed: finished with that error <= 50 mm.",
+        "",
+        "| " + " | ".join(h for _, h in _COLUMNS) + " |",
+        "|" + "---|" * len(_COLUMNS),
+    ]
+    lines += ["| " + " | ".join(_cell(k, r) for k, _ in _COLUMNS) + " |" for r in results]
+    p_md.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    rows = []
+    for r in results:
+        d = asdict(r)
+        if not np.isfinite(d["max_pose_error"]):
+            d["max_pose_error"] = None  # the run failed
+        rows.append(d)
+    p_json.write_text(json.dumps({"scenario": scenario, "results": rows}, indent=2), encoding="utf-8")
+    return [p_csv, p_md, p_json]
