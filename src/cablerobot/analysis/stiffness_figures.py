@@ -1,5 +1,6 @@
 """Figures derived from the stiffness matrix: worst direction, translational
-stiffness and compliance, natural frequencies.
+stiffness and compliance, natural frequencies, and the slack reserve (how large
+a disturbance the preload absorbs before a cable reaches ``f_min`` or goes slack).
 
 All eigen-analyses use the symmetric part ``K_s = (K + K^T) / 2`` (``K`` is
 symmetric whenever the cables exert no moment about the reference point, see
@@ -9,16 +10,26 @@ symmetric whenever the cables exert no moment about the reference point, see
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from cablerobot.kinematics import full_poses, rotation_matrix
+from cablerobot.kinematics import (
+    CableGeometry,
+    full_poses,
+    rotation_matrix,
+    structure_matrix_from_geometry,
+)
 from cablerobot.model.robot import Robot
 
 __all__ = [
     "DEFAULT_TEST_FORCE",
+    "SlackReserve",
     "compliance_displacement",
+    "disturbance_force_map",
     "mass_matrix",
     "natural_frequencies",
+    "slack_reserve",
     "smallest_stiffness",
     "translational_stiffness",
 ]
@@ -259,3 +270,191 @@ def natural_frequencies(robot: Robot, K: np.ndarray, M: np.ndarray) -> np.ndarra
             f"{float(np.min(w[..., 0])):.6g}){_first_bad(bad)}: no natural frequency"
         )
     return np.sqrt(w) / (2.0 * np.pi)
+
+
+# --------------------------------------------------------------------------- slack reserve
+
+
+def disturbance_force_map(
+    robot: Robot,
+    geo: CableGeometry,
+    forces: np.ndarray,
+    extra_lengths: np.ndarray | float | None = None,
+) -> np.ndarray:
+    """Linear map from a disturbance wrench to the change of the cable forces.
+
+    With the winches holding their angles (no force loop), a small wrench
+    ``dw`` applied to the platform displaces it by ``dx = K^-1 dw`` (``K`` the
+    full stiffness, elastic plus geometric) and changes the cable forces by
+    ``df = -diag(k) A dx = G dw``, ``G = -diag(k) A K^-1``, ``k = EA / l_u``
+    (:func:`~cablerobot.analysis.stiffness.cable_stiffnesses`).
+
+    Parameters
+    ----------
+    robot : Robot
+    geo : CableGeometry
+        Geometry at the poses, batch ``(...)``.
+    forces : (..., m) array_like, N
+        Cable forces at the poses.
+    extra_lengths : (m,) array_like or float, m, optional
+        Cable between drum and pulley not in the model (default 0).
+
+    Returns
+    -------
+    (..., m, n) ndarray, N per N (force columns) and N per N m (torque columns)
+
+    Raises
+    ------
+    ValueError
+        If ``K`` is singular at some pose.
+    """
+    from cablerobot.analysis.stiffness import cable_stiffnesses, stiffness_matrix_from_geometry
+
+    K = stiffness_matrix_from_geometry(robot, geo, forces, extra_lengths=extra_lengths)
+    AT = np.broadcast_to(structure_matrix_from_geometry(robot, geo), (*K.shape[:-2], robot.n, robot.m))
+    k = cable_stiffnesses(robot, geo.lengths, forces, extra_lengths)
+    cond = np.linalg.cond(K)
+    bad = ~(cond < 1e12)
+    if np.any(bad):
+        raise ValueError(f"stiffness matrix is singular{_first_bad(bad)}: no linear response to a "
+                         "disturbance")
+    # G = -diag(k) A K^-1  <=>  G^T = -K^-T A^T diag(k)
+    GT = -np.linalg.solve(np.swapaxes(K, -1, -2), AT * k[..., None, :])
+    return np.swapaxes(GT, -1, -2)
+
+
+@dataclass(frozen=True)
+class SlackReserve:
+    """How large a disturbance the cable forces absorb (linear elastic response, winches held).
+
+    All arrays have the batch shape ``(...)`` of the poses. A reserve is
+    ``inf`` when no cable force decreases under that disturbance, and 0 when
+    a cable is already at (or below) the floor.
+
+    Attributes
+    ----------
+    force_to_f_min : (...) ndarray, N
+        Smallest disturbance force (torque 0), in its worst direction, that
+        drives some cable to ``f_min``.
+    force_to_slack : (...) ndarray, N
+        The same to zero force (slack).
+    payload_to_f_min : (...) ndarray, kg
+        Mass of a payload hung at ``payload_cog`` (its weight acts along
+        gravity) that drives some cable to ``f_min``.
+    payload_to_slack : (...) ndarray, kg
+        The same to zero force.
+    force_to_f_max : (...) ndarray, N
+        Smallest disturbance force that drives some cable to ``f_max`` (what
+        preload costs in headroom).
+    payload_to_f_max : (...) ndarray, kg
+        Payload that drives some cable to ``f_max``; the usable payload is
+        ``min(payload_to_f_min, payload_to_f_max)``.
+    force_cable, payload_cable : (...) ndarray of int
+        The cable that reaches ``f_min`` first (0-based; -1 where the reserve is inf).
+    worst_force_direction : (..., t) ndarray
+        Unit direction of the disturbance force of ``force_to_f_min``
+        (t = 3 spatial/point mass, 2 planar).
+    """
+
+    force_to_f_min: np.ndarray
+    force_to_slack: np.ndarray
+    payload_to_f_min: np.ndarray
+    payload_to_slack: np.ndarray
+    force_to_f_max: np.ndarray
+    payload_to_f_max: np.ndarray
+    force_cable: np.ndarray
+    payload_cable: np.ndarray
+    worst_force_direction: np.ndarray
+
+
+def _min_ratio(gap: np.ndarray, rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """min_i gap_i / rate_i over the cables with rate_i > 0 (inf and -1 where none)."""
+    pos = rate > 0.0
+    ratio = np.where(pos, np.maximum(gap, 0.0) / np.where(pos, rate, 1.0), np.inf)
+    i = np.argmin(ratio, axis=-1)
+    best = np.take_along_axis(ratio, i[..., None], axis=-1)[..., 0]
+    return best, np.where(np.isfinite(best), i, -1)
+
+
+def slack_reserve(
+    robot: Robot,
+    geo: CableGeometry,
+    forces: np.ndarray,
+    payload_cog: np.ndarray | None = None,
+    f_min: np.ndarray | float | None = None,
+    f_max: np.ndarray | float | None = None,
+    extra_lengths: np.ndarray | float | None = None,
+) -> SlackReserve:
+    """Slack reserve: the disturbance the preload absorbs before a cable reaches ``f_min`` / goes slack.
+
+    With ``G`` from :func:`disturbance_force_map`, a disturbance force of
+    magnitude ``s`` in the unit direction ``d`` changes cable ``i`` by
+    ``s (G_t d)_i`` (``G_t`` the force columns of ``G``); the worst direction
+    for cable ``i`` is ``-G_t,i / |G_t,i|``, so
+
+    ``force_to_f_min = min_i (f_i - f_min,i) / |G_t,i|``
+
+    (row norm). A payload of mass ``mp`` adds the wrench ``mp w1`` with
+    ``w1 = [g; (R c) x g]`` (``c = payload_cog``), so
+    ``payload_to_f_min = min_{i: (G w1)_i < 0} (f_i - f_min,i) / -(G w1)_i``
+    (``f_max`` likewise with the cables whose force grows).
+    Linear response: the platform's stiffness at the current forces, the
+    winches holding their angles (the force loop does not act), cables not
+    going slack on the way.
+
+    Parameters
+    ----------
+    robot : Robot
+    geo : CableGeometry
+        Geometry at the poses, batch ``(...)``.
+    forces : (..., m) array_like, N
+    payload_cog : (3,) array_like, m, optional
+        Where the payload hangs, platform coordinates (default the platform's
+        centre of gravity, as :func:`cablerobot.gravity_wrench`).
+    f_min, f_max : float or (m,) array_like, N, optional
+        Limits (default the robot's).
+    extra_lengths : (m,) array_like or float, m, optional
+        Cable between drum and pulley not in the model (default 0).
+
+    Returns
+    -------
+    SlackReserve
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from cablerobot import cable_geometry, load_robot
+    >>> robot = load_robot("copacabana")
+    >>> geo = cable_geometry(robot, [0, 0, 1, 0, 0, 0])
+    >>> r_low = slack_reserve(robot, geo, np.full(8, 100.0))
+    >>> r_high = slack_reserve(robot, geo, np.full(8, 300.0))
+    >>> bool(r_high.force_to_f_min > 4 * r_low.force_to_f_min)
+    True
+    """
+    f = np.asarray(forces, dtype=float)
+    lo = robot.f_min if f_min is None else np.broadcast_to(np.asarray(f_min, dtype=float), (robot.m,))
+    hi = robot.f_max if f_max is None else np.broadcast_to(np.asarray(f_max, dtype=float), (robot.m,))
+    G = disturbance_force_map(robot, geo, f, extra_lengths)
+    t, _ = _translation_rotation(robot)
+    Gt = G[..., :, t]
+    row = np.linalg.norm(Gt, axis=-1)
+    to_min, ci = _min_ratio(f - lo, row)
+    to_zero, _ = _min_ratio(f, row)
+    to_max, _ = _min_ratio(hi - f, row)
+    # worst direction for the critical cable: -G_t,i / |G_t,i|
+    gi = np.take_along_axis(Gt, np.maximum(ci, 0)[..., None, None], axis=-2)[..., 0, :]
+    norm = np.linalg.norm(gi, axis=-1, keepdims=True)
+    direction = -gi / np.where(norm > 0.0, norm, 1.0)
+    # payload: wrench per kg of payload at payload_cog
+    pc = robot.platform_cog if payload_cog is None else np.asarray(payload_cog, dtype=float)
+    if pc.shape != (3,) or not np.all(np.isfinite(pc)):
+        raise ValueError(f"payload_cog must be 3 finite numbers (m), got {pc}")
+    R = geo.rotation
+    c = np.einsum("...ij,j->...i", R, pc)
+    g = np.broadcast_to(robot.gravity, c.shape)
+    w1 = np.concatenate([g, np.cross(c, g)], axis=-1)[..., list(robot.pose_indices)]
+    dfp = np.einsum("...in,...n->...i", G, np.broadcast_to(w1, (*G.shape[:-2], robot.n)))
+    p_min, pi = _min_ratio(f - lo, -dfp)
+    p_zero, _ = _min_ratio(f, -dfp)
+    p_max, _ = _min_ratio(hi - f, dfp)
+    return SlackReserve(to_min, to_zero, p_min, p_zero, to_max, p_max, ci, pi, direction)

@@ -5,7 +5,7 @@
   oracle agreement); :func:`format_workspace_table` prints it;
   :func:`save_workspace_results` writes the grid results (``workspace.npz``,
   plus ``workspace.parquet`` when pyarrow is installed) and ``summary.json``.
-- :func:`preload_tradeoff` evaluates stiffness and holding power per eta along
+- :func:`preload_tradeoff` evaluates stiffness, slack reserve and holding power per eta along
   any sequence of poses (a trajectory); :func:`vertical_path_tradeoff` along the
   path study's vertical path (x = y = 0, z from 0.3 to 2.0 m, no rotation).
 
@@ -15,7 +15,7 @@ Figures are drawn by :mod:`cablerobot.studies.workspace_plots`.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
@@ -28,10 +28,11 @@ from cablerobot.analysis import (
     mass_matrix,
     natural_frequencies,
     path_energy,
+    slack_reserve,
     stiffness_matrix_from_geometry,
     translational_stiffness,
 )
-from cablerobot.kinematics import cable_geometry
+from cablerobot.kinematics import CableGeometry, cable_geometry
 from cablerobot.kinematics.poses import check_poses
 from cablerobot.model.robot import Robot
 from cablerobot.studies.report_utils import format_number, markdown_table, write_json
@@ -203,6 +204,22 @@ class PreloadTradeoff:
     axis : (k,) ndarray
         A scalar coordinate for plots (``z`` of the vertical path, or the pose index).
     axis_label : str
+    force_reserve : (E, k) ndarray, N
+        Slack reserve (:func:`~cablerobot.analysis.slack_reserve`): smallest
+        disturbance force, worst direction, that drives a cable to ``f_min``
+        (winches held, linear elastic response; NaN where infeasible).
+    slack_force_reserve : (E, k) ndarray, N
+        The same to zero force (slack).
+    payload_reserve : (E, k) ndarray, kg
+        Extra payload at ``payload_cog`` that drives a cable to ``f_min``.
+    slack_payload_reserve : (E, k) ndarray, kg
+        The same to zero force.
+    payload_headroom : (E, k) ndarray, kg
+        Extra payload that drives a cable to ``f_max``.
+    force_headroom : (E, k) ndarray, N
+        Smallest disturbance force that drives a cable to ``f_max``.
+    payload_mass : (k,) ndarray, kg
+        Payload at each pose.
     """
 
     poses: np.ndarray
@@ -216,6 +233,18 @@ class PreloadTradeoff:
     energy: np.ndarray | None
     axis: np.ndarray
     axis_label: str
+    force_reserve: np.ndarray
+    slack_force_reserve: np.ndarray
+    payload_reserve: np.ndarray
+    slack_payload_reserve: np.ndarray
+    payload_headroom: np.ndarray
+    force_headroom: np.ndarray
+    payload_mass: np.ndarray
+
+    @property
+    def usable_payload_reserve(self) -> np.ndarray:
+        """(E, k) kg: ``min(payload_reserve, payload_headroom)``, the extra payload before any limit."""
+        return np.fmin(self.payload_reserve, self.payload_headroom)
 
 
 def preload_tradeoff(
@@ -223,13 +252,13 @@ def preload_tradeoff(
     poses: np.ndarray,
     etas: Sequence[float],
     times: np.ndarray | None = None,
-    payload_mass: float = 0.0,
+    payload_mass: float | np.ndarray = 0.0,
     payload_cog: Sequence[float] | None = None,
     test_force: float = DEFAULT_TEST_FORCE,
     axis: np.ndarray | None = None,
     axis_label: str = "pose index",
 ) -> PreloadTradeoff:
-    """Stiffness and holding power per eta along poses (a path or trajectory).
+    """Stiffness, slack reserve and holding power per eta along poses (a path or trajectory).
 
     Parameters
     ----------
@@ -238,8 +267,11 @@ def preload_tradeoff(
     etas : sequence of float in [0, 1]
     times : (k,) array_like, s, optional
         Sample times, for the energy along the path.
-    payload_mass : float, kg
+    payload_mass : float or (k,) array_like, kg
+        Payload carried at each pose (e.g. an object picked up on the way).
     payload_cog : (3,) array_like, m, optional
+        Where the payload hangs, platform coordinates (default the origin);
+        the payload reserve is extra mass hung there.
     test_force : float, N
         Test force of the displacement figure.
     axis, axis_label : optional
@@ -258,19 +290,30 @@ def preload_tradeoff(
     if not (np.isfinite(test_force) and test_force > 0):
         raise ValueError(f"test_force must be a positive number of newtons, got {test_force}")
     e = _etas(etas)
-    pm, pc = _payload(payload_mass, payload_cog)
     k = poses.shape[0]
+    pms = np.asarray(payload_mass, dtype=float)
+    if pms.shape not in ((), (k,)):
+        raise ValueError(f"payload_mass must be a number or have shape ({k},) like the poses, "
+                         f"got {pms.shape}")
+    for value in np.unique(pms):
+        _payload(float(value), payload_cog)  # checks every mass and the cog
+    pc = _payload(0.0, payload_cog)[1]
+    pms = np.broadcast_to(pms, (k,)).copy()
     t = None
     if times is not None:
         t = np.asarray(times, dtype=float)
         if t.shape != (k,):
             raise ValueError(f"times must have shape ({k},) like the poses, got {t.shape}")
     geo = cable_geometry(robot, poses)
-    w_c = gravity_wrench(robot, poses, payload_mass=pm, payload_cog=pc)
-    M = mass_matrix(robot, poses, pm, pc)
+    w_c = gravity_wrench(robot, poses, payload_mass=pms, payload_cog=pc)
+    M = np.empty((k, robot.n, robot.n))
+    for value in np.unique(pms):
+        sel = pms == value
+        M[sel] = mass_matrix(robot, poses[sel], float(value), pc)
     shape = (e.size, k)
     feasible = np.zeros(shape, dtype=bool)
     stiff, disp, freq, power = (np.full(shape, np.nan) for _ in range(4))
+    reserves = {name: np.full(shape, np.nan) for name in _RESERVES}
     energy = np.full(e.size, np.nan) if t is not None else None
     for j, eta in enumerate(e):
         res = preload_forces(robot, poses, w_c, float(eta), method="exact")
@@ -290,10 +333,30 @@ def preload_tradeoff(
         if np.any(pd):
             freq[j, idx[pd]] = natural_frequencies(robot, K[pd], M[idx[pd]])[:, 0]
         power[j, idx] = copper_losses(robot, fi)
+        sr = slack_reserve(robot, _take(geo, idx), fi, payload_cog=pc)
+        for name, attr in _RESERVES.items():
+            reserves[name][j, idx] = getattr(sr, attr)
         if t is not None and feas.all():
             energy[j] = path_energy(power[j], t)
     ax = np.arange(k, dtype=float) if axis is None else np.asarray(axis, dtype=float)
-    return PreloadTradeoff(poses, e, feasible, stiff, disp, freq, power, t, energy, ax, axis_label)
+    return PreloadTradeoff(poses, e, feasible, stiff, disp, freq, power, t, energy, ax, axis_label,
+                           **reserves, payload_mass=pms)
+
+
+#: PreloadTradeoff field -> SlackReserve attribute
+_RESERVES = {
+    "force_reserve": "force_to_f_min",
+    "slack_force_reserve": "force_to_slack",
+    "payload_reserve": "payload_to_f_min",
+    "slack_payload_reserve": "payload_to_slack",
+    "payload_headroom": "payload_to_f_max",
+    "force_headroom": "force_to_f_max",
+}
+
+
+def _take(geo: CableGeometry, idx: np.ndarray) -> CableGeometry:
+    """The poses ``idx`` of a batched geometry."""
+    return CableGeometry(*(getattr(geo, f.name)[idx] for f in fields(geo)))
 
 
 def vertical_path_poses(
