@@ -19,6 +19,7 @@ statics = pytest.importorskip("cablerobot.statics")
 if not hasattr(cr, "preload_forces"):  # pragma: no cover - while the statics layer is being built
     pytest.skip("cablerobot.preload_forces not available yet", allow_module_level=True)
 
+from cablerobot.kinematics.inverse import ANCHOR_TOL  # noqa: E402
 from cablerobot.statics.nullspace import RANK_TOL  # noqa: E402
 
 Y_COPA = np.array([0.1, -0.05, 1.2, 0.05, -0.03, 0.02])
@@ -345,3 +346,30 @@ def test_empty_batch_gives_empty_results(method):
         res = cr.preload_forces(r, poses, w, 0.5, method=method)
     assert res.forces.shape == (0, r.m) and res.lam.shape == (0, r.redundancy)
     assert res.feasible.shape == (0,) and "0 distributions" in res.message
+
+
+@pytest.mark.parametrize("dz", [0.0, 4.7e-162, 1e-12])
+def test_platform_at_an_anchor_up_to_underflow_is_a_pose_error(dz):
+    """Found by the campaign: at 4.7e-162 m from an anchor the squared distance underflowed and the unit
+    vector had norm 0.95. Distances below ANCHOR_TOL are reported instead."""
+    r = cr.load_robot("pointmass4")  # anchor 3 at the origin
+    with pytest.raises(PoseError, match=r"cable 3 \('4'\): platform anchor coincides with frame anchor"):
+        cr.cable_lengths(r, [0.0, 0.0, dz])
+    geo = cr.cable_geometry(r, [0.0, 0.0, 2 * ANCHOR_TOL])
+    np.testing.assert_allclose(np.linalg.norm(geo.unit_vectors, axis=-1), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("which", ["f_min", "f_max", "w_c"])
+def test_limits_and_wrenches_beyond_max_magnitude_are_rejected(which):
+    """Found by the campaign: f_min = -1.6e308 overflowed f_ref into inf and the solver raised
+    RuntimeError("non-finite forces computed (internal error)") instead of a ValueError."""
+    r = cr.load_robot("copacabana")
+    w = _wrench(r, Y_COPA)
+    kw = {"f_min": None, "f_max": None}
+    if which == "w_c":
+        w = w.copy()
+        w[0] = 1e13
+    else:
+        kw[which] = -1.6e308 if which == "f_min" else 1.6e308
+    with pytest.raises(ValueError, match=which):
+        cr.preload_forces(r, Y_COPA, w, 0.5, **kw)

@@ -30,6 +30,7 @@ from cablerobot.kinematics.poses import full_poses, rotation_matrix
 from cablerobot.model.robot import Robot
 
 __all__ = [
+    "ANCHOR_TOL",
     "SWIVEL_TOL",
     "CableGeometry",
     "KinematicsModel",
@@ -43,6 +44,9 @@ KinematicsModel = Literal["pulley", "standard"]
 
 #: distance (m) from the swivel axis below which the swivel angle is undefined
 SWIVEL_TOL = 1e-9
+#: distance (m) between a platform anchor and its frame anchor (or leaving point) below which the cable
+#: direction is undefined (tinier distances also lose precision: their squares underflow)
+ANCHOR_TOL = 1e-9
 
 
 @dataclass(frozen=True)
@@ -127,8 +131,8 @@ def cable_geometry(robot: Robot, poses: np.ndarray, model: KinematicsModel = "pu
     batch = poses6.shape[:-1]
     if model == "standard" or not robot.has_pulleys:
         length = np.linalg.norm(d, axis=-1)
-        if np.any(length <= 0.0):
-            _raise_pose(robot, poses6, length <= 0.0, "platform anchor coincides with frame anchor")
+        if np.any(length <= ANCHOR_TOL):
+            _raise_pose(robot, poses6, length <= ANCHOR_TOL, "platform anchor coincides with frame anchor")
         u = d / length[..., None]
         zeros = np.zeros((*batch, m))
         C = np.broadcast_to(robot.frame_anchors, d.shape).copy()
@@ -147,8 +151,8 @@ def cable_geometry(robot: Robot, poses: np.ndarray, model: KinematicsModel = "pu
     inside = has & (BM <= rp)
     if np.any(inside):
         _raise_pose(robot, poses6, inside, "platform anchor lies inside the pulley")
-    if np.any(BM <= 0.0):
-        _raise_pose(robot, poses6, BM <= 0.0, "platform anchor coincides with frame anchor")
+    if np.any(BM <= ANCHOR_TOL):
+        _raise_pose(robot, poses6, BM <= ANCHOR_TOL, "platform anchor coincides with frame anchor")
     gam = np.where(has, np.arctan2(vy, vx), 0.0)
     lf = np.sqrt(BM**2 - rp**2)
     # Pott's acos(v_z / BM) is the angle from the inlet direction +z to the line pulley centre ->

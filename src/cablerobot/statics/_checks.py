@@ -9,6 +9,7 @@ import numpy as np
 
 from cablerobot.kinematics.inverse import KinematicsModel, _check_model, structure_matrix
 from cablerobot.model.robot import Robot
+from cablerobot.model.schema import MAX_MAGNITUDE
 from cablerobot.statics.nullspace import _check_AT
 
 __all__ = ["PreloadMethod", "Problem", "check_method", "prepare"]
@@ -30,8 +31,8 @@ def _limits(robot: Robot, value: object, name: str) -> np.ndarray:
         arr = np.full(robot.m, float(arr))
     if arr.shape[-1] != robot.m:
         raise ValueError(f"Expected `{name}` scalar or with shape (..., {robot.m}), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"`{name}` must be finite")
+    if not np.all(np.isfinite(arr)) or np.any(np.abs(arr) > MAX_MAGNITUDE):
+        raise ValueError(f"`{name}` must be finite with magnitude <= {MAX_MAGNITUDE:g} N")
     return arr
 
 
@@ -80,8 +81,8 @@ def prepare(
             f"Expected `w_c` with shape (..., {robot.n}) for robot {robot.name!r} ({robot.motion_pattern}), "
             f"got {w.shape}"
         )
-    if not np.all(np.isfinite(w)):
-        raise ValueError("`w_c` has non-finite values")
+    if not np.all(np.isfinite(w)) or np.any(np.abs(w) > MAX_MAGNITUDE):
+        raise ValueError(f"`w_c` has non-finite values or values beyond +-{MAX_MAGNITUDE:g}")
     lo = _limits(robot, f_min, "f_min")
     hi = _limits(robot, f_max, "f_max")
     if eta is not None:
