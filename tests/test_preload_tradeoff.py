@@ -165,3 +165,86 @@ def test_reserve_grows_with_eta_along_the_default_path():
     assert gain_k < 0.05 < 1.0 < gain_r
     # what it costs: headroom to f_max shrinks
     assert np.all(np.diff(tr.force_headroom, axis=0) <= 1e-6)
+
+
+# ---- along the handling trajectory, figure and report -------------------------------------------------
+def test_handling_samples_follow_the_scenario(copacabana, planar4):
+    from cablerobot.simulation import load_scenario
+    from cablerobot.studies.handling_tradeoff import handling_samples
+
+    sc = load_scenario(None)
+    s = handling_samples(copacabana, sc, interval=0.25)
+    assert s.times[0] == 0.0 and s.times[-1] == pytest.approx(sc.total_duration())
+    np.testing.assert_allclose(np.diff(s.times), 0.25)
+    np.testing.assert_array_equal(s.poses, sc.build_trajectory().poses(s.times))
+    o = sc.object
+    t = s.times
+    assert np.all(s.payload_mass[t <= o.load_time] == 0.0)
+    carried = (t >= o.load_time + o.load_ramp) & (t <= o.unload_time)
+    np.testing.assert_allclose(s.payload_mass[carried], o.mass)
+    assert np.all(s.payload_mass[t >= o.unload_time + o.unload_ramp] == 0.0)
+    ramp = (t > o.load_time) & (t < o.load_time + o.load_ramp)
+    assert np.all((s.payload_mass[ramp] > 0) & (s.payload_mass[ramp] < o.mass))
+    np.testing.assert_array_equal(s.payload_cog, o.hook_point)
+    np.testing.assert_array_equal(s.f_min, np.full(8, sc.controller.f_min))
+    with pytest.raises(ValueError, match="3R3T"):
+        handling_samples(planar4)
+    with pytest.raises(ValueError, match="interval"):
+        handling_samples(copacabana, sc, interval=0.0)
+
+
+def test_handling_tradeoff_against_independent_statics(copacabana):
+    from cablerobot import copper_losses
+    from cablerobot.studies.handling_tradeoff import handling_samples, handling_tradeoff
+
+    etas = [0.2, 0.5, 0.8]
+    tr = handling_tradeoff(copacabana, "handling_short", etas=etas, interval=0.5)
+    s = handling_samples(copacabana, "handling_short", interval=0.5)
+    assert tr.feasible.all() and tr.axis_label == "time (s)"
+    np.testing.assert_array_equal(tr.payload_mass, s.payload_mass)
+    i = int(np.argmax(s.payload_mass))  # a pose with the object on the hook
+    pose = s.poses[i]
+    w = gravity_wrench(copacabana, pose, payload_mass=s.payload_mass[i], payload_cog=s.payload_cog)
+    f = preload_forces(copacabana, pose, w, 0.5, f_min=s.f_min, f_max=s.f_max).forces
+    assert tr.power[1, i] == pytest.approx(float(copper_losses(copacabana, f)), rel=1e-9)
+    r = slack_reserve(copacabana, cable_geometry(copacabana, pose), f, payload_cog=s.payload_cog)
+    assert tr.payload_reserve[1, i] == pytest.approx(float(r.payload_to_f_min), rel=1e-9)
+    assert tr.force_reserve[1, i] == pytest.approx(float(r.force_to_f_min), rel=1e-9)
+    # carrying the object eats reserve: at eta 0.5 the loaded poses have less than the empty ones
+    loaded = s.payload_mass == s.payload_mass.max()
+    assert tr.payload_reserve[1, loaded].mean() < tr.payload_reserve[1, s.payload_mass == 0].mean()
+    means = np.nanmean(tr.payload_reserve, axis=1)
+    assert np.all(np.diff(means) > 0)
+    assert np.all(np.diff(np.nanmean(tr.power, axis=1)) > 0)
+    assert np.all(np.diff(tr.energy) > 0)
+
+
+def test_tradeoff_figure_and_report_numbers(tmp_path, copacabana):
+    from cablerobot.studies.handling_tradeoff import handling_tradeoff
+    from cablerobot.studies.reproduce import _tradeoff_comparison, _tradeoff_rows, _tradeoff_text
+    from cablerobot.studies.workspace import vertical_path_tradeoff
+    from cablerobot.studies.workspace_plots import plot_preload_tradeoff
+
+    etas = [0.0, 0.2, 0.5, 0.8]
+    v = vertical_path_tradeoff(copacabana, etas=etas, count=8)
+    h = handling_tradeoff(copacabana, "handling_short", etas=etas, interval=1.0)
+    fig = plot_preload_tradeoff([v, h], ["vertical", "handling"])
+    fig.savefig(tmp_path / "t.png", dpi=60)
+    assert (tmp_path / "t.png").stat().st_size > 20_000
+    assert len(fig.axes) == 12
+    c = _tradeoff_comparison(v, "vertical")
+    k02, k08 = v.stiffness[1].mean() / 1e3, v.stiffness[3].mean() / 1e3
+    assert c["stiffness_kN_per_m"] == pytest.approx([k02, k08], rel=1e-12)
+    gain = v.payload_reserve[3].mean() - v.payload_reserve[1].mean()
+    assert c["payload_reserve_kg_change"] == pytest.approx(gain)
+    assert c["holding_power_W_change"] == pytest.approx(v.power[3].mean() - v.power[1].mean())
+    usable = np.fmin(v.payload_reserve, v.payload_headroom).mean(axis=1)
+    assert c["usable_payload_best"]["eta"] == etas[int(np.argmax(usable))]
+    text = _tradeoff_text([c], "TABLE")
+    assert f"({100 * (k08 / k02 - 1):+.1f} %)" in text
+    assert f"({v.payload_reserve[3].mean() - v.payload_reserve[1].mean():+.0f} kg)" in text
+    assert "stiffness gain from preload is small" in text and text.endswith("TABLE")
+    rows = _tradeoff_rows(h, "handling")
+    assert len(rows) == 4 and rows[0][4] == 0.0  # eta = 0: no force reserve
+    with pytest.raises(ValueError, match=r"no eta = 0\.8"):
+        _tradeoff_comparison(vertical_path_tradeoff(copacabana, etas=[0.2, 0.5], count=4), "v")

@@ -329,7 +329,7 @@ class SlackReserve:
 
     All arrays have the batch shape ``(...)`` of the poses. A reserve is
     ``inf`` when no cable force decreases under that disturbance, and 0 when
-    a cable is already at (or below) the floor.
+    a cable is already at (or below, or within ``GAP_TOL`` = 1e-9 N of) the floor.
 
     Attributes
     ----------
@@ -367,10 +367,15 @@ class SlackReserve:
     worst_force_direction: np.ndarray
 
 
+#: force gaps (N) below this are taken as 0 (rounding noise of forces on a limit)
+GAP_TOL = 1e-9
+
+
 def _min_ratio(gap: np.ndarray, rate: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """min_i gap_i / rate_i over the cables with rate_i > 0 (inf and -1 where none)."""
     pos = rate > 0.0
-    ratio = np.where(pos, np.maximum(gap, 0.0) / np.where(pos, rate, 1.0), np.inf)
+    gap = np.where(gap < GAP_TOL, 0.0, gap)
+    ratio = np.where(pos, gap / np.where(pos, rate, 1.0), np.inf)
     i = np.argmin(ratio, axis=-1)
     best = np.take_along_axis(ratio, i[..., None], axis=-1)[..., 0]
     return best, np.where(np.isfinite(best), i, -1)

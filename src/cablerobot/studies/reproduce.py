@@ -289,6 +289,9 @@ class ReproduceSettings:
         Seed of the handling simulation (``None``: the scenario's).
     tradeoff_count : int
         Poses of the preload trade-off along the vertical path.
+    tradeoff_interval : float, s
+        Sample spacing of the preload trade-off along the handling trajectory
+        (the whole scenario, statics only).
     """
 
     robot: str = "copacabana"
@@ -299,24 +302,125 @@ class ReproduceSettings:
     scenario: str | None = None
     seed: int | None = None
     tradeoff_count: int = 171
+    tradeoff_interval: float = 0.1
 
     @classmethod
     def quick(cls) -> ReproduceSettings:
         """Coarse path (1 cm), COBYLA every 100th pose, 6 s of handling: for tests."""
-        return cls(path_step=0.01, cobyla_every=100, slsqp_every=1, handling_duration=6.0, tradeoff_count=35)
+        return cls(path_step=0.01, cobyla_every=100, slsqp_every=1, handling_duration=6.0, tradeoff_count=35,
+                   tradeoff_interval=0.5)
 
 
-def _tradeoff_rows(tr) -> list[list[Any]]:
+#: preload parameters of the trade-off; the report compares TRADEOFF_COMPARE[0] with [1]
+TRADEOFF_ETAS: tuple[float, ...] = (0.0, 0.2, 0.5, 0.8, 1.0)
+TRADEOFF_COMPARE: tuple[float, float] = (0.2, 0.8)
+
+TRADEOFF_HEADER = ["path", "eta", "feasible poses", "mean stiffness kN/m", "mean force reserve N",
+                   "min force reserve N", "mean payload reserve kg", "min payload reserve kg",
+                   "mean f_max headroom kg", "mean usable payload kg", "mean holding power W",
+                   "holding energy J"]
+
+
+def _mean(values, ok):
+    import numpy as np
+
+    v = values[ok & np.isfinite(values)]
+    return float(np.mean(v)) if v.size else None
+
+
+def _min(values, ok):
+    import numpy as np
+
+    v = values[ok & np.isfinite(values)]
+    return float(np.min(v)) if v.size else None
+
+
+def _tradeoff_rows(tr, label: str) -> list[list[Any]]:
     import numpy as np
 
     rows = []
     for j, eta in enumerate(tr.etas):
         ok = tr.feasible[j]
-        k, p = tr.stiffness[j][ok], tr.power[j][ok]
-        rows.append([float(eta), int(ok.sum()), float(np.mean(k)) / 1e3 if ok.any() else None,
-                     float(np.min(k)) / 1e3 if ok.any() else None, float(np.mean(p)) if ok.any() else None,
-                     None if tr.energy is None else float(tr.energy[j])])
+        k = _mean(tr.stiffness[j], ok)
+        energy = None if tr.energy is None or not np.isfinite(tr.energy[j]) else float(tr.energy[j])
+        rows.append([label, float(eta), int(ok.sum()), None if k is None else k / 1e3,
+                     _mean(tr.force_reserve[j], ok), _min(tr.force_reserve[j], ok),
+                     _mean(tr.payload_reserve[j], ok), _min(tr.payload_reserve[j], ok),
+                     _mean(tr.payload_headroom[j], ok), _mean(tr.usable_payload_reserve[j], ok),
+                     _mean(tr.power[j], ok), energy])
     return rows
+
+
+def _tradeoff_comparison(tr, label: str, etas: tuple[float, float] = TRADEOFF_COMPARE) -> dict[str, Any]:
+    """Path means at two etas and their differences (JSON-ready; ``None`` where missing)."""
+    import numpy as np
+
+    idx = []
+    for eta in etas:
+        hit = np.flatnonzero(np.isclose(tr.etas, eta))
+        if hit.size == 0:
+            raise ValueError(f"the trade-off has no eta = {eta} (etas {tr.etas.tolist()})")
+        idx.append(int(hit[0]))
+    names = {"stiffness_kN_per_m": (tr.stiffness, 1e-3), "force_reserve_N": (tr.force_reserve, 1.0),
+             "payload_reserve_kg": (tr.payload_reserve, 1.0),
+             "payload_headroom_kg": (tr.payload_headroom, 1.0),
+             "holding_power_W": (tr.power, 1.0)}
+    out: dict[str, Any] = {"path": label, "etas": list(etas)}
+    for name, (values, scale) in names.items():
+        a, b = (_mean(values[j], tr.feasible[j]) for j in idx)
+        a, b = (None if v is None else v * scale for v in (a, b))
+        out[name] = [a, b]
+        out[f"{name}_change"] = None if a is None or b is None else b - a
+        out[f"{name}_change_rel"] = None if a is None or b is None or a == 0 else b / a - 1.0
+    usable = [_mean(tr.usable_payload_reserve[j], tr.feasible[j]) for j in range(tr.etas.size)]
+    best = max((v, j) for j, v in enumerate(usable) if v is not None) if any(v is not None for v in usable) \
+        else None
+    out["usable_payload_kg_per_eta"] = usable
+    out["usable_payload_best"] = None if best is None else {"eta": float(tr.etas[best[1]]), "kg": best[0]}
+    return out
+
+
+def _tradeoff_text(comparisons: list[dict[str, Any]], table: str) -> str:
+    """The trade-off section's prose with the numbers of the run, then the table."""
+    lines = []
+    for c in comparisons:
+        e0, e1 = c["etas"]
+        k, fr, pr, ph, pw = (c[n] for n in ("stiffness_kN_per_m", "force_reserve_N", "payload_reserve_kg",
+                                            "payload_headroom_kg", "holding_power_W"))
+        if None in (*k, *fr, *pr, *ph, *pw):
+            lines.append(f"- {c['path']}: eta {e0:g} or {e1:g} infeasible somewhere, no comparison.")
+            continue
+        lines.append(
+            f"- {c['path']}, eta {e0:g} vs {e1:g} (means over the path): stiffness "
+            f"{k[0]:.1f} -> {k[1]:.1f} kN/m ({100 * c['stiffness_kN_per_m_change_rel']:+.1f} %); "
+            f"slack reserve "
+            f"{fr[0]:.0f} -> {fr[1]:.0f} N of disturbance force ({fr[1] - fr[0]:+.0f} N), payload reserve "
+            f"{pr[0]:.0f} -> {pr[1]:.0f} kg ({pr[1] - pr[0]:+.0f} kg); costs: holding power "
+            f"{pw[0]:.0f} -> {pw[1]:.0f} W ({pw[1] - pw[0]:+.0f} W) and headroom to f_max "
+            f"{ph[0]:.0f} -> {ph[1]:.0f} kg of payload ({ph[1] - ph[0]:+.0f} kg)."
+            + ("" if c["usable_payload_best"] is None else
+               f" Usable payload min(reserve, headroom) largest at eta = {c['usable_payload_best']['eta']:g} "
+               f"({c['usable_payload_best']['kg']:.0f} kg on average)."))
+    return "\n".join([
+        "Exact adaptive preload at constant eta along the vertical path z = 0.3..2 m and along the handling "
+        "task's target poses (the scenario's object hanging at its hook while carried). Stiffness: "
+        "translational stiffness in the worst direction, elastic plus geometric part. Slack reserve: the "
+        "smallest disturbance force (worst direction, no torque) resp. the extra payload at the hook that "
+        "drives the first cable to f_min, under the linear elastic response of the platform with the "
+        "winches holding their angles (the force loop not acting); headroom: the payload that drives the "
+        "first cable to f_max. Holding power: motor copper losses.",
+        "",
+        *lines,
+        "",
+        "With a linear cable model the stiffness gain from preload is small: the elastic part EA/l "
+        "(about 3e5 N/m per cable) swamps the geometric part f/l, which is all that preload changes. "
+        "What preload really buys is slack reserve, which grows strongly from eta = 0 (a cable on "
+        "f_min: no reserve at all) to high preload (table). It is paid for in holding power and in "
+        "headroom to f_max, so the payload the robot can take before any limit, min(reserve, headroom), "
+        "is largest at the eta named above, not at full preload.",
+        "",
+        table,
+    ])
 
 
 def run_reproduce(
@@ -357,6 +461,7 @@ def run_reproduce(
         summarize_handling,
     )
     from cablerobot.studies.handling_plots import plot_handling
+    from cablerobot.studies.handling_tradeoff import handling_tradeoff
     from cablerobot.studies.path_plots import plot_path_study
     from cablerobot.studies.path_study import format_path_summary, run_path_study, summarize_path_study
     from cablerobot.studies.report_utils import markdown_table, write_json
@@ -394,16 +499,18 @@ def run_reproduce(
         files.append(f"handling_{c}.npz")
     timing["handling"] = time.perf_counter() - t0
 
-    say("[3/4] preload trade-off: stiffness and holding power per eta")
+    say("[3/4] preload trade-off: stiffness, slack reserve and holding power per eta")
     t0 = time.perf_counter()
-    trade = vertical_path_tradeoff(robot, count=s.tradeoff_count)
-    fig = plot_preload_tradeoff([trade], labels=["vertical path z = 0.3..2 m"])
-    fig.savefig(out / "preload_tradeoff.png", dpi=110)
+    labels = ["vertical path z = 0.3..2 m", "handling trajectory"]
+    trades = [vertical_path_tradeoff(robot, etas=TRADEOFF_ETAS, count=s.tradeoff_count),
+              handling_tradeoff(robot, s.scenario, etas=TRADEOFF_ETAS, interval=s.tradeoff_interval)]
+    fig = plot_preload_tradeoff(trades, labels=labels)
+    fig.savefig(out / "preload_tradeoff.png", dpi=100)
     plt.close(fig)
     files.append("preload_tradeoff.png")
-    trade_header = ["eta", "feasible poses", "mean stiffness kN/m", "min stiffness kN/m",
-                    "mean holding power W", "holding energy J"]
-    trade_rows = _tradeoff_rows(trade)
+    trade_header = TRADEOFF_HEADER
+    trade_rows = [row for tr, lab in zip(trades, labels, strict=True) for row in _tradeoff_rows(tr, lab)]
+    comparisons = [_tradeoff_comparison(tr, lab) for tr, lab in zip(trades, labels, strict=True)]
     timing["preload_tradeoff"] = time.perf_counter() - t0
 
     say("[4/4] claims and report")
@@ -413,7 +520,7 @@ def run_reproduce(
         "robot": robot.name,
         "path_study": path_summary,
         "handling": handling_summary,
-        "preload_tradeoff": {"header": trade_header, "rows": trade_rows},
+        "preload_tradeoff": {"header": trade_header, "rows": trade_rows, "comparison": comparisons},
         "claims": [asdict(c) for c in claims],
         "timing_s": timing,
         "files": [*files, "report.md", "report.html", "summary.json"],
@@ -421,7 +528,8 @@ def run_reproduce(
     write_json(out / "summary.json", summary)
     write_report(out, summary, path_text=format_path_summary(path_summary),
                  handling_text=format_handling_summary(handling_summary),
-                 tradeoff_text=markdown_table(trade_header, trade_rows), claims=claims)
+                 tradeoff_text=_tradeoff_text(comparisons, markdown_table(trade_header, trade_rows)),
+                 claims=claims)
     return summary
 
 
@@ -481,9 +589,6 @@ def write_report(
         "## What preload buys and what it costs",
         "",
         "![preload trade-off](preload_tradeoff.png)",
-        "",
-        "Exact adaptive preload along the vertical path z = 0.3..2 m: translational stiffness in the worst "
-        "direction against the holding power (copper losses) per eta.",
         "",
         tradeoff_text,
         "",

@@ -5,8 +5,8 @@
   positions that are infeasible for some orientation of the grid are left
   blank, the colour is the worst value over the orientations.
 - :func:`plot_preload_tradeoff`: "what preload buys and what it costs":
-  stiffness and holding power along a path per eta, and the mean stiffness
-  against the mean power per eta.
+  stiffness, slack reserve (force and payload) and holding power along each
+  path per eta, and their means against eta.
 
 Figures are built with :class:`matplotlib.figure.Figure` (no pyplot state, no
 GUI backend needed).
@@ -138,25 +138,47 @@ def save_workspace_figures(result: WorkspaceResult, out: str | Path, fmt: str = 
     return files
 
 
+def _path_mean(tr: PreloadTradeoff, values: np.ndarray) -> np.ndarray:
+    """(E,) mean over the feasible poses of each eta (NaN where none)."""
+    out = np.full(tr.etas.size, np.nan)
+    for j in range(tr.etas.size):
+        v = values[j][tr.feasible[j] & np.isfinite(values[j])]
+        if v.size:
+            out[j] = v.mean()
+    return out
+
+
+#: (attribute, scale, label) of the along-path panels
+_PANELS = (
+    ("stiffness", 1e-3, "stiffness, worst direction (kN/m)"),
+    ("force_reserve", 1.0, "slack reserve: force to f_min (N)"),
+    ("payload_reserve", 1.0, "payload reserve to f_min (kg)"),
+    ("power", 1.0, "holding power (W)"),
+)
+
+
 def plot_preload_tradeoff(
     tradeoffs: PreloadTradeoff | Sequence[PreloadTradeoff],
     labels: Sequence[str] | None = None,
 ) -> Any:
-    """"What preload buys and what it costs": stiffness and holding power per eta.
+    """"What preload buys and what it costs": stiffness, slack reserve and holding power per eta.
 
     Parameters
     ----------
     tradeoffs : PreloadTradeoff or sequence of them
-        One per path (e.g. the vertical path and a handling trajectory).
+        One per path (e.g. the vertical path and the handling trajectory).
     labels : sequence of str, optional
-        Names of the paths for the legend of the right panel.
+        Names of the paths (row titles and legend of the bottom row).
 
     Returns
     -------
     matplotlib.figure.Figure
-        Left: stiffness along the (first) path per eta; middle: holding power
-        along it; right: mean stiffness against mean power per eta, one curve
-        per path.
+        One row per path with, along it and per eta: worst-direction
+        stiffness, force reserve to ``f_min``, payload reserve to ``f_min`` and
+        holding power; a bottom row with their means over each path against
+        eta (stiffness on an axis from 0, so its small gain shows at its true
+        size; payload reserve to ``f_min`` solid and headroom to ``f_max``
+        dashed; force reserve to ``f_min`` solid and to slack dashed).
     """
     items = [tradeoffs] if isinstance(tradeoffs, PreloadTradeoff) else list(tradeoffs)
     if not items:
@@ -164,36 +186,67 @@ def plot_preload_tradeoff(
     names = list(labels) if labels is not None else [f"path {i + 1}" for i in range(len(items))]
     if len(names) != len(items):
         raise ValueError(f"got {len(names)} labels for {len(items)} paths")
-    fig = _figure(figsize=(13.0, 3.8), layout="constrained")
-    a1, a2, a3 = fig.subplots(1, 3)
-    first = items[0]
     from matplotlib import colormaps
 
     cmap = colormaps["plasma"]
-    for j, eta in enumerate(first.etas):
-        color = cmap(0.85 * j / max(1, first.etas.size - 1))
-        a1.plot(first.axis, first.stiffness[j] / 1e3, color=color, label=f"eta = {eta:.2f}")
-        a2.plot(first.axis, first.power[j], color=color)
-    a1.set_xlabel(first.axis_label)
-    a1.set_ylabel("stiffness, worst direction (kN/m)")
-    a1.set_title("what preload buys", fontsize=10)
-    a1.legend(fontsize=8)
-    a2.set_xlabel(first.axis_label)
-    a2.set_ylabel("holding power (W)")
-    a2.set_title("what it costs", fontsize=10)
+    rows = len(items) + 1
+    fig = _figure(figsize=(16.0, 3.3 * rows), layout="constrained")
+    axes = np.asarray(fig.subplots(rows, 4, squeeze=False))
+    for r, (tr, name) in enumerate(zip(items, names, strict=True)):
+        for c, (attr, scale, ylabel) in enumerate(_PANELS):
+            ax = axes[r, c]
+            values = getattr(tr, attr)
+            for j, eta in enumerate(tr.etas):
+                color = cmap(0.85 * j / max(1, tr.etas.size - 1))
+                ax.plot(tr.axis, values[j] * scale, color=color, lw=1.2, label=f"eta = {eta:.2f}")
+            ax.set_xlabel(tr.axis_label)
+            ax.set_ylabel(ylabel, fontsize=9)
+            ax.grid(alpha=0.3)
+        carried = tr.payload_mass > 0
+        title = name + ("  (grey: object carried)" if carried.any() else "")
+        axes[r, 0].set_title(title, fontsize=10, loc="left", fontweight="bold")
+        if carried.any():
+            for ax in axes[r]:
+                ax.fill_between(tr.axis, 0, 1, where=carried, color="0.85", alpha=0.5,
+                                transform=ax.get_xaxis_transform(), lw=0)
+    axes[0, 0].legend(fontsize=7, loc="upper right")
+    b = axes[-1]
+    markers = "osD^v"
+    for i, (tr, name) in enumerate(zip(items, names, strict=True)):
+        mk = markers[i % len(markers)]
+        color = f"C{i}"
+        b[0].plot(tr.etas, _path_mean(tr, tr.stiffness) / 1e3, mk + "-", color=color, label=name)
+        b[1].plot(tr.etas, _path_mean(tr, tr.force_reserve), mk + "-", color=color, label=f"{name}: to f_min")
+        b[1].plot(tr.etas, _path_mean(tr, tr.slack_force_reserve), mk + "--", color=color, mfc="none",
+                  label=f"{name}: to slack")
+        b[2].plot(tr.etas, _path_mean(tr, tr.payload_reserve), mk + "-", color=color,
+                  label=f"{name}: to f_min")
+        b[2].plot(tr.etas, _path_mean(tr, tr.payload_headroom), mk + "--", color=color, mfc="none",
+                  label=f"{name}: to f_max")
+        b[3].plot(tr.etas, _path_mean(tr, tr.power), mk + "-", color=color, label=name)
+    b[0].set_ylim(0.0, 1.3 * b[0].get_ylim()[1])
+    gains = []
     for tr, name in zip(items, names, strict=True):
-        ks, ps = [], []
-        for j in range(tr.etas.size):
-            ok = tr.feasible[j]
-            ks.append(np.mean(tr.stiffness[j][ok]) / 1e3 if ok.any() else np.nan)
-            ps.append(np.mean(tr.power[j][ok]) if ok.any() else np.nan)
-        a3.plot(ps, ks, "o-", label=name)
-        for eta, p, k in zip(tr.etas, ps, ks, strict=True):
-            if np.isfinite(p) and np.isfinite(k):
-                a3.annotate(f"{eta:.2f}", (p, k), textcoords="offset points", xytext=(4, -10), fontsize=7)
-    a3.set_xlabel("mean holding power (W)")
-    a3.set_ylabel("mean stiffness (kN/m)")
-    a3.set_title("trade-off per eta (labels: eta)", fontsize=10)
-    a3.legend(fontsize=8)
-    fig.suptitle("What preload buys and what it costs", fontsize=11)
+        k = _path_mean(tr, tr.stiffness)
+        if np.isfinite(k[0]) and np.isfinite(k[-1]) and k[0] > 0:
+            gains.append(f"{name}: {100 * (k[-1] / k[0] - 1):+.1f} % "
+                         f"(eta {tr.etas[0]:.2g} -> {tr.etas[-1]:.2g})")
+    if gains:
+        b[0].text(0.03, 0.05, "stiffness gain\n" + "\n".join(gains), transform=b[0].transAxes, fontsize=7,
+                  va="bottom", bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
+    titles = ("buys: little stiffness (axis from 0)", "buys: slack reserve (force)",
+              "buys: payload reserve; costs f_max headroom", "costs: holding power")
+    ylabels = ("mean stiffness (kN/m)", "mean force reserve (N)", "mean payload reserve (kg)",
+               "mean holding power (W)")
+    for ax, title, ylabel in zip(b, titles, ylabels, strict=True):
+        ax.set_xlabel("eta")
+        ax.set_ylabel(ylabel, fontsize=9)
+        ax.set_title(title, fontsize=9)
+        ax.grid(alpha=0.3)
+    b[0].legend(fontsize=7, loc="upper right")
+    for ax in b[1:]:
+        ax.legend(fontsize=7, loc="best")
+    fig.suptitle("What preload buys and what it costs (exact adaptive preload; linear elastic cables, "
+                 "winches held: reserves are the disturbance before the first cable reaches the limit)",
+                 fontsize=11)
     return fig
