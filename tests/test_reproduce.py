@@ -41,8 +41,8 @@ def handling_summary(std_low=0.2, apc_low=0.0, apc_pos=0.004, std_pos=0.004):
     f_std = np.full((k, 8), 300.0)
     f_std[: int(std_low * k), 3] = 20.0
     f_apc = np.full((k, 8), 300.0)
-    f_apc[: int(apc_low * k), 2] = 30.0  # 20 N below f_min: beyond the 10 N band
-    f_apc[900:, 1] = 45.0  # 5 N below, within the band: does not count
+    f_apc[: int(apc_low * k), 2] = 30.0  # 20 N below f_min
+    f_apc[900:, 1] = 50.0  # exactly at f_min: inside
     f_apc[500:550, 4:] = 760.0  # jam, t = 5.00 .. 5.49 s
     fk_std, fk_apc = tar.copy(), tar.copy()
     fk_std[:, 0] += std_pos
@@ -50,8 +50,11 @@ def handling_summary(std_low=0.2, apc_low=0.0, apc_pos=0.004, std_pos=0.004):
     fk_std[:, 5] += 0.001
     fk_apc[:, 5] += 0.001
     jam = ((4.995, 5.495),)
-    std = summarize_trace(ROBOT, make_trace("std", forces_measured=f_std, pose_fk=fk_std, exclude=jam))
-    apc = summarize_trace(ROBOT, make_trace("apc", forces_measured=f_apc, pose_fk=fk_apc, exclude=jam))
+    # the claim judges the true forces; measured ones carry a bias that must not count
+    std = summarize_trace(ROBOT, make_trace("std", forces_true=f_std, forces_measured=f_std - 8.0,
+                                            pose_fk=fk_std, exclude=jam))
+    apc = summarize_trace(ROBOT, make_trace("apc", forces_true=f_apc, forces_measured=f_apc - 8.0,
+                                            pose_fk=fk_apc, exclude=jam))
     return {"controllers": {"std": std, "apc": apc}, "apc_vs_std": compare_controllers(std, apc)}
 
 
@@ -65,8 +68,10 @@ def test_all_claims_reproduced_on_good_summaries():
     assert all(c.reproduced for c in claims), format_claims(claims)
     c = {c.key: c for c in claims}
     assert c["feasibility_limit"].numbers["limit"] == pytest.approx(2.1)
-    assert c["std_below_fmin_apc_inside"].numbers["std_share_any_below_f_min_band"] == pytest.approx(0.2)
-    assert c["std_below_fmin_apc_inside"].numbers["apc_share_any_outside_limits_outside_jam"] == \
+    assert c["std_below_fmin_apc_inside"].numbers["std_share_any_below_f_min"] == pytest.approx(0.2)
+    assert c["std_below_fmin_apc_inside"].numbers["apc_share_any_outside_limits_outside_jam"] == 0.0
+    # the biased measured forces of cable 2 (42 N) are reported, not judged
+    assert c["std_below_fmin_apc_inside"].numbers["measured_apc_share_any_outside_limits_outside_jam"] == \
         pytest.approx(100 / 950)
     # the jam shows in the overall maximum but not outside the window
     assert c["std_below_fmin_apc_inside"].numbers["apc_max_force_N"] == 760.0
@@ -132,7 +137,7 @@ def test_reproduce_quick_writes_report_backed_by_summary(tmp_path):
     c = {c["key"]: c for c in summary["claims"]}
     diff = c["eta_half_equals_cf"]["numbers"]["max_abs_diff_N"]
     assert f"{diff:.4g} N" in claims_md
-    std_share = summary["handling"]["controllers"]["std"]["forces"]["share_any_below_f_min_band"]
+    std_share = summary["handling"]["controllers"]["std"]["forces_true"]["share_any_below_f_min"]
     assert f"STD below f_min {100 * std_share:.2f} %" in claims_md
     r = summary["handling"]["apc_vs_std"]["pose_error_fk"]["position_max_m"]
     assert f"ratio {r:.3g}" in claims_md

@@ -155,29 +155,29 @@ def _claim_forces(handling: dict[str, Any], std_share_min: float, apc_share_max:
     claim = ("Under position control (STD) the cable forces often fall below f_min; with APC they stay "
              "inside the limits, except while the object is jammed at unloading (lower cables above f_max).")
     per = handling.get("controllers", {})
-    band = per.get("apc", per.get("std", {})).get("forces", {}).get("band_N")
-    crit = (f"measured forces, counted when more than {_fmt(band)} N (sensor noise and bias) outside the "
-            f"limits: STD: share of time any cable < f_min >= {_pct(std_share_min)}; APC: share of time any "
-            f"cable outside [f_min, f_max] outside the jam window <= {_pct(apc_share_max)}")
+    crit = (f"true cable forces in the plant, counted strictly: STD: share of time any cable < f_min "
+            f">= {_pct(std_share_min)}; APC: share of time any cable outside [f_min, f_max] outside the "
+            f"jam window <= {_pct(apc_share_max)} (measured forces, which carry sensor bias and noise, "
+            f"are listed beside)")
     if "std" not in per or "apc" not in per:
         return ClaimCheck("std_below_fmin_apc_inside", claim, None, "needs both controllers", {}, crit)
-    s, a = per["std"]["forces"], per["apc"]["forces"]
-    std_share = s["share_any_below_f_min_band"]
-    apc_out = a["share_any_outside_limits_outside_band"]
+    s, a = per["std"]["forces_true"], per["apc"]["forces_true"]
+    sm, am = per["std"]["forces"], per["apc"]["forces"]
+    std_share = s["share_any_below_f_min"]
+    apc_out = a["share_any_outside_limits_outside"]
     nums = {
-        "band_N": band,
-        "std_share_any_below_f_min_band": std_share,
-        "std_share_any_below_f_min": s["share_any_below_f_min"],
+        "std_share_any_below_f_min": std_share,
         "std_share_any_below_f_min_outside_jam": s["share_any_below_f_min_outside"],
         "std_min_force_N": s["min_N"],
-        "apc_share_any_outside_limits_outside_jam_band": apc_out,
-        "apc_share_any_outside_limits_outside_jam": a["share_any_outside_limits_outside"],
+        "apc_share_any_outside_limits_outside_jam": apc_out,
         "apc_share_any_below_f_min": a["share_any_below_f_min"],
         "apc_share_any_above_f_max": a["share_any_above_f_max"],
         "apc_min_force_outside_jam_N": a["min_N_outside"],
         "apc_max_force_outside_jam_N": a["max_N_outside"],
         "apc_max_force_N": a["max_N"],
         "apc_share_above_f_max_per_cable": a["share_above_f_max"],
+        "measured_std_share_any_below_f_min": sm["share_any_below_f_min"],
+        "measured_apc_share_any_outside_limits_outside_jam": am["share_any_outside_limits_outside"],
         "jam_window_s": per["apc"]["exclude_s"],
         "std_share_min": std_share_min,
         "apc_share_max": apc_share_max,
@@ -185,10 +185,11 @@ def _claim_forces(handling: dict[str, Any], std_share_min: float, apc_share_max:
     ok = (std_share is not None and apc_out is not None and std_share >= std_share_min
           and apc_out <= apc_share_max)
     above = [i + 1 for i, v in enumerate(a["share_above_f_max"]) if v > 0]
-    ev = (f"STD below f_min {_pct(std_share)} of the time (strictly: {_pct(s['share_any_below_f_min'])}; "
-          f"min {_fmt(s['min_N'])} N); APC outside the limits {_pct(apc_out)} of the time outside the jam "
-          f"(strictly: {_pct(a['share_any_outside_limits_outside'])}; forces {_fmt(a['min_N_outside'])}-"
-          f"{_fmt(a['max_N_outside'])} N), max {_fmt(a['max_N'])} N overall"
+    ev = (f"STD below f_min {_pct(std_share)} of the time (min {_fmt(s['min_N'])} N); APC outside the limits "
+          f"{_pct(apc_out)} of the time outside the jam (forces {_fmt(a['min_N_outside'])}-"
+          f"{_fmt(a['max_N_outside'])} N), max {_fmt(a['max_N'])} N overall; measured forces: STD below "
+          f"f_min {_pct(sm['share_any_below_f_min'])}, APC outside "
+          f"{_pct(am['share_any_outside_limits_outside'])}"
           + (f", above f_max on cables {above}" if above else ", never above f_max"))
     return ClaimCheck("std_below_fmin_apc_inside", claim, bool(ok), ev, nums, crit)
 
