@@ -97,7 +97,7 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
         x = res.axis_values[s.indices]
         for i in range(res.m):
             y = np.where(s.feasible, s.forces[:, i], np.nan)  # plot feasible poses only
-            a.plot(x, y, color=colors[i], lw=1.2, label=f"$f_{{{i}}}$")
+            a.plot(x, y, color=colors[i], lw=1.2, label=f"$f_{{{i + 1}}}$")
         for o in extra:
             # at most ~max_markers markers per line, so that a 1 mm path stays readable
             thin = max(1, int(np.ceil(len(o.indices) / max_markers)))
