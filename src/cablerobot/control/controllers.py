@@ -444,10 +444,10 @@ class ApcController(StdController):
         self.feasible = st == 0 or (st == 1 and viol <= 1e-9 * self.f_max.max())
         self.violation = viol
         if forces is not None and np.isfinite(forces).all():
-            if self._full:
-                np.clip(forces, lo, hi, out=ftar)
+            if self._full:  # np.maximum/np.minimum: np.clip costs microseconds on 8 numbers
+                np.minimum(np.maximum(forces, lo, out=ftar), hi, out=ftar)
             else:
-                ftar[self._idx] = np.clip(forces, lo, hi)
+                ftar[self._idx] = np.minimum(np.maximum(forces, lo), hi)
         else:  # rank-deficient A^T or a non-finite result: keep the last target
             self.feasible = False
         if not self.feasible:

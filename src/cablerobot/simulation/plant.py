@@ -449,7 +449,9 @@ class Plant:
             j0 = j1 = self._jam0
             self._jam1[:] = 0.0
         else:
-            j0, j1 = (np.asarray(j, dtype=np.float64) for j in jam)
+            j0, j1 = jam
+            if type(j0) is not np.ndarray or type(j1) is not np.ndarray:
+                j0, j1 = np.asarray(j0, dtype=np.float64), np.asarray(j1, dtype=np.float64)
             self._jam1[:] = j1
         bad = self._advance(
             self.x,
