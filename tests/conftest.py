@@ -93,6 +93,7 @@ from hypothesis import settings  # noqa: E402
 
 settings.register_profile("ci", max_examples=100, derandomize=True, deadline=None, print_blob=True)
 # campaign: scripts/fuzz_campaign.py sets CABLEROBOT_FUZZ_MAX_EXAMPLES (100 = the ci budget)
-settings.register_profile("campaign", max_examples=int(os.environ.get("CABLEROBOT_FUZZ_MAX_EXAMPLES", "5000")),
-                          derandomize=False, deadline=None, database=None)
+_CAMPAIGN_EXAMPLES = int(os.environ.get("CABLEROBOT_FUZZ_MAX_EXAMPLES", "5000"))
+settings.register_profile("campaign", max_examples=_CAMPAIGN_EXAMPLES, derandomize=False, deadline=None,
+                          database=None)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

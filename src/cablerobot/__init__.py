@@ -3,6 +3,13 @@
 The public API is re-exported here; modules below are implementation.
 """
 
+# Layers above the kinematics re-export their public names through their own ``__all__``.
+from cablerobot import analysis as _analysis
+from cablerobot import control as _control
+from cablerobot import simulation as _simulation
+from cablerobot import statics as _statics
+from cablerobot.analysis import *  # noqa: F403
+from cablerobot.control import *  # noqa: F403
 from cablerobot.errors import (
     CableRobotError,
     InfeasibleError,
@@ -26,14 +33,6 @@ from cablerobot.kinematics import (
 )
 from cablerobot.model import Robot
 from cablerobot.model.io import bundled_robots, load_robot, save_robot
-
-# Layers above the kinematics re-export their public names through their own ``__all__``.
-from cablerobot import analysis as _analysis
-from cablerobot import control as _control
-from cablerobot import simulation as _simulation
-from cablerobot import statics as _statics
-from cablerobot.analysis import *  # noqa: F403
-from cablerobot.control import *  # noqa: F403
 from cablerobot.simulation import *  # noqa: F403
 from cablerobot.statics import *  # noqa: F403
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 __all__ = [
     "CableRobotError",
+    "InfeasibleError",
     "ModelError",
     "PoseError",
-    "InfeasibleError",
     "ScenarioError",
 ]
 

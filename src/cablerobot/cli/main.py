@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import cablerobot.cli as _cli_pkg
 from cablerobot.errors import CableRobotError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 EXIT_USAGE = 2
 
@@ -22,7 +22,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = argparse.ArgumentParser(
         prog="cablerobot",
-        description="Cable-driven parallel robots: kinematics, adaptive preload control, simulation, studies.",
+        description=(
+            "Cable-driven parallel robots: kinematics, adaptive preload control, simulation, studies."
+        ),
     )
     parser.add_argument("--version", action="version", version=f"cablerobot {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
