@@ -12,6 +12,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from cablerobot._validation import format_location
 from cablerobot.errors import ModelError
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
 
@@ -104,16 +105,6 @@ BUILTIN_DEFAULTS: dict[str, float] = {
 }
 
 
-def _loc(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "(top level)"
-
-
 def _fail(source: str, path: str, msg: str) -> ModelError:
     """A :class:`ModelError` ``"source: path: msg"``; the parts are kept as attributes
     ``source``, ``field_path`` and ``detail`` so that other readers (WireX) can
@@ -164,7 +155,7 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         more = f" (and {exc.error_count() - 1} more errors)" if exc.error_count() > 1 else ""
         got = err.get("input")
         got_s = "" if isinstance(got, dict | list) else f", got {got!r}"
-        raise _fail(source, _loc(tuple(err["loc"])), f"{err['msg']}{got_s}{more}") from None
+        raise _fail(source, format_location(tuple(err["loc"])), f"{err['msg']}{got_s}{more}") from None
 
     pattern = spec.motion_pattern
     n = MOTION_PATTERNS[pattern][0]

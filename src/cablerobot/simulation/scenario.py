@@ -17,6 +17,7 @@ from typing import Annotated, Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from cablerobot._validation import format_location
 from cablerobot.errors import ScenarioError
 from cablerobot.simulation.mismatch import Mismatch
 from cablerobot.simulation.plant import Payload, PlantOptions
@@ -260,16 +261,6 @@ class Scenario(_Section):
         return scenario_from_dict(data, self.source)
 
 
-def _loc(loc: tuple[Any, ...]) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
-    return out or "(top level)"
-
-
 def _fail(source: str, path: str, msg: str) -> ScenarioError:
     return ScenarioError(f"{source or 'scenario'}: {path}: {msg}")
 
@@ -377,7 +368,7 @@ def scenario_from_dict(data: dict[str, Any], source: str = "") -> Scenario:
         got = err.get("input")
         got_s = "" if isinstance(got, dict | list) or got is None else f" (got {got!r})"
         more = f" (and {exc.error_count() - 1} more problems)" if exc.error_count() > 1 else ""
-        raise _fail(source, _loc(tuple(err["loc"])), f"{err['msg']}{got_s}{more}") from None
+        raise _fail(source, format_location(tuple(err["loc"])), f"{err['msg']}{got_s}{more}") from None
     try:
         _check_semantics(sc, source)
     except ScenarioError:

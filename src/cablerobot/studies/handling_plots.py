@@ -14,23 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from cablerobot.studies._plotting import import_pyplot
 from cablerobot.studies.handling import HandlingTrace, _is_angle
 
 __all__ = ["plot_handling"]
 
 #: largest number of points drawn per line (longer logs are thinned, keeping extremes)
 MAX_POINTS = 6000
-
-
-def _import_pyplot():
-    try:
-        import matplotlib
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("plotting needs matplotlib: pip install 'cablerobot[plot]'") from exc
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _thin(t: np.ndarray, y: np.ndarray, max_points: int = MAX_POINTS) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +71,7 @@ def plot_handling(
     """
     if not traces:
         raise ValueError("plot_handling needs at least one trace")
-    plt = _import_pyplot()
+    plt = import_pyplot()
     ncols = len(traces)
     rows = ["forces", "position", "rotation", "wrench", "eta"]
     heights = [3.0, 1.7, 1.7, 1.7, 1.0]

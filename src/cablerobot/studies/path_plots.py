@@ -15,22 +15,12 @@ from pathlib import Path
 
 import numpy as np
 
+from cablerobot.studies._plotting import import_pyplot
 from cablerobot.studies.path_study import PathSeries, PathStudyResult, summarize_path_study
 
 __all__ = ["plot_path_study"]
 
 _MARKERS = {"slsqp": "o", "cobyla": "x"}
-
-
-def _import_pyplot():
-    try:
-        import matplotlib
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError("plotting needs matplotlib: pip install 'cablerobot[plot]'") from exc
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
 
 
 def _shade_infeasible(ax, res: PathStudyResult, s: PathSeries) -> None:
@@ -68,7 +58,7 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
     -------
     matplotlib.figure.Figure
     """
-    plt = _import_pyplot()
+    plt = import_pyplot()
     summary = summarize_path_study(res)
     limits = summary["feasibility_limits"]
     exact = [s for s in res.series if s.method == "exact"]

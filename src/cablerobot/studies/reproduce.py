@@ -449,12 +449,8 @@ def run_reproduce(
         The content of ``summary.json``: ``settings``, ``path_study``, ``handling``,
         ``preload_tradeoff``, ``claims``, ``timing_s``, ``files``.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from cablerobot.cli._common import load_cli_robot
+    from cablerobot.model.io import load_robot
+    from cablerobot.studies._plotting import import_pyplot
     from cablerobot.studies.handling import (
         format_handling_summary,
         run_handling_study,
@@ -472,7 +468,8 @@ def run_reproduce(
     s = settings or ReproduceSettings()
     out = Path(out)
     say = log or (lambda _msg: None)
-    robot = load_cli_robot(s.robot)
+    robot = load_robot(s.robot)
+    plt = import_pyplot()
     timing: dict[str, float] = {}
     files: list[str] = []
 
