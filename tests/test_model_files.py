@@ -144,7 +144,7 @@ def test_pulley_orientation_in_degrees(base_dict):
     del d["cables"][0]["pulley_rotation"]
     d["cables"][0]["pulley_orientation_deg"] = [90.0, 0.0, -20.0]
     r = robot_from_dict(d)
-    np.testing.assert_allclose(r.pulley_rotations[0], rotation_matrix(np.radians([90, 0, -20])), atol=0)
+    np.testing.assert_allclose(r.pulley_rotations[0], rotation_matrix(np.radians([90, 0, -20])), atol=1e-15)
 
 
 # ---- one test per validation error: message names file, field path and expectation -----------------------

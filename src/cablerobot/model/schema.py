@@ -128,9 +128,10 @@ def _mat3(source: str, path: str, rows: list[list[float]]) -> np.ndarray:
 
 
 def _rot_deg(abc_deg: np.ndarray) -> np.ndarray:
-    from cablerobot.kinematics.poses import rotation_matrix
+    """``Rz(c) Ry(b) Rx(a)`` from ``[a, b, c]`` in degrees (the project's convention)."""
+    from scipy.spatial.transform import Rotation
 
-    return rotation_matrix(np.radians(abc_deg))
+    return Rotation.from_euler("xyz", abc_deg, degrees=True).as_matrix()
 
 
 def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
