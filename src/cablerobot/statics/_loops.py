@@ -522,7 +522,19 @@ def relaxed_batch(N, fp, fref, fmin, fmax, tstar, tol, max_iter, lam, f, viol): 
         )
 
 
+def balance_residual(AT, f, w):  # pragma: no cover - jitted
+    """``|A^T f - w|_inf``."""
+    r = 0.0
+    for k in range(AT.shape[0]):
+        acc = -w[k]
+        for i in range(AT.shape[1]):
+            acc += AT[k, i] * f[i]
+        r = max(r, abs(acc))
+    return r
+
+
 KERNELS = (
+    "balance_residual",
     "_violation",
     "_start",
     "project_interval",

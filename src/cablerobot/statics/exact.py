@@ -246,12 +246,18 @@ def project_preload(
     )
 
 
-def _unbalanced(AT: np.ndarray, f: np.ndarray, w_c: np.ndarray, f_max: np.ndarray) -> bool:
+def _unbalanced(AT: np.ndarray, f: np.ndarray, w_c: np.ndarray, f_max: np.ndarray, residual=None) -> bool:
     """``|A^T f - w_c|_inf > BALANCE_RTOL (1 + |w_c|_inf + |f_max|_inf)``, relative to the problem's
-    scale, not to ``f`` (a rank-deficient ``A^T`` gives huge forces with a small relative residual)."""
-    r = AT @ f - w_c
-    scale = 1.0 + max(w_c.max(), -w_c.min()) + max(f_max.max(), -f_max.min())
-    return bool(max(r.max(), -r.min()) > BALANCE_RTOL * scale)
+    scale, not to ``f`` (a rank-deficient ``A^T`` gives huge forces with a small relative residual).
+    ``residual`` is an optional compiled ``|A^T f - w_c|_inf`` (the per-cycle path)."""
+    if residual is not None:
+        r = residual(AT, f, w_c)
+        if r <= BALANCE_RTOL:  # cheap accept: the scale is at least 1
+            return False
+    else:
+        r = float(np.abs(AT @ f - w_c).max())
+    scale = 1.0 + float(np.abs(w_c).max()) + float(np.abs(f_max).max())
+    return bool(r > BALANCE_RTOL * scale)
 
 
 def preload_exact(
@@ -339,7 +345,8 @@ def preload_exact(
             if st == 3:
                 # the SVD path raises the descriptive error
                 pseudo_inverse_and_nullspace(AT, rank_tol)
-            elif _unbalanced(AT, f, wv := _vec(w_c, n), fmax):
+            elif _unbalanced(AT, f, wv := _vec(w_c, n), fmax, _CHAIN.get("r") or _CHAIN.setdefault(
+                    "r", kernels("numba")["balance_residual"])):
                 # the QR rank test passed an A^T the SVD calls rank deficient (fuzzing, poses 1e9 m away):
                 # the SVD path raises or solves it accurately
                 one = preload_exact(AT[None], wv[None], fref[None], fmin[None],
