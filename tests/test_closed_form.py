@@ -14,19 +14,10 @@ from cablerobot import (
     structure_matrix,
 )
 
-PER_CABLE = (
-    "frame_anchors", "platform_anchors", "pulley_radii", "pulley_rotations", "drum_radii", "gear_ratios",
-    "motor_inertias", "motor_torque_max", "motor_speed_max", "length_offsets", "EA", "damping",
-    "f_min", "f_max",
-)  # fmt: skip
-
 
 def _robot(name):
     if name == "copacabana7":
-        r = load_robot("copacabana")
-        idx = list(range(7))
-        arrays = {k: np.asarray(getattr(r, k))[idx] for k in PER_CABLE}
-        return r.replace(cable_names=r.cable_names[:7], **arrays)
+        return load_robot("copacabana").select_cables(range(7))
     return load_robot(name)
 
 

@@ -21,19 +21,10 @@ from cablerobot import (
 from cablerobot.kinematics.fast import numba_available
 from cablerobot.statics import align_nullspace, preload_exact, pseudo_inverse_and_nullspace
 
-PER_CABLE = (
-    "frame_anchors", "platform_anchors", "pulley_radii", "pulley_rotations", "drum_radii", "gear_ratios",
-    "motor_inertias", "motor_torque_max", "motor_speed_max", "length_offsets", "EA", "damping",
-    "f_min", "f_max",
-)  # fmt: skip
-
 
 def subset(robot: Robot, idx: list[int], **changes: object) -> Robot:
     """Robot with the cables ``idx`` (repeats allowed) and further field changes."""
-    fields = {k: np.asarray(getattr(robot, k))[idx] for k in PER_CABLE}
-    fields["cable_names"] = tuple(f"{robot.cable_names[i]}_{j}" for j, i in enumerate(idx))
-    fields.update(changes)
-    return robot.replace(**fields)
+    return robot.select_cables(idx, **changes)
 
 
 def spatial9() -> Robot:

@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["MOTION_PATTERNS", "MotionPattern", "Robot"]
+__all__ = ["MOTION_PATTERNS", "PER_CABLE_FIELDS", "MotionPattern", "Robot"]
 
 MotionPattern = Literal["3R3T", "1R2T", "3T"]
 
@@ -30,6 +30,24 @@ MOTION_PATTERNS: dict[str, tuple[int, tuple[int, ...]]] = {
     "1R2T": (3, (0, 1, 5)),
     "3T": (3, (0, 1, 2)),
 }
+
+#: fields with one row per cable (leading axis m)
+PER_CABLE_FIELDS = (
+    "frame_anchors",
+    "platform_anchors",
+    "pulley_radii",
+    "pulley_rotations",
+    "drum_radii",
+    "gear_ratios",
+    "motor_inertias",
+    "motor_torque_max",
+    "motor_speed_max",
+    "length_offsets",
+    "EA",
+    "damping",
+    "f_min",
+    "f_max",
+)
 
 _ARRAY_FIELDS = (
     "frame_anchors",
@@ -211,6 +229,35 @@ class Robot:
         30.0
         """
         return dataclasses.replace(self, **changes)
+
+    def select_cables(self, indices: list[int] | tuple[int, ...], **changes: object) -> Robot:
+        """A robot with only the cables ``indices`` (0-based, in that order), e.g. after a cable loss.
+
+        Parameters
+        ----------
+        indices : sequence of int
+            Cables to keep; a repeated index duplicates a cable (its name gets a ``_k`` suffix).
+        **changes
+            Further field changes, as in :meth:`replace`.
+
+        Examples
+        --------
+        >>> from cablerobot import load_robot
+        >>> r7 = load_robot("copacabana").select_cables([0, 1, 2, 3, 5, 6, 7])
+        >>> r7.m, r7.redundancy, r7.cable_names[4]
+        (7, 1, '6')
+        """
+        idx = [int(i) for i in indices]
+        bad = [i for i in idx if not 0 <= i < self.m]
+        if bad:
+            raise IndexError(f"cable indices {bad} out of range for {self.m} cables")
+        names = [self.cable_names[i] for i in idx]
+        if len(set(names)) != len(names):
+            names = [f"{n}_{k}" if names.count(n) > 1 else n for k, n in enumerate(names)]
+        fields: dict[str, object] = {k: getattr(self, k)[idx] for k in PER_CABLE_FIELDS}
+        fields["cable_names"] = tuple(names)
+        fields.update(changes)
+        return self.replace(**fields)
 
     def __repr__(self) -> str:
         return (
