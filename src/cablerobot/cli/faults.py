@@ -28,6 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_robot_argument(p)
     p.add_argument("--scenario", default="handling_short", help="base scenario (default handling_short)")
     p.add_argument("--quick", action="store_true", help="only the sensor dropout and the cable loss")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_out_arguments(p, "faults_out")
     p.set_defaults(func=run)
 
@@ -42,9 +43,11 @@ def run(args: argparse.Namespace) -> int:
         faults = {k: v for k, v in DEFAULT_FAULTS.items() if k in ("sensor_dropout_nan", "cable_loss")}
     robot = load_cli_robot(args.robot)
     results = []
-    for name in progress(list(faults), total=len(faults), desc="faults"):
+    for name in progress(list(faults), total=len(faults), desc="faults", enabled=not args.no_progress):
         results += run_fault_study(robot, args.scenario, {name: faults[name]})
     paths = write_fault_report(results, out, scenario=str(args.scenario))
-    for p in paths:
-        print(p)
+    md = next((p for p in paths if str(p).endswith(".md")), None)
+    if md is not None:
+        print(open(md, encoding="utf-8").read().rstrip())
+    print("wrote " + ", ".join(str(p) for p in paths))
     return 0
