@@ -197,6 +197,38 @@ def test_npz_round_trip_and_csv(tmp_path):
     assert len(rows) == 1000 and all(len(r) == len(header) for r in rows[:3])
 
 
+EVENTS = ((2.5, "sensor_fault", 3, "reads NaN"), (2.6, "replan", -1, "preload on 7 cables"),
+          (4.0, "sensor_fault", 5, "frozen"))
+
+
+def test_control_events_in_summary_text_and_npz(tmp_path):
+    tr = make_trace(control_events=EVENTS)
+    s = summarize_trace(ROBOT, tr)
+    ev = s["control_events"]
+    assert ev["count"] == 3 and ev["by_kind"] == {"sensor_fault": 2, "replan": 1}
+    # cables numbered from 1 as in the report; -1 (no single cable) becomes None
+    assert [e["cable"] for e in ev["listed"]] == [4, None, 6]
+    text = format_handling_summary({"robot": "copacabana", "scenario": "x", "seed": 0,
+                                    "controllers": {"apc": s}})
+    assert "Controller events (APC): 3 (sensor_fault x2, replan x1)" in text
+    assert "| 2.600 | replan | - | preload on 7 cables |" in text
+    back = load_trace_npz(save_trace_npz(tmp_path / "e.npz", tr))
+    assert back.control_events == EVENTS
+    assert summarize_trace(ROBOT, make_trace())["control_events"] == {"count": 0, "by_kind": {}, "listed": []}
+
+
+def test_control_events_come_from_the_simulation_log():
+    from cablerobot.simulation import load_scenario, run_handling
+    from cablerobot.studies.handling import trace_from_log
+
+    fault = {"kind": "sensor_dropout", "cable": 2, "t_start": 0.2, "duration": 0.2, "mode": "nan"}
+    scen = load_scenario("handling_short").with_changes(faults=[fault])
+    log = run_handling(ROBOT, scen, "apc", duration=0.6)
+    tr = trace_from_log(log)
+    assert any(e.kind == "sensor_fault" and e.cable == 2 for e in log.events)
+    assert tr.control_events == tuple((e.t, e.kind, e.cable, e.reason) for e in log.events)
+
+
 def test_format_summary_mentions_both():
     std = summarize_trace(ROBOT, make_trace("std"))
     apc = summarize_trace(ROBOT, make_trace("apc"))
@@ -217,3 +249,25 @@ def test_plot_handling_writes_png(tmp_path):
     fig = plot_handling([make_trace("std"), make_trace("apc")], tmp_path / "h.png", f_min=50, f_max=700)
     assert (tmp_path / "h.png").stat().st_size > 10_000
     assert len(fig.axes) == 12  # 5 rows x 2 columns + the w_c,z axes
+
+
+def test_study_and_figure_take_a_run_with_a_dropped_out_sensor(tmp_path):
+    """A NaN force reading (sensor dropout) is a gap in the log, not an error of the report."""
+    from cablerobot.simulation import load_scenario
+    from cablerobot.studies.handling import run_handling_study, summarize_handling
+    from cablerobot.studies.handling_plots import plot_handling
+
+    fault = {"kind": "sensor_dropout", "cable": 2, "t_start": 0.2, "duration": 0.3, "mode": "nan"}
+    scen = load_scenario("handling_short").with_changes(faults=[fault])
+    res = run_handling_study(ROBOT, scen, "apc", duration=0.8)
+    tr = res.traces["apc"]
+    assert np.isnan(tr.forces_measured[:, 2]).any()
+    s = summarize_trace(ROBOT, tr)
+    assert s["forces"]["min_force_N"][2] is not None and np.isfinite(s["forces"]["min_force_N"][2])
+    assert np.isfinite(s["force_tracking"]["rms_N"])
+    assert s["control_events"]["by_kind"].get("sensor_fault", 0) >= 1
+    assert "Controller events (APC)" in format_handling_summary(summarize_handling(res))
+    import matplotlib.pyplot as plt
+
+    plt.close(plot_handling([tr], tmp_path / "h.png"))
+    assert (tmp_path / "h.png").stat().st_size > 0

@@ -136,6 +136,9 @@ class HandlingTrace:
         Time windows the "outside" figures leave out (the jam), s.
     events : dict of str to float
         Named instants for the figure (e.g. ``{"load": 22.0, "unload": 55.4}``), s.
+    control_events : tuple of (float, str, int, str)
+        The controller's reactions ``(t, kind, cable, reason)`` (cable -1: none in
+        particular), from :attr:`cablerobot.simulation.SimulationLog.events`.
     """
 
     controller: str
@@ -155,6 +158,7 @@ class HandlingTrace:
     pose_names: tuple[str, ...] = _FULL_POSE_NAMES
     exclude: tuple[tuple[float, float], ...] = ()
     events: dict[str, float] = field(default_factory=dict)
+    control_events: tuple[tuple[float, str, int, str], ...] = ()
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float)
@@ -179,7 +183,8 @@ class HandlingTrace:
             ok = a.ndim == len(want) and all(w is None or w == d for w, d in zip(want, a.shape, strict=True))
             if not ok:
                 raise ValueError(f"trace `{name}` must have shape {want} (k = {k} samples), got {a.shape}")
-            if name != "feasible" and not np.all(np.isfinite(a)):
+            # a measured force may be NaN (a sensor that dropped out); everything else must be finite
+            if name not in ("feasible", "forces_measured") and not np.all(np.isfinite(a)):
                 bad = np.argwhere(~np.isfinite(a))[0]
                 raise ValueError(f"trace `{name}` has a non-finite value at sample {int(bad[0])} "
                                  f"(t = {t[bad[0]]:.4f} s)")
@@ -242,10 +247,23 @@ def _wshare(mask: np.ndarray, w: np.ndarray) -> float:
         else (mask * w[:, None]).sum(axis=0) / total
 
 
-def _wrms(values: np.ndarray, w: np.ndarray) -> float:
-    """Time-weighted RMS over samples (axis 0) and any trailing axes."""
+def _wrms(values: np.ndarray, w: np.ndarray) -> float | None:
+    """Time-weighted RMS over samples (axis 0) and any trailing axes; NaN entries (a dropped-out
+    sensor) are left out, None if nothing is left."""
     v = np.asarray(values, dtype=float).reshape(len(w), -1)
-    return float(np.sqrt((v ** 2 * w[:, None]).sum() / (w.sum() * v.shape[1])))
+    ok = np.isfinite(v)
+    ww = np.broadcast_to(w[:, None], v.shape)[ok]
+    if ww.sum() <= 0:
+        return None
+    return float(np.sqrt((v[ok] ** 2 * ww).sum() / ww.sum()))
+
+
+def _nan_extreme(f: np.ndarray, fn, axis=None):
+    """``fn`` (np.min or np.max) over the finite entries; None where there are none."""
+    ok = np.isfinite(f)
+    if axis is None:
+        return float(fn(f[ok])) if ok.any() else None
+    return [float(fn(col[np.isfinite(col)])) if np.isfinite(col).any() else None for col in f.T]
 
 
 def _force_block(f: np.ndarray, w: np.ndarray, outside: np.ndarray, f_min: float, f_max: float,
@@ -260,10 +278,10 @@ def _force_block(f: np.ndarray, w: np.ndarray, outside: np.ndarray, f_min: float
         "share_above_f_max": _wshare(above, w),
         "share_any_below_f_min": _wshare(below.any(axis=1), w),
         "share_any_above_f_max": _wshare(above.any(axis=1), w),
-        "min_force_N": f.min(axis=0),
-        "max_force_N": f.max(axis=0),
-        "min_N": float(f.min()),
-        "max_N": float(f.max()),
+        "min_force_N": _nan_extreme(f, np.min, axis=0),
+        "max_force_N": _nan_extreme(f, np.max, axis=0),
+        "min_N": _nan_extreme(f, np.min),
+        "max_N": _nan_extreme(f, np.max),
         "band_N": band,
         "share_any_below_f_min_band": _wshare(below_band.any(axis=1), w),
         "share_any_above_f_max_band": _wshare(above_band.any(axis=1), w),
@@ -277,8 +295,8 @@ def _force_block(f: np.ndarray, w: np.ndarray, outside: np.ndarray, f_min: float
             "share_any_outside_limits_outside": _wshare((below | above)[outside].any(axis=1), wo),
             "share_any_outside_limits_outside_band":
                 _wshare((below_band | above_band)[outside].any(axis=1), wo),
-            "min_N_outside": float(f[outside].min()),
-            "max_N_outside": float(f[outside].max()),
+            "min_N_outside": _nan_extreme(f[outside], np.min),
+            "max_N_outside": _nan_extreme(f[outside], np.max),
         })
     else:
         out.update({k: None for k in (
@@ -376,7 +394,7 @@ def summarize_trace(
         err = np.asarray(trace.forces_target, dtype=float) - fm
         tracking = {
             "rms_N": _wrms(err, w),
-            "max_N": float(np.abs(err).max()),
+            "max_N": _nan_extreme(np.abs(err), np.max),
             "rms_N_outside": _wrms(err[outside], w[outside]) if outside.any() else None,
             "rms_per_cable_N": [_wrms(err[:, i], w) for i in range(trace.m)],
         }
@@ -402,7 +420,21 @@ def summarize_trace(
         "simulated_time_s": sim,
         "real_time_factor": sim / wall if math.isfinite(wall) and wall > 0 else None,
         "step_time": _step_block(trace.step_times),
+        "control_events": _events_block(trace.control_events),
     })
+
+
+#: controller events listed one by one in a summary (all are counted)
+MAX_LISTED_EVENTS = 50
+
+
+def _events_block(events: tuple[tuple[float, str, int, str], ...]) -> dict[str, Any]:
+    counts: dict[str, int] = {}
+    for _, kind, _, _ in events:
+        counts[kind] = counts.get(kind, 0) + 1
+    listed = [{"t_s": float(t), "kind": k, "cable": int(c) + 1 if c >= 0 else None, "reason": r}
+              for t, k, c, r in events[:MAX_LISTED_EVENTS]]
+    return {"count": len(events), "by_kind": counts, "listed": listed}
 
 
 def _ratio(a: float | None, b: float | None) -> float | None:
@@ -533,7 +565,8 @@ def format_handling_summary(summary: dict[str, Any]) -> str:
         f = per[c]["forces"]
         crow.append([c.upper()] + [
             f"{_pct(f['share_below_f_min'][i])} / {_pct(f['share_above_f_max'][i])}; "
-            f"{f['min_force_N'][i]:.0f} / {f['max_force_N'][i]:.0f}" for i in range(m)])
+            f"{format_number(f['min_force_N'][i], 3)} / {format_number(f['max_force_N'][i], 3)}"
+            for i in range(m)])
     lines.append(markdown_table(header, crow))
     cmp = summary.get("apc_vs_std")
     if cmp:
@@ -543,6 +576,17 @@ def format_handling_summary(summary: dict[str, Any]) -> str:
                   f"rotation max {format_number(r['rotation_max_rad'], 3)}, "
                   f"RMS {format_number(r['rotation_rms_rad'], 3)}; energy ratio "
                   f"{format_number(cmp['energy_ratio'], 3)}"]
+    for c in names:
+        ev = per[c].get("control_events")
+        if not ev or not ev["count"]:
+            continue
+        kinds = ", ".join(f"{k} x{n}" for k, n in ev["by_kind"].items())
+        lines += ["", f"Controller events ({c.upper()}): {ev['count']} ({kinds})", ""]
+        rows = [[f"{e['t_s']:.3f}", e["kind"], "-" if e["cable"] is None else str(e["cable"]), e["reason"]]
+                for e in ev["listed"]]
+        lines.append(markdown_table(["t s", "event", "cable", "reason"], rows))
+        if ev["count"] > len(ev["listed"]):
+            lines.append(f"(first {len(ev['listed'])} of {ev['count']} listed; summary.json counts all)")
     return "\n".join(lines)
 
 
@@ -597,6 +641,11 @@ def save_trace_npz(path: str | Path, trace: HandlingTrace) -> Path:
     arrays["exclude"] = np.array(trace.exclude, dtype=float).reshape(-1, 2)
     arrays["event_names"] = np.array(list(trace.events), dtype=str)
     arrays["event_times"] = np.array(list(trace.events.values()), dtype=float)
+    ce = trace.control_events
+    arrays["control_event_t"] = np.array([e[0] for e in ce], dtype=float)
+    arrays["control_event_kind"] = np.array([e[1] for e in ce], dtype=str)
+    arrays["control_event_cable"] = np.array([e[2] for e in ce], dtype=np.int64)
+    arrays["control_event_reason"] = np.array([e[3] for e in ce], dtype=str)
     with p.open("wb") as fh:
         np.savez_compressed(fh, **arrays)
     return p
@@ -610,7 +659,12 @@ def load_trace_npz(path: str | Path) -> HandlingTrace:
             controller=str(z["controller"]), pose_names=tuple(str(s) for s in z["pose_names"]),
             wall_time=float(z["wall_time"]), simulated_time=float(z["simulated_time"]),
             exclude=tuple((float(a), float(b)) for a, b in z["exclude"]),
-            events={str(n): float(v) for n, v in zip(z["event_names"], z["event_times"], strict=True)}, **kw)
+            events={str(n): float(v) for n, v in zip(z["event_names"], z["event_times"], strict=True)},
+            control_events=tuple(
+                (float(t), str(k), int(c), str(r))
+                for t, k, c, r in zip(z["control_event_t"], z["control_event_kind"], z["control_event_cable"],
+                                      z["control_event_reason"], strict=True)
+            ) if "control_event_t" in z.files else (), **kw)
 
 
 # --------------------------------------------------------------------------- running
@@ -642,6 +696,8 @@ def trace_from_log(log: Any, jam_settle: float = JAM_SETTLE) -> HandlingTrace:
         forces_target=ftar if apc else None, eta=log.eta, wrench_observed=log.observed_wrench,
         feasible=np.asarray(log.feasible, dtype=bool) if apc else None, step_times=log.step_times,
         wall_time=float(log.wall_time), simulated_time=float(log.duration), exclude=exclude, events=events,
+        control_events=tuple((float(e.t), str(e.kind), int(e.cable), str(e.reason))
+                             for e in getattr(log, "events", ())),
     )
 
 
