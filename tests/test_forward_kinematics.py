@@ -52,6 +52,20 @@ def test_motor_angle_convention(copacabana):
     np.testing.assert_allclose(phi, (l - 0.25) * 5.0 / 0.05)
     np.testing.assert_allclose(lengths_from_motor_angles(robot, phi), l, rtol=0, atol=1e-14)
     assert np.all(np.diff(phi) > 0)
+    # batches keep their shape
+    assert motor_angles_from_lengths(robot, np.tile(l, (2, 3, 1))).shape == (2, 3, 8)
+
+
+def test_motor_angle_conversion_rejects_bad_input(copacabana):
+    """One value for all cables (would broadcast silently) and NaN (would propagate) are errors."""
+    with pytest.raises(ValueError, match=r"lengths.*\(\.\.\., 8\)"):
+        motor_angles_from_lengths(copacabana, [3.0])
+    with pytest.raises(ValueError, match=r"phi.*\(\.\.\., 8\)"):
+        lengths_from_motor_angles(copacabana, np.ones((2, 1)))
+    with pytest.raises(ValueError, match=r"non-finite.*cable"):
+        motor_angles_from_lengths(copacabana, [3.0] * 7 + [np.nan])
+    with pytest.raises(ValueError, match="non-finite"):
+        lengths_from_motor_angles(copacabana, [np.inf] * 8)
 
 
 def test_warm_start_converges_fast(copacabana, interior_poses):

@@ -173,19 +173,17 @@ def test_wrap_angle_grows_continuously_across_rho_equal_rp(pointmass4):
     assert np.max(np.abs(np.diff(lengths, 2))) < 1e-6  # smooth: no kink at rho = r_p
 
 
-def _assert_geometry_equal(a, b):
-    for name in (
-        "lengths",
-        "free_lengths",
-        "unit_vectors",
-        "platform_points",
-        "rb",
-        "leaving_points",
-        "swivel_angles",
-        "wrap_angles",
-        "rotation",
-    ):
-        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+_GEOMETRY_FIELDS = (
+    "lengths",
+    "free_lengths",
+    "unit_vectors",
+    "platform_points",
+    "rb",
+    "leaving_points",
+    "swivel_angles",
+    "wrap_angles",
+    "rotation",
+)
 
 
 @pytest.mark.parametrize("model", ["pulley", "standard"])
@@ -213,7 +211,12 @@ def test_batch_equals_loop(pulley_robot, interior_poses, model):
         np.testing.assert_allclose(
             cable_lengths(robot, pose, model), nested.lengths[k // 3, k % 3], rtol=0, atol=1e-15
         )
-    _assert_geometry_equal(cable_geometry(robot, poses[:1], model), cable_geometry(robot, poses[:1], model))
+    # a batch of one equals the first entry of the batch (every field, not only lengths/u/beta)
+    one = cable_geometry(robot, poses[:1], model)
+    for name in _GEOMETRY_FIELDS:
+        np.testing.assert_allclose(
+            getattr(one, name), getattr(flat, name)[:1], rtol=0, atol=1e-15, err_msg=name
+        )
 
 
 def test_structure_matrix_columns(copacabana):

@@ -221,6 +221,10 @@ def test_errors_are_clear():
         stiffness_matrix(robot, pose, np.ones(8), part="elastc")
     with pytest.raises(ValueError, match="extra_lengths"):
         stiffness_matrix(robot, pose, np.ones(8), extra_lengths=-1.0)
+    with pytest.raises(ValueError, match="-EA"):  # no unstretched length: k would be 0 or negative
+        cable_stiffnesses(robot, np.full(8, 2.0), np.full(8, -robot.EA[0]))
+    with pytest.raises(ValueError, match="-EA"):
+        stiffness_matrix(robot, pose, np.r_[np.ones(7), -2.0 * robot.EA[7]])
     with pytest.raises(ValueError, match="not positive definite"):
         natural_frequencies(robot, -np.eye(6), np.eye(6))
     with pytest.raises(ValueError, match="not stable"):

@@ -31,6 +31,20 @@ def test_payload_torque_about_reference_point():
     np.testing.assert_allclose(gravity_wrench(robot, pose, m)[3:], 0.0, atol=1e-12)
 
 
+def test_platform_cog_off_the_reference_point_gives_a_rotated_torque():
+    """The platform's own centre of gravity (not only the payload's) is rotated and gives a torque."""
+    cog = np.array([0.1, -0.04, 0.03])
+    robot = load_robot("copacabana").replace(platform_cog=cog)
+    pose = np.array([0.1, 0.2, 1.0, 0.2, -0.1, 0.5])
+    R = Rotation.from_euler("xyz", pose[3:]).as_matrix()
+    g = np.array([0, 0, -9.81])
+    expected = -np.concatenate([13.9 * g, np.cross(R @ cog, 13.9 * g)])
+    np.testing.assert_allclose(gravity_wrench(robot, pose), expected, atol=1e-12)
+    assert np.abs(expected[3:5]).min() > 0.1  # the torque is really there
+    # payload without its own cog sits at the platform's cog
+    np.testing.assert_allclose(gravity_wrench(robot, pose, 2.0), expected * (15.9 / 13.9), atol=1e-12)
+
+
 def test_cable_forces_balance_gravity_physically():
     """Sum of f_i u_i plus the weight vanishes, and so does the torque about r: independent of A^T."""
     robot = load_robot("copacabana")

@@ -111,6 +111,12 @@ def cable_stiffnesses(
     -------
     (..., m) ndarray, N/m
 
+    Raises
+    ------
+    ValueError
+        Wrong shapes, non-positive or non-finite lengths, non-finite forces or
+        forces ``<= -EA`` (no unstretched length exists).
+
     Examples
     --------
     >>> from cablerobot import load_robot
@@ -129,7 +135,15 @@ def cable_stiffnesses(
             f"{robot.cable_label(int(bad[-1]))}"
         )
     if forces is not None:
-        total = total / (1.0 + _check_forces(robot, forces) / robot.EA)
+        strain = _check_forces(robot, forces) / robot.EA
+        if np.any(strain <= -1.0):
+            shape = np.broadcast_shapes(strain.shape, total.shape)
+            bad = np.argwhere(np.broadcast_to(strain <= -1.0, shape))[0]
+            raise ValueError(
+                f"`forces` <= -EA at index {tuple(int(i) for i in bad)} ({robot.cable_label(int(bad[-1]))}): "
+                "no unstretched length belongs to that force"
+            )
+        total = total / (1.0 + strain)
     return robot.EA / total
 
 
