@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -93,3 +96,52 @@ def test_single_pose_and_errors():
         closed_form_forces(robot, pose, gravity_wrench(robot, pose), f_min=800.0)
     with pytest.raises(ValueError, match="w_c"):
         closed_form_forces(robot, pose, [0.0, 0.0, 1.0])
+
+
+def _icf_reference(AT, w, lo, hi, atol):
+    """Pott's improved closed form written out per pose with plain pinv (independent of the batch code)."""
+    n, m = AT.shape
+    active, fixed, fm = np.ones(m, dtype=bool), np.zeros(m), 0.5 * (lo + hi)
+
+    def cf():
+        A, wr = AT[:, active], w - AT[:, ~active] @ fixed[~active]
+        f = fixed.copy()
+        f[active] = fm[active] - np.linalg.pinv(A) @ (A @ fm[active] - wr)
+        return f
+
+    f, fixes = cf(), 0
+    while True:
+        v = np.where(active, np.maximum(f - hi, lo - f), -np.inf)
+        if v.max() <= atol:
+            return f, fixes, True
+        if active.sum() - 1 <= n:  # fixing one more would leave only n columns
+            return f, fixes, False
+        j = int(np.argmax(v))
+        fixed[j] = hi[j] if f[j] > hi[j] else lo[j]
+        active[j] = False
+        fixes += 1
+        f = cf()
+
+
+@pytest.mark.parametrize("name", ["copacabana", "spatial9", "planar10", "pointmass8"])
+def test_improved_closed_form_equals_a_per_pose_reference(name):
+    """Verdict, forces and number of fixed cables against the loop above, with several fixes (rho >= 3)."""
+    path = Path(__file__).with_name("test_preload.py")
+    spec = importlib.util.spec_from_file_location("_preload_cases", path)
+    cases = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(cases)  # the robot zoo with rho up to 7 and its random cases
+    random_case = cases.random_case
+    robot, poses, w, _ = random_case(name, np.random.default_rng(2), 150, 0.6)
+    res = closed_form_forces(robot, poses, w, improved=True)
+    AT = structure_matrix(robot, poses)
+    ref_ok = np.zeros(len(poses), dtype=bool)
+    for i in range(len(poses)):
+        f, fixes, ok = _icf_reference(AT[i], w[i], robot.f_min, robot.f_max, float(res.tol))
+        ref_ok[i] = ok
+        assert bool(res.feasible[i]) == ok, i
+        if ok:
+            np.testing.assert_allclose(res.forces[i], f, atol=1e-7)
+            assert res.iterations[i] == fixes
+    assert 10 <= ref_ok.sum() < len(poses)
+    if robot.redundancy >= 3:
+        assert np.any(res.iterations[np.asarray(res.feasible)] >= 2)  # the multi-fix path is exercised
