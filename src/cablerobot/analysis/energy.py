@@ -59,7 +59,19 @@ def motor_torques(robot: Robot, forces: np.ndarray) -> np.ndarray:
 
 
 def motor_currents(robot: Robot, forces: np.ndarray, torque_constant: float | None = None) -> np.ndarray:
-    """Motor currents ``I_i = tau_i / k_t`` (A), ``k_t`` from the robot unless given."""
+    """Motor currents ``I_i = tau_i / k_t`` that hold cable forces.
+
+    Parameters
+    ----------
+    robot : Robot
+    forces : (..., m) array_like, N
+    torque_constant : float, N m/A, optional
+        Default ``robot.motor_torque_constant``.
+
+    Returns
+    -------
+    (..., m) ndarray, A
+    """
     kt = robot.motor_torque_constant if torque_constant is None else torque_constant
     kt = _positive("torque_constant", kt)
     return motor_torques(robot, forces) / kt

@@ -196,7 +196,20 @@ def cable_lengths(robot: Robot, poses: np.ndarray, model: KinematicsModel = "pul
 
 
 def structure_matrix_from_geometry(robot: Robot, geo: CableGeometry) -> np.ndarray:
-    """Structure matrix ``A^T`` ``(..., n, m)`` from a computed :class:`CableGeometry`."""
+    """Structure matrix ``A^T`` ``(..., n, m)`` from a computed :class:`CableGeometry`.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot the geometry belongs to (its motion pattern picks the rows).
+    geo : CableGeometry
+        From :func:`cable_geometry`, batch shape ``...``.
+
+    Returns
+    -------
+    (..., n, m) ndarray
+        As :func:`structure_matrix`.
+    """
     u = geo.unit_vectors
     if robot.motion_pattern == "3T":
         return np.swapaxes(u, -1, -2).copy()

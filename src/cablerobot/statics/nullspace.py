@@ -98,6 +98,20 @@ def pseudo_inverse_and_nullspace(AT: np.ndarray, rank_tol: float = RANK_TOL) -> 
 
     ``A^{T+} w_c`` is the minimum-norm particular solution of ``A^T f = w_c``.
 
+    Parameters
+    ----------
+    AT : (..., n, m) array_like
+        Structure matrices, ``m > n``.
+    rank_tol : float
+        Relative rank tolerance (as in :func:`nullspace`).
+
+    Returns
+    -------
+    pinv : (..., m, n) ndarray
+        Moore-Penrose pseudo-inverse of ``A^T``.
+    N : (..., m, rho) ndarray
+        The same orthonormal basis as :func:`nullspace`.
+
     Raises
     ------
     PoseError
@@ -175,6 +189,11 @@ def advanced_structure_matrix(AT: np.ndarray, N: np.ndarray) -> np.ndarray:
     AT : (..., n, m) array_like
     N : (..., m, rho) array_like
         Nullspace basis with ``n + rho = m``.
+
+    Returns
+    -------
+    (..., m, m) ndarray
+        ``A^T`` stacked on ``N^T`` (batch axes broadcast).
     """
     AT = _check_AT(AT)
     N = np.asarray(N, dtype=float)
