@@ -76,3 +76,13 @@ def test_rejects_missing_scenario_and_bad_duration(tmp_path, capsys):
     assert "no such file" in _one_line_error(capsys)
     assert main(["handling", "--duration", "-1", "--out", str(tmp_path / "o")]) == 2
     assert "--duration" in _one_line_error(capsys)
+
+
+def test_rejects_negative_seed_before_writing(tmp_path, capsys):
+    out = tmp_path / "o"
+    assert main(["handling", "--seed", "-1", "--duration", "0.1", "--no-progress", "--out", str(out)]) == 2
+    assert "--seed must be an integer >= 0, got -1" in _one_line_error(capsys)
+    assert not out.exists()
+    assert main(["reproduce", "--quick", "--seed", "-3", "--no-progress", "--out", str(out)]) == 2
+    assert "--seed must be an integer >= 0, got -3" in _one_line_error(capsys)
+    assert not out.exists()

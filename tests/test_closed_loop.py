@@ -56,3 +56,10 @@ def test_reproducible_bit_for_bit():
     c = run_handling(None, None, "apc", duration=1.0, seed=8)
     assert np.array_equal(a.forces_true, b.forces_true) and np.array_equal(a.true_pose, b.true_pose)
     assert not np.array_equal(a.forces_true, c.forces_true)
+
+
+def test_negative_seed_is_a_scenario_error():
+    from cablerobot.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="seed must be an integer >= 0, got -1"):
+        run_handling(None, None, "apc", duration=0.01, seed=-1)

@@ -53,6 +53,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be a positive number of seconds, got {args.duration:g}")
+    if args.seed is not None and args.seed < 0:
+        raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     if not (math.isfinite(args.csv_rate) and args.csv_rate >= 0):
         raise ValueError(f"--csv-rate must be >= 0 Hz, got {args.csv_rate:g}")
     if args.scenario is not None and not Path(args.scenario).is_file():

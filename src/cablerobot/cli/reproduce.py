@@ -42,6 +42,8 @@ def run(args: argparse.Namespace) -> int:
 
     from cablerobot.cli._common import prepare_out_dir, progress
 
+    if args.seed is not None and args.seed < 0:  # before the long path study, and before --out
+        raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     out = prepare_out_dir(args.out, args.force)
     from cablerobot.studies.reproduce import ReproduceSettings, format_claims, run_reproduce
 

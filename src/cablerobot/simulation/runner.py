@@ -342,7 +342,7 @@ def run_handling(
     Raises
     ------
     ScenarioError
-        Unknown controller name or bad duration.
+        Unknown controller name, bad duration or a negative seed.
     PoseError
         If the plant leaves the region where its geometry is defined.
 
@@ -363,6 +363,8 @@ def run_handling(
             f"run_handling needs a spatial robot (3R3T); {model.name!r} is {model.motion_pattern}"
         )
     seed = sc.seed if seed is None else int(seed)
+    if seed < 0:
+        raise ScenarioError(f"seed must be an integer >= 0, got {seed}")
     total = sc.total_duration()
     if duration is not None:
         if not (np.isfinite(duration) and duration > 0):
