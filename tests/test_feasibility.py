@@ -69,3 +69,12 @@ def test_oracle_single_pose_batches_and_errors():
         force_distribution_exists(AT, w, 700.0, 50.0)
     with pytest.raises(ValueError, match="w_c"):
         force_distribution_exists(AT, w[:3], 50.0, 700.0)
+
+
+def test_oracle_rejects_a_non_positive_chunk():
+    robot = load_robot("copacabana")
+    pose = [0, 0, 1.0, 0, 0, 0]
+    AT, w = structure_matrix(robot, pose), gravity_wrench(robot, pose)
+    for chunk in (0, -3, 2.5):
+        with pytest.raises(ValueError, match="chunk"):
+            force_distribution_exists(AT, w, 50.0, 700.0, chunk=chunk)

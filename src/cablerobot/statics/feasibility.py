@@ -81,6 +81,9 @@ def force_distribution_exists(
     >>> bool(ok), margin > 0
     (True, True)
     """
+    if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer (poses per LP), got {chunk!r}")
+    chunk = int(chunk)
     AT = np.asarray(AT, dtype=float)
     if AT.ndim < 2:
         raise ValueError(f"Expected `AT` with shape (..., n, m), got {AT.shape}")
@@ -101,7 +104,7 @@ def force_distribution_exists(
     lof = np.broadcast_to(lo, (*batch, m)).reshape(B, m)
     hif = np.broadcast_to(hi, (*batch, m)).reshape(B, m)
     margin = np.empty(B)
-    for s in range(0, B, max(1, int(chunk))):
+    for s in range(0, B, chunk):
         e = min(B, s + chunk)
         margin[s:e] = _block_lp(ATf[s:e], wf[s:e], lof[s:e], hif[s:e])
     scale = max(1.0, float(np.abs(lof).max(initial=0.0)), float(np.abs(hif).max(initial=0.0)))
