@@ -89,6 +89,7 @@ def test_all_claims_reproduced_on_good_summaries():
         ({"limit_exact": (3.0, 3.0, 3.0), "limit_slsqp": 3.0}, {}, "feasibility_limit"),  # none inside
         ({"limit_slsqp": 2.05}, {}, "feasibility_limit"),  # SLSQP disagrees by more than its spacing
         ({}, {"std_low": 0.0}, "std_below_fmin_apc_inside"),
+        ({}, {"std_low": 0.05}, "std_below_fmin_apc_inside"),  # 5 % of the time is not "often"
         ({}, {"apc_low": 0.05}, "std_below_fmin_apc_inside"),
         ({}, {"apc_pos": 0.007}, "apc_pose_within_std"),  # 1.75x STD
     ],

@@ -225,7 +225,7 @@ def check_claims(
     handling_summary: dict[str, Any],
     *,
     cf_tol: float = 1e-6,
-    std_share_min: float = 0.01,
+    std_share_min: float = 0.1,
     apc_share_max: float = 0.005,
     pose_ratio_max: float = 1.5,
 ) -> list[ClaimCheck]:
@@ -239,6 +239,8 @@ def check_claims(
         :func:`cablerobot.studies.handling.summarize_handling` with both controllers.
     cf_tol : float, N
     std_share_min, apc_share_max : float, share of time in [0, 1]
+        The paper says STD's forces fall below f_min "often": at least a tenth of the time
+        (default 0.1); APC outside the limits at most 0.5 % of the time outside the jam.
     pose_ratio_max : float
 
     Returns
