@@ -152,3 +152,14 @@ def test_cli_faults_writes_table(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert len(summary["results"]) == 4
     assert (out / "faults.csv").read_text().count("\n") == 5
+
+
+def test_cli_faults_bad_scenario_writes_nothing(tmp_path, capsys):
+    from cablerobot.cli.main import main
+
+    out = tmp_path / "f"
+    assert main(["faults", "--quick", "--no-progress", "--scenario", str(tmp_path / "nope.toml"),
+                 "--out", str(out)]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cannot read scenario file" in err[0]
+    assert not out.exists()

@@ -35,16 +35,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study and write its table."""
+    from cablerobot.simulation import load_scenario
     from cablerobot.studies.faults import DEFAULT_FAULTS, run_fault_study, write_fault_report
 
+    robot = load_cli_robot(args.robot)
+    scenario = load_scenario(args.scenario)  # validate robot and scenario before touching --out
     out = prepare_out_dir(args.out, args.force)
     faults = DEFAULT_FAULTS
     if args.quick:
         faults = {k: v for k, v in DEFAULT_FAULTS.items() if k in ("sensor_dropout_nan", "cable_loss")}
-    robot = load_cli_robot(args.robot)
     results = []
     for name in progress(list(faults), total=len(faults), desc="faults", enabled=not args.no_progress):
-        results += run_fault_study(robot, args.scenario, {name: faults[name]})
+        results += run_fault_study(robot, scenario, {name: faults[name]})
     paths = write_fault_report(results, out, scenario=str(args.scenario))
     md = next((p for p in paths if str(p).endswith(".md")), None)
     if md is not None:
