@@ -21,11 +21,12 @@ from test_handling_study import make_trace
 ROBOT = load_robot("copacabana")
 
 
-def path_summary(limit_exact=(2.1, 2.1, 2.1), limit_slsqp=2.09, diff=3e-10, bad=0):
+def path_summary(limit_exact=(2.1, 2.1, 2.1), limit_slsqp=2.09, diff=3e-10, bad=0, gap=False):
     series = []
     for eta, lim in zip((0.2, 0.5, 0.8), limit_exact, strict=True):
+        ranges = [[0.25, 1.0], [1.2, lim]] if gap else [[0.25, lim]]
         series.append({"label": f"exact eta={eta:g}", "method": "exact", "eta": eta, "every": 1,
-                       "feasible_ranges": [[0.25, lim]]})
+                       "feasible_ranges": ranges})
         series.append({"label": f"slsqp eta={eta:g}", "method": "slsqp", "eta": eta, "every": 10,
                        "feasible_ranges": [[0.25, limit_slsqp]]})
     series.append({"label": "cf", "method": "cf", "eta": None, "every": 1, "feasible_ranges": [[0.4, 1.8]]})
@@ -88,6 +89,7 @@ def test_all_claims_reproduced_on_good_summaries():
         ({"limit_exact": (2.1, 2.3, 2.1)}, {}, "feasibility_limit"),  # limit depends on eta
         ({"limit_exact": (3.0, 3.0, 3.0), "limit_slsqp": 3.0}, {}, "feasibility_limit"),  # none inside
         ({"limit_slsqp": 2.05}, {}, "feasibility_limit"),  # SLSQP disagrees by more than its spacing
+        ({"gap": True}, {}, "feasibility_limit"),  # infeasible between 1.0 and 1.2: not "up to z_0"
         ({}, {"std_low": 0.0}, "std_below_fmin_apc_inside"),
         ({}, {"std_low": 0.05}, "std_below_fmin_apc_inside"),  # 5 % of the time is not "often"
         ({}, {"apc_low": 0.05}, "std_below_fmin_apc_inside"),

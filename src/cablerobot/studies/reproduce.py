@@ -120,8 +120,8 @@ def _claim_limit(path: dict[str, Any]) -> ClaimCheck:
     ax = path.get("axis", "z")
     claim = (f"Along the vertical path the optimisation converges for every eta up to one height "
              f"{ax}_0 (2.4 m on the paper's rebuilt robot) and not beyond.")
-    crit = (f"the exact solver's feasible {ax} range ends inside the path at the same {ax} for every eta; "
-            f"SLSQP's within its sampling spacing")
+    crit = (f"the exact solver's feasible {ax} range is one interval that ends inside the path at the same "
+            f"{ax} for every eta (no infeasible gap before it); SLSQP's ends within its sampling spacing")
     end = 1.0 if ax == "s" else float(path["end"][{"x": 0, "y": 1, "z": 2}.get(ax, 0)])
     rows = path.get("series", [])
     step = float(path.get("step", 0.0))
@@ -135,13 +135,14 @@ def _claim_limit(path: dict[str, Any]) -> ClaimCheck:
         return ClaimCheck("feasibility_limit", claim, None, "the path study has no exact series", per, crit)
     lims = [v["upper_limit"] for v in exact.values()]
     same = all(v is not None for v in lims) and max(lims) - min(lims) <= step * (1 + 1e-9)
+    one_interval = all(len(v["feasible_ranges"] or []) == 1 for v in exact.values())
     slsqp_ok = True
     for k, v in per.items():
         if k.startswith("slsqp"):
             lim = v["upper_limit"]
             tol = step * v["every"] * 1.001
             slsqp_ok &= lim is not None and lims[0] is not None and abs(lim - lims[0]) <= tol
-    ok = bool(same and slsqp_ok)
+    ok = bool(same and one_interval and slsqp_ok)
     z0 = lims[0]
     parts = [f"{k}: {ax} = {_fmt(v['upper_limit'])} m" for k, v in per.items()]
     ev = (f"feasible up to {ax}_0 = {_fmt(z0)} m (step {step:g} m); " + "; ".join(parts)) if z0 is not None \
