@@ -86,3 +86,15 @@ def test_rejects_negative_seed_before_writing(tmp_path, capsys):
     assert main(["reproduce", "--quick", "--seed", "-3", "--no-progress", "--out", str(out)]) == 2
     assert "--seed must be an integer >= 0, got -3" in _one_line_error(capsys)
     assert not out.exists()
+
+
+def test_bundled_scenario_by_name(tmp_path, capsys):
+    out = tmp_path / "short"
+    rc = main(["handling", "--scenario", "handling_short", "--controller", "apc", "--duration", "0.3",
+               "--no-progress", "--out", str(out)])
+    assert rc == 0, capsys.readouterr().err
+    assert "handling_short" in (out / "summary.json").read_text()
+    rc = main(["handling", "--scenario", "no_such_scenario", "--no-progress", "--out", str(tmp_path / "x")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "bundled scenario (handling_default, handling_short)" in err
+    assert not (tmp_path / "x").exists()

@@ -29,7 +29,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_robot_argument(p)
     p.add_argument("--scenario", default=None, metavar="FILE",
-                   help="scenario TOML file (default: the bundled handling scenario)")
+                   help="scenario TOML file or bundled name: handling_default (the default) or "
+                        "handling_short (the same task compressed to 14.5 s)")
     p.add_argument("--controller", choices=("std", "apc", "both"), default="both",
                    help="controller(s) to run (default: both)")
     p.add_argument("--seed", type=int, default=None,
@@ -57,10 +58,13 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     if not (math.isfinite(args.csv_rate) and args.csv_rate >= 0):
         raise ValueError(f"--csv-rate must be >= 0 Hz, got {args.csv_rate:g}")
-    if args.scenario is not None and not Path(args.scenario).is_file():
-        raise FileNotFoundError(f"--scenario {args.scenario}: no such file")
+    from cablerobot.simulation import bundled_scenarios, load_scenario
+
+    known = bundled_scenarios()
+    if args.scenario is not None and args.scenario not in known and not Path(args.scenario).is_file():
+        raise FileNotFoundError(f"--scenario {args.scenario}: no such file nor a bundled scenario "
+                                f"({', '.join(known)})")
     robot = load_cli_robot(args.robot)
-    from cablerobot.simulation import load_scenario
 
     scenario = load_scenario(args.scenario)  # validate before touching --out
     out = prepare_out_dir(args.out, args.force)

@@ -6,7 +6,7 @@ Public names are re-exported by ``cablerobot/__init__.py``.
 from cablerobot.simulation.mismatch import Mismatch, perturbed_robot
 from cablerobot.simulation.plant import Payload, Plant, PlantOptions, static_distribution
 from cablerobot.simulation.runner import CONTROLLERS, SimulationLog, load_log, run_handling
-from cablerobot.simulation.scenario import Scenario, load_scenario, scenario_from_dict
+from cablerobot.simulation.scenario import Scenario, bundled_scenarios, load_scenario, scenario_from_dict
 from cablerobot.simulation.trajectory import EtaSchedule, Phase, Trajectory, quintic
 
 __all__ = [
@@ -20,6 +20,7 @@ __all__ = [
     "Scenario",
     "SimulationLog",
     "Trajectory",
+    "bundled_scenarios",
     "load_log",
     "load_scenario",
     "perturbed_robot",

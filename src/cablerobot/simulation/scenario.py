@@ -23,10 +23,23 @@ from cablerobot.simulation.mismatch import Mismatch
 from cablerobot.simulation.plant import Payload, PlantOptions
 from cablerobot.simulation.trajectory import EtaSchedule, Trajectory
 
-__all__ = ["FAULT_KINDS", "FORMAT", "FaultSpec", "Scenario", "load_scenario", "scenario_from_dict"]
+__all__ = [
+    "FAULT_KINDS",
+    "FORMAT",
+    "FaultSpec",
+    "Scenario",
+    "bundled_scenarios",
+    "load_scenario",
+    "scenario_from_dict",
+]
 
 FORMAT = "cablerobot-handling/1"
 _BUNDLED = {"handling_default": "handling_default.toml", "handling_short": "handling_short.toml"}
+
+def bundled_scenarios() -> list[str]:
+    """Names of the scenarios that ship with cablerobot (usable wherever a scenario file is)."""
+    return sorted(_BUNDLED)
+
 
 #: fault kinds of ``[[faults]]`` and the meaning (and default) of their ``magnitude``
 FAULT_KINDS: dict[str, tuple[str, float]] = {
