@@ -30,7 +30,8 @@ import time  # noqa: E402
 
 from cablerobot import load_robot  # noqa: E402
 from cablerobot.simulation import load_scenario  # noqa: E402
-from cablerobot.studies.handling import run_handling_study, summarize_trace  # noqa: E402
+from cablerobot.studies.handling import run_handling_study  # noqa: E402
+from cablerobot.studies.handling_summary import summarize_trace  # noqa: E402
 
 TARGET_APC_MEDIAN_S = 50e-6
 TARGET_APC_P99_S = 200e-6

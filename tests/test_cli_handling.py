@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from cablerobot.cli.main import main
-from cablerobot.studies.handling import load_trace_npz
+from cablerobot.studies.handling_io import load_trace_npz
 
 
 def _one_line_error(capsys) -> str:

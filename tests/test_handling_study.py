@@ -8,16 +8,9 @@ import numpy as np
 import pytest
 
 from cablerobot import load_robot
-from cablerobot.studies.handling import (
-    HandlingTrace,
-    check_controllers,
-    compare_controllers,
-    format_handling_summary,
-    load_trace_npz,
-    save_trace_npz,
-    summarize_trace,
-    trace_table,
-)
+from cablerobot.studies.handling import HandlingTrace, check_controllers
+from cablerobot.studies.handling_io import load_trace_npz, save_trace_npz, trace_table
+from cablerobot.studies.handling_summary import compare_controllers, format_handling_summary, summarize_trace
 
 ROBOT = load_robot("copacabana")
 NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
@@ -254,8 +247,9 @@ def test_plot_handling_writes_png(tmp_path):
 def test_study_and_figure_take_a_run_with_a_dropped_out_sensor(tmp_path):
     """A NaN force reading (sensor dropout) is a gap in the log, not an error of the report."""
     from cablerobot.simulation import load_scenario
-    from cablerobot.studies.handling import run_handling_study, summarize_handling
+    from cablerobot.studies.handling import run_handling_study
     from cablerobot.studies.handling_plots import plot_handling
+    from cablerobot.studies.handling_summary import summarize_handling
 
     fault = {"kind": "sensor_dropout", "cable": 2, "t_start": 0.2, "duration": 0.3, "mode": "nan"}
     scen = load_scenario("handling_short").with_changes(faults=[fault])

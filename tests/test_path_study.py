@@ -10,14 +10,8 @@ import pytest
 from scipy.optimize import linprog
 
 from cablerobot import load_robot, structure_matrix
-from cablerobot.studies.path_study import (
-    PATH_METHODS,
-    format_path_summary,
-    path_poses,
-    path_study_table,
-    run_path_study,
-    summarize_path_study,
-)
+from cablerobot.studies.path_study import PATH_METHODS, path_poses, run_path_study
+from cablerobot.studies.path_summary import format_path_summary, path_study_table, summarize_path_study
 from cablerobot.studies.report_utils import write_csv, write_json
 
 START = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]

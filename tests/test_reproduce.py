@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from cablerobot import load_robot
-from cablerobot.studies.handling import compare_controllers, summarize_trace
+from cablerobot.studies.handling_summary import compare_controllers, summarize_trace
 from cablerobot.studies.reproduce import CLAIM_KEYS, check_claims, format_claims, markdown_to_html
 
 sys.path.insert(0, str(Path(__file__).parent))

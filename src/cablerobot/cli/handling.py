@@ -69,14 +69,10 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)  # validate before touching --out
     out = prepare_out_dir(args.out, args.force)
 
-    from cablerobot.studies.handling import (
-        format_handling_summary,
-        run_handling_study,
-        save_trace_npz,
-        summarize_handling,
-        trace_table,
-    )
+    from cablerobot.studies.handling import run_handling_study
+    from cablerobot.studies.handling_io import save_trace_npz, trace_table
     from cablerobot.studies.handling_plots import plot_handling
+    from cablerobot.studies.handling_summary import format_handling_summary, summarize_handling
     from cablerobot.studies.report_utils import write_csv, write_json
 
     def bar(items, total, desc):

@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
                          payload_mass=args.payload, methods=methods, cobyla_every=args.cobyla_every,
                          slsqp_every=args.slsqp_every, progress=bar)
     from cablerobot.studies.path_plots import plot_path_study
-    from cablerobot.studies.path_study import format_path_summary, path_study_table, summarize_path_study
+    from cablerobot.studies.path_summary import format_path_summary, path_study_table, summarize_path_study
     from cablerobot.studies.report_utils import write_csv, write_json
 
     header, rows = path_study_table(res)

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from cablerobot.studies._plotting import import_pyplot
-from cablerobot.studies.path_study import PathSeries, PathStudyResult, summarize_path_study
+from cablerobot.studies.path_study import PathSeries, PathStudyResult
+from cablerobot.studies.path_summary import summarize_path_study
 
 __all__ = ["plot_path_study"]
 

@@ -235,9 +235,9 @@ def check_claims(
     Parameters
     ----------
     path_summary : dict
-        :func:`cablerobot.studies.path_study.summarize_path_study` of the vertical path.
+        :func:`cablerobot.studies.path_summary.summarize_path_study` of the vertical path.
     handling_summary : dict
-        :func:`cablerobot.studies.handling.summarize_handling` with both controllers.
+        :func:`cablerobot.studies.handling_summary.summarize_handling` with both controllers.
     cf_tol : float, N
     std_share_min, apc_share_max : float, share of time in [0, 1]
         The paper says STD's forces fall below f_min "often": at least a tenth of the time
@@ -454,16 +454,14 @@ def run_reproduce(
     """
     from cablerobot.model.io import load_robot
     from cablerobot.studies._plotting import import_pyplot
-    from cablerobot.studies.handling import (
-        format_handling_summary,
-        run_handling_study,
-        save_trace_npz,
-        summarize_handling,
-    )
+    from cablerobot.studies.handling import run_handling_study
+    from cablerobot.studies.handling_io import save_trace_npz
     from cablerobot.studies.handling_plots import plot_handling
+    from cablerobot.studies.handling_summary import format_handling_summary, summarize_handling
     from cablerobot.studies.handling_tradeoff import handling_tradeoff
     from cablerobot.studies.path_plots import plot_path_study
-    from cablerobot.studies.path_study import format_path_summary, run_path_study, summarize_path_study
+    from cablerobot.studies.path_study import run_path_study
+    from cablerobot.studies.path_summary import format_path_summary, summarize_path_study
     from cablerobot.studies.report_utils import markdown_table, write_json
     from cablerobot.studies.workspace import vertical_path_tradeoff
     from cablerobot.studies.workspace_plots import plot_preload_tradeoff

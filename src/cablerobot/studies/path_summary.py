@@ -1,0 +1,234 @@
+"""Summary of a path study: the JSON-ready figures, the per-pose table and the markdown text.
+
+:func:`summarize_path_study` condenses a
+:class:`~cablerobot.studies.path_study.PathStudyResult` (first infeasible pose per
+series, feasible ranges, eta = 0.5 against CF, largest force jump between
+neighbouring poses, agreement of the solvers, time per pose);
+:func:`path_study_table` lays the study out one row per pose (for a CSV file) and
+:func:`format_path_summary` writes the summary as markdown.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from cablerobot.studies.path_study import PathSeries, PathStudyResult
+
+__all__ = [
+    "format_path_summary",
+    "path_study_table",
+    "summarize_path_study",
+]
+
+
+# --------------------------------------------------------------------------- summary
+
+
+def _feasible_ranges(axis: np.ndarray, idx: np.ndarray, feas: np.ndarray) -> list[list[float]]:
+    """Runs of feasible computed poses as ``[[first, last], ...]`` in axis units."""
+    out: list[list[float]] = []
+    start = None
+    for k in range(len(idx)):
+        if feas[k] and start is None:
+            start = k
+        if start is not None and (k == len(idx) - 1 or not feas[k + 1]):
+            if feas[k]:
+                out.append([float(axis[idx[start]]), float(axis[idx[k]])])
+                start = None
+    return out
+
+
+def _max_jump(res: PathStudyResult, s: PathSeries) -> dict[str, Any]:
+    """Largest force change between neighbouring computed poses, both feasible."""
+    if len(s.indices) < 2:
+        return {"max_jump_N": None, "at": None, "spacing": None}
+    d = np.abs(np.diff(s.forces, axis=0)).max(axis=1)
+    both = s.feasible[1:] & s.feasible[:-1] & (np.diff(s.indices) == s.every)
+    if not np.any(both):
+        return {"max_jump_N": None, "at": None, "spacing": None}
+    k = int(np.flatnonzero(both)[np.argmax(d[both])])
+    spacing = round(float(abs(res.axis_values[s.indices[k + 1]] - res.axis_values[s.indices[k]])), 12)
+    return {"max_jump_N": float(d[k]), "at": float(res.axis_values[s.indices[k]]), "spacing": spacing}
+
+
+def _compare(a: PathSeries, b: PathSeries) -> dict[str, Any]:
+    """Max |a - b| where both are feasible; count of feasibility disagreements."""
+    common, ia, ib = np.intersect1d(a.indices, b.indices, return_indices=True)
+    both = a.feasible[ia] & b.feasible[ib]
+    diff = np.abs(a.forces[ia[both]] - b.forces[ib[both]])
+    return {
+        "poses_compared": int(both.sum()),
+        "max_abs_diff_N": float(diff.max()) if diff.size else None,
+        "feasibility_disagreements": int(np.sum(a.feasible[ia] != b.feasible[ib])),
+        "common_poses": len(common),
+    }
+
+
+def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
+    """Condense a path study into a JSON-ready dictionary.
+
+    Keys: ``robot``, ``n_poses``, ``axis``, ``step``, ``start``, ``end``, ``limits_N``, ``etas``,
+    ``payload_kg``, ``kinematics`` (invalid poses), ``series`` (per method and eta: poses
+    computed, feasible poses, first infeasible pose, feasible ranges, largest jump between
+    neighbouring feasible poses, seconds per pose), ``feasibility_limits`` (the ends of the
+    feasible ranges of the reference series: exact if computed), ``apc_vs_cf`` (max
+    |exact(eta=0.5) - cf| where CF is feasible) and ``solver_agreement`` (exact against
+    SLSQP/COBYLA where both are feasible).
+    """
+    ax = res.axis_values
+    bad = np.flatnonzero(~res.kinematics_ok)
+    kin = {
+        "valid_poses": int(res.kinematics_ok.sum()),
+        "invalid_poses": len(bad),
+        "first_invalid": None if not len(bad) else {
+            "index": int(bad[0]), res.axis_name: float(ax[bad[0]]),
+            "message": res.kinematics_messages[bad[0]],
+        },
+    }
+    rows = []
+    for s in res.series:
+        inf = np.flatnonzero(~s.feasible)
+        first = None
+        if len(inf):
+            i = int(s.indices[inf[0]])
+            first = {"index": i, res.axis_name: float(ax[i]), "status": str(s.status[inf[0]]),
+                     "violation_N": float(s.violation[inf[0]])}
+        rows.append({
+            "label": s.label,
+            "method": s.method,
+            "eta": s.eta,
+            "every": s.every,
+            "poses_computed": len(s.indices),
+            "feasible_poses": int(s.feasible.sum()),
+            "first_infeasible": first,
+            "feasible_ranges": _feasible_ranges(ax, s.indices, s.feasible),
+            **_max_jump(res, s),
+            "seconds_per_pose": s.seconds_per_pose,
+        })
+    ref = next((s for s in res.series if s.method == "exact"), res.series[0])
+    limits = [v for r in _feasible_ranges(ax, ref.indices, ref.feasible) for v in r
+              if not (math.isclose(v, ax[0]) or math.isclose(v, ax[-1]))]
+    apc_cf: dict[str, Any] = {"eta": 0.5}
+    if res.has("exact", 0.5) and res.has("cf"):
+        ex, cf = res.get("exact", 0.5), res.get("cf")
+        _, ie, ic = np.intersect1d(ex.indices, cf.indices, return_indices=True)
+        m = cf.feasible[ic]
+        diff = np.abs(ex.forces[ie[m]] - cf.forces[ic[m]])
+        apc_cf.update({
+            "cf_feasible_poses": int(m.sum()),
+            "max_abs_diff_N": float(diff.max()) if diff.size else None,
+            "exact_infeasible_where_cf_feasible": int(np.sum(~ex.feasible[ie[m]])),
+        })
+    else:
+        apc_cf["note"] = "needs methods exact and cf and eta 0.5"
+    agree = []
+    for s in res.series:
+        if s.method in ("slsqp", "cobyla") and res.has("exact", s.eta):
+            agree.append({"method": s.method, "eta": s.eta, **_compare(res.get("exact", s.eta), s)})
+    return {
+        "robot": res.robot_name,
+        "n_poses": res.n_poses,
+        "axis": res.axis_name,
+        "step": res.step,
+        "start": res.poses[0],
+        "end": res.poses[-1],
+        "limits_N": [res.f_min, res.f_max],
+        "etas": list(res.etas),
+        "payload_kg": res.payload_mass,
+        "options": res.options,
+        "kinematics": kin,
+        "feasibility_reference": ref.label,
+        "feasibility_limits": limits,
+        "series": rows,
+        "apc_vs_cf": apc_cf,
+        "solver_agreement": agree,
+    }
+
+
+# --------------------------------------------------------------------------- tables
+
+
+def path_study_table(res: PathStudyResult) -> tuple[list[str], list[list[Any]]]:
+    """The study as a table, one row per pose (for a CSV file).
+
+    Columns: ``index``, the pose components, ``kinematics_ok``, then per series
+    ``<key>_f0 ... <key>_f{m-1}`` (N) and ``<key>_feasible``, where ``key`` is e.g.
+    ``exact_eta0.5`` or ``cf``. Cells of poses a series did not compute are ``None``.
+
+    Returns
+    -------
+    header : list of str
+    rows : list of lists, length ``n_poses``
+    """
+    names = [f"{n}" for n in _pose_names_from_size(res.poses.shape[1], res)]
+    header = ["index", *names, "kinematics_ok"]
+    for s in res.series:
+        header += [f"{s.key}_f{i}" for i in range(res.m)] + [f"{s.key}_feasible"]
+    blocks = []
+    for s in res.series:
+        block: list[list[Any]] = [[None] * (res.m + 1) for _ in range(res.n_poses)]
+        for k, i in enumerate(s.indices):
+            block[int(i)] = [*s.forces[k].tolist(), bool(s.feasible[k])]
+        blocks.append(block)
+    rows = []
+    for i in range(res.n_poses):
+        row: list[Any] = [i, *res.poses[i].tolist(), bool(res.kinematics_ok[i])]
+        for block in blocks:
+            row.extend(block[i])
+        rows.append(row)
+    return header, rows
+
+
+def _pose_names_from_size(size: int, res: PathStudyResult) -> tuple[str, ...]:
+    names = res.options.get("pose_names")
+    if names and len(names) == size:
+        return tuple(names)
+    return tuple(f"pose{j}" for j in range(size))
+
+
+def format_path_summary(summary: dict[str, Any]) -> str:
+    """The summary of :func:`summarize_path_study` as markdown (two tables and key lines)."""
+    from cablerobot.studies.report_utils import format_number, markdown_table
+
+    ax = summary["axis"]
+    lines = [
+        f"## Path study: {summary['robot']}, {summary['n_poses']} poses, step {summary['step']:g}, "
+        f"limits {summary['limits_N'][0]:g}-{summary['limits_N'][1]:g} N, "
+        f"payload {summary['payload_kg']:g} kg",
+        "",
+    ]
+    kin = summary["kinematics"]
+    if kin["invalid_poses"]:
+        fi = kin["first_invalid"]
+        lines.append(f"- pulley kinematics undefined at {kin['invalid_poses']} poses, first at "
+                     f"{ax} = {fi[ax]:.4f}: {fi['message']}")
+    else:
+        lines.append("- pulley kinematics defined at every pose")
+    lim = summary["feasibility_limits"]
+    lines.append(f"- feasibility limit ({summary['feasibility_reference']}): "
+                 + (", ".join(f"{ax} = {v:.4f}" for v in lim) if lim else "none inside the path"))
+    ac = summary["apc_vs_cf"]
+    if "max_abs_diff_N" in ac:
+        lines.append(f"- max |APC(eta=0.5) - CF| where CF is feasible ({ac['cf_feasible_poses']} poses): "
+                     f"{format_number(ac['max_abs_diff_N'])} N")
+    else:
+        lines.append(f"- APC(eta=0.5) vs CF: {ac['note']}")
+    lines += ["", markdown_table(
+        ["series", "every", "poses", "feasible", f"first infeasible {ax}", f"feasible {ax} ranges",
+         "max jump N", f"at {ax}", "us per pose"],
+        [[r["label"], r["every"], r["poses_computed"], r["feasible_poses"],
+          None if r["first_infeasible"] is None else r["first_infeasible"][ax],
+          "; ".join(f"{a:.3f}-{b:.3f}" for a, b in r["feasible_ranges"]) or "none",
+          r["max_jump_N"], r["at"], None if r["seconds_per_pose"] is None else 1e6 * r["seconds_per_pose"]]
+         for r in summary["series"]],
+    )]
+    if summary["solver_agreement"]:
+        lines += ["", markdown_table(
+            ["exact vs", "eta", "poses compared", "max abs diff N", "feasibility disagreements"],
+            [[a["method"], a["eta"], a["poses_compared"], a["max_abs_diff_N"], a["feasibility_disagreements"]]
+             for a in summary["solver_agreement"]],
+        )]
+    return "\n".join(lines)
