@@ -49,25 +49,8 @@ PER_CABLE_FIELDS = (
     "f_max",
 )
 
-_ARRAY_FIELDS = (
-    "frame_anchors",
-    "platform_anchors",
-    "pulley_radii",
-    "pulley_rotations",
-    "drum_radii",
-    "gear_ratios",
-    "motor_inertias",
-    "motor_torque_max",
-    "motor_speed_max",
-    "length_offsets",
-    "EA",
-    "damping",
-    "f_min",
-    "f_max",
-    "platform_cog",
-    "platform_inertia",
-    "gravity",
-)
+#: every array field (per cable, then platform and gravity)
+_ARRAY_FIELDS = (*PER_CABLE_FIELDS, "platform_cog", "platform_inertia", "gravity")
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
