@@ -14,19 +14,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from cablerobot.analysis._checks import check_forces
 from cablerobot.model.robot import Robot
 
 __all__ = ["copper_losses", "motor_currents", "motor_torques", "path_energy"]
-
-
-def _forces(robot: Robot, forces: np.ndarray) -> np.ndarray:
-    f = np.asarray(forces, dtype=float)
-    if f.ndim == 0 or f.shape[-1] != robot.m:
-        raise ValueError(f"Expected `forces` with shape (..., {robot.m}) (one per cable), got {f.shape}")
-    if not np.all(np.isfinite(f)):
-        bad = np.argwhere(~np.isfinite(f))[0]
-        raise ValueError(f"`forces` has a non-finite value at index {tuple(int(i) for i in bad)}")
-    return f
 
 
 def _positive(name: str, value: float) -> float:
@@ -55,7 +46,7 @@ def motor_torques(robot: Robot, forces: np.ndarray) -> np.ndarray:
     >>> float(motor_torques(robot, [100.0] * 8)[0])
     1.0
     """
-    return _forces(robot, forces) * robot.drum_radii / robot.gear_ratios
+    return check_forces(robot, forces) * robot.drum_radii / robot.gear_ratios
 
 
 def motor_currents(robot: Robot, forces: np.ndarray, torque_constant: float | None = None) -> np.ndarray:

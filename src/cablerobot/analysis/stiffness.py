@@ -44,6 +44,7 @@ from typing import Literal
 
 import numpy as np
 
+from cablerobot.analysis._checks import check_forces
 from cablerobot.kinematics import CableGeometry, cable_geometry, structure_matrix_from_geometry
 from cablerobot.kinematics.inverse import KinematicsModel
 from cablerobot.model.robot import Robot
@@ -66,16 +67,6 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.stack(
         [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], axis=-2
     )
-
-
-def _check_forces(robot: Robot, forces: np.ndarray, name: str = "forces") -> np.ndarray:
-    f = np.asarray(forces, dtype=float)
-    if f.ndim == 0 or f.shape[-1] != robot.m:
-        raise ValueError(f"Expected `{name}` with shape (..., {robot.m}) (one per cable), got {f.shape}")
-    if not np.all(np.isfinite(f)):
-        bad = np.argwhere(~np.isfinite(f))[0]
-        raise ValueError(f"`{name}` has a non-finite value at index {tuple(int(i) for i in bad)}")
-    return f
 
 
 def _check_extra(robot: Robot, extra_lengths: np.ndarray | float | None) -> np.ndarray:
@@ -135,7 +126,7 @@ def cable_stiffnesses(
             f"{robot.cable_label(int(bad[-1]))}"
         )
     if forces is not None:
-        strain = _check_forces(robot, forces) / robot.EA
+        strain = check_forces(robot, forces) / robot.EA
         if np.any(strain <= -1.0):
             shape = np.broadcast_shapes(strain.shape, total.shape)
             bad = np.argwhere(np.broadcast_to(strain <= -1.0, shape))[0]
@@ -193,7 +184,7 @@ def stiffness_matrix_from_geometry(
     """
     if part not in _PARTS:
         raise ValueError(f"part must be one of {_PARTS}, got {part!r}")
-    f = _check_forces(robot, forces)
+    f = check_forces(robot, forces)
     n = robot.n
     idx = list(robot.pose_indices)
     batch = np.broadcast_shapes(geo.lengths.shape[:-1], f.shape[:-1])

@@ -55,6 +55,24 @@ def _start(N, fp, fref, lam):  # pragma: no cover - jitted
         lam[j] = s
 
 
+def _halfplane(N, fp, fmin, fmax, k):  # pragma: no cover - jitted
+    """Constraint ``k`` of the rho = 2 polygon as ``g . lam <= h``: even ``k`` the upper limit of
+    cable ``k // 2``, odd ``k`` its lower limit. Returns ``(g0, g1, h)``."""
+    i = k // 2
+    if k % 2 == 0:
+        return N[i, 0], N[i, 1], fmax[i] - fp[i]
+    return -N[i, 0], -N[i, 1], fp[i] - fmin[i]
+
+
+def _keep_nearest(N, fp, fmin, fmax, tol, lam, f, l0, l1, best, b0, b1):  # pragma: no cover - jitted
+    """``(best, b0, b1)`` updated with candidate ``lam`` if it is feasible and nearer to ``(l0, l1)``."""
+    if _violation(N, fp, lam, fmin, fmax, f) <= tol:
+        d = (lam[0] - l0) ** 2 + (lam[1] - l1) ** 2
+        if d < best:
+            return d, lam[0], lam[1]
+    return best, b0, b1
+
+
 def project_interval(N, fp, fref, fmin, fmax, tol, lam, f):  # pragma: no cover - jitted
     """rho = 1: clip ``lam_0`` to the interval of admissible ``lam``."""
     m = N.shape[0]
@@ -98,55 +116,33 @@ def project_polygon(N, fp, fref, fmin, fmax, tol, lam, f):  # pragma: no cover -
     b0 = 0.0
     b1 = 0.0
     for k in range(2 * m):
-        i = k // 2
-        sg = 1.0 if k % 2 == 0 else -1.0
-        g0 = sg * N[i, 0]
-        g1 = sg * N[i, 1]
-        h = fmax[i] - fp[i] if k % 2 == 0 else fp[i] - fmin[i]
+        g0, g1, h = _halfplane(N, fp, fmin, fmax, k)
         gg = g0 * g0 + g1 * g1
         s = g0 * l0 + g1 * l1 - h
         if s <= 0.0 or gg <= EPS_NORMAL:
             continue
         lam[0] = l0 - s / gg * g0
         lam[1] = l1 - s / gg * g1
-        if _violation(N, fp, lam, fmin, fmax, f) <= tol:
-            d = (lam[0] - l0) ** 2 + (lam[1] - l1) ** 2
-            if d < best:
-                best = d
-                b0 = lam[0]
-                b1 = lam[1]
+        best, b0, b1 = _keep_nearest(N, fp, fmin, fmax, tol, lam, f, l0, l1, best, b0, b1)
     if best < np.inf:
         lam[0] = b0
         lam[1] = b1
         _violation(N, fp, lam, fmin, fmax, f)
         return 0, 1
     for k in range(2 * m):
-        i = k // 2
-        sk = 1.0 if k % 2 == 0 else -1.0
-        gk0 = sk * N[i, 0]
-        gk1 = sk * N[i, 1]
-        hk = fmax[i] - fp[i] if k % 2 == 0 else fp[i] - fmin[i]
+        gk0, gk1, hk = _halfplane(N, fp, fmin, fmax, k)
         nk = math.sqrt(gk0 * gk0 + gk1 * gk1)
         for q in range(k + 1, 2 * m):
-            j = q // 2
-            if j == i:
+            if q // 2 == k // 2:
                 continue
-            sq = 1.0 if q % 2 == 0 else -1.0
-            gq0 = sq * N[j, 0]
-            gq1 = sq * N[j, 1]
-            hq = fmax[j] - fp[j] if q % 2 == 0 else fp[j] - fmin[j]
+            gq0, gq1, hq = _halfplane(N, fp, fmin, fmax, q)
             det = gk0 * gq1 - gk1 * gq0
             nq = math.sqrt(gq0 * gq0 + gq1 * gq1)
             if abs(det) <= EPS_PARALLEL * nk * nq or det == 0.0:
                 continue
             lam[0] = (hk * gq1 - gk1 * hq) / det
             lam[1] = (gk0 * hq - hk * gq0) / det
-            if _violation(N, fp, lam, fmin, fmax, f) <= tol:
-                d = (lam[0] - l0) ** 2 + (lam[1] - l1) ** 2
-                if d < best:
-                    best = d
-                    b0 = lam[0]
-                    b1 = lam[1]
+            best, b0, b1 = _keep_nearest(N, fp, fmin, fmax, tol, lam, f, l0, l1, best, b0, b1)
     if best < np.inf:
         lam[0] = b0
         lam[1] = b1
@@ -536,6 +532,8 @@ def balance_residual(AT, f, w):  # pragma: no cover - jitted
 KERNELS = (
     "balance_residual",
     "_violation",
+    "_halfplane",
+    "_keep_nearest",
     "_start",
     "project_interval",
     "project_polygon",
