@@ -152,7 +152,7 @@ def test_bad_poses_exit_2(capsys, copacabana):
     r = centre - copacabana.platform_anchors[i]
     code, _, err = _run(capsys, ["kinematics", "copacabana", "--pose", *map(str, r), "0", "0", "0"])
     assert code == 2
-    _assert_one_line_error(err, "cable 4 ('5'): platform anchor lies inside the pulley at pose")
+    _assert_one_line_error(err, "cable 5: platform anchor lies inside the pulley at pose")
 
 
 def test_help_on_every_command(capsys):

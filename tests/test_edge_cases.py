@@ -276,7 +276,7 @@ def test_one_cable_with_equal_limits_is_named():
     lo = np.full(r.m, 50.0)
     hi = np.full(r.m, 700.0)
     hi[5] = 50.0
-    with pytest.raises(ValueError, match=r"cable 5 \('6'\)"):
+    with pytest.raises(ValueError, match=r"cable 6\b"):
         cr.preload_forces(r, Y_COPA, _wrench(r, Y_COPA), 0.5, f_min=lo, f_max=hi)
 
 
@@ -353,7 +353,7 @@ def test_platform_at_an_anchor_up_to_underflow_is_a_pose_error(dz):
     """Found by the campaign: at 4.7e-162 m from an anchor the squared distance underflowed and the unit
     vector had norm 0.95. Distances below ANCHOR_TOL are reported instead."""
     r = cr.load_robot("pointmass4")  # anchor 3 at the origin
-    with pytest.raises(PoseError, match=r"cable 3 \('4'\): platform anchor coincides with frame anchor"):
+    with pytest.raises(PoseError, match=r"cable 4: platform anchor coincides with frame anchor"):
         cr.cable_lengths(r, [0.0, 0.0, dz])
     geo = cr.cable_geometry(r, [0.0, 0.0, 2 * ANCHOR_TOL])
     np.testing.assert_allclose(np.linalg.norm(geo.unit_vectors, axis=-1), 1.0, atol=1e-12)

@@ -53,7 +53,7 @@ def test_fast_kinematics_errors(backend):
     robot = load_robot("copacabana")
     fr = FastRobot.from_robot(robot)
     a0 = robot.frame_anchors[0]
-    with pytest.raises(PoseError, match="cable 0"):
+    with pytest.raises(PoseError, match="cable 1:"):
         fast_kinematics(fr, [*a0, 0.0, 0.0, 0.0] - np.r_[robot.platform_anchors[0], 0, 0, 0], backend)
     with pytest.raises(PoseError, match="shape"):
         fast_kinematics(fr, [0.0, 0.0, 1.0], backend)

@@ -242,7 +242,7 @@ def test_pose_inside_pulley_raises_naming_cable_and_pose(copacabana):
     ]
     pose = np.r_[centre - copacabana.platform_anchors[i], 0, 0, 0]
     with pytest.raises(
-        PoseError, match=r"cable 4 \('5'\): platform anchor lies inside the pulley at pose \["
+        PoseError, match=r"cable 5: platform anchor lies inside the pulley at pose \["
     ):
         cable_lengths(copacabana, pose)
     cable_lengths(copacabana, pose, "standard")  # the standard model is defined there
@@ -254,7 +254,7 @@ def test_pose_on_swivel_axis_raises_naming_cable_and_pose(copacabana):
     pose = np.r_[on_axis - copacabana.platform_anchors[i], 0, 0, 0]
     batch = np.stack([np.array([0, 0, 1.0, 0, 0, 0]), pose])
     with pytest.raises(
-        PoseError, match=r"cable 2 \('3'\): .*swivel axis at pose \[.*\] at batch index \(1,\)"
+        PoseError, match=r"cable 3: .*swivel axis at pose \[.*\] at batch index \(1,\)"
     ):
         structure_matrix(copacabana, batch)
 

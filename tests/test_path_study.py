@@ -201,7 +201,7 @@ def test_pulley_undefined_poses_get_a_status(robot):
     res = run_path_study(robot, [*start, 0, 0, 0], [*end, 0, 0, 0], step=0.01, methods=("exact", "cf"))
     bad = np.flatnonzero(~res.kinematics_ok)
     assert 1 <= len(bad) < res.n_poses
-    assert all("cable 0" in res.kinematics_messages[k] for k in bad)
+    assert all("cable 1:" in res.kinematics_messages[k] for k in bad)
     assert all(res.kinematics_messages[k] == "" for k in np.flatnonzero(res.kinematics_ok))
     for s in res.series:
         assert not np.isin(bad, s.indices).any()

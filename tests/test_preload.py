@@ -288,7 +288,7 @@ def test_input_errors():
     for eta in (-0.1, 1.1, float("nan")):
         with pytest.raises(ValueError, match="eta"):
             preload_forces(robot, pose, w, eta)
-    with pytest.raises(ValueError, match=r"f_min must be < f_max.*cable 3"):
+    with pytest.raises(ValueError, match=r"f_min must be < f_max.*cable 4\b"):
         preload_forces(robot, pose, w, 0.5, f_min=[50, 50, 50, 800, 50, 50, 50, 50])
     with pytest.raises(ValueError, match="f_min"):
         preload_forces(robot, pose, w, 0.5, f_min=[50.0, 60.0])

@@ -48,7 +48,7 @@ def _params(func):
 
 
 def test_signatures_of_the_issue():
-    assert list(_params(cablerobot.load_robot)) == ["name_or_path"]
+    assert list(_params(cablerobot.load_robot)) == ["name_or_path", "motion_pattern", "cable_set"]
     for func in (cablerobot.cable_lengths, cablerobot.structure_matrix):
         p = _params(func)
         assert list(p)[:3] == ["robot", "poses", "model"] and p["model"] == "pulley"

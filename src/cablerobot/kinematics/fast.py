@@ -27,7 +27,7 @@ import numpy as np
 
 from cablerobot.errors import PoseError
 from cablerobot.kinematics.inverse import SWIVEL_TOL, KinematicsModel, _check_model
-from cablerobot.model.robot import Robot
+from cablerobot.model.robot import Robot, cable_label
 
 __all__ = [
     "Backend",
@@ -168,6 +168,10 @@ class FastRobot:
             m=robot.m,
             cable_names=tuple(robot.cable_names),
         )
+
+    def cable_label(self, i: int) -> str:
+        """1-based label of the cable in row ``i``, as :meth:`cablerobot.model.Robot.cable_label`."""
+        return cable_label(self.cable_names, i)
 
 
 # ---------------------------------------------------------------------------
@@ -398,7 +402,7 @@ def fast_kinematics(
     if code:
         kind, cable = divmod(int(code), 1000)
         raise PoseError(
-            f"cable {cable} ({robot.cable_names[cable]!r}): {_IK_WHY[kind]} at pose "
+            f"{robot.cable_label(cable)}: {_IK_WHY[kind]} at pose "
             f"{np.array2string(pose, precision=6)}"
         )
     return lengths, AT

@@ -1,8 +1,10 @@
 """Reading and writing robot files; bundled robots; :func:`load_robot`.
 
-Readers by suffix: ``.toml`` and ``.json`` (the cablerobot format) and
-``.wcrfx`` (WireX XML, :mod:`cablerobot.model.wirex`). A name without a path
-separator or suffix loads a bundled robot (:func:`bundled_robots`).
+Readers by suffix: ``.toml`` and ``.json`` (the cablerobot format),
+``.wcrfx`` (WireX XML, :mod:`cablerobot.model.wirex`) and CASPR's model XML
+(a ``*_cables.xml`` file or a model folder holding one,
+:mod:`cablerobot.model.caspr`). A name without a path separator or suffix
+loads a bundled robot (:func:`bundled_robots`).
 """
 
 from __future__ import annotations
@@ -28,18 +30,48 @@ def bundled_robots() -> list[str]:
     return sorted(_BUNDLED)
 
 
-def read_robot_file(path: str | Path) -> Robot:
-    """Read a robot file, picking the reader by suffix (``.toml``, ``.json``, ``.wcrfx``).
+def _is_caspr(path: Path) -> bool:
+    """A CASPR model: a ``*_cables.xml`` file, or a folder that holds one."""
+    if path.is_dir():
+        return any(path.glob("*_cables.xml"))
+    return path.name.lower().endswith("_cables.xml")
+
+
+def read_robot_file(
+    path: str | Path, *, motion_pattern: str | None = None, cable_set: str | None = None
+) -> Robot:
+    """Read a robot file, picking the reader by suffix (``.toml``, ``.json``, ``.wcrfx``, CASPR XML).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file; for CASPR, a ``*_cables.xml`` file or the model folder holding it.
+    motion_pattern : {"3R3T", "1R2T", "3T"}, optional
+        Overrides the motion pattern a WireX or CASPR file states (e.g. a planar
+        robot labelled ``3R3T``); refused for the cablerobot format, whose vectors
+        follow its own ``motion_pattern``.
+    cable_set : str, optional
+        CASPR only: the ``cable_set`` id to use (default: the file's default set).
 
     Raises
     ------
     ModelError
-        Unknown suffix, unreadable or malformed file, or invalid content.
+        Unknown suffix, unreadable or malformed file, invalid content, or an
+        option that does not apply to the file type.
     """
     path = Path(path)
+    if _is_caspr(path):
+        from cablerobot.model.caspr import robot_from_caspr
+
+        return robot_from_caspr(path, cable_set=cable_set, motion_pattern=motion_pattern)
+    if cable_set is not None:
+        raise ModelError(f"{path}: cable_set applies to CASPR models (*_cables.xml) only")
     suffix = path.suffix.lower()
     if suffix not in (".toml", ".json", ".wcrfx", ".xml"):
-        raise ModelError(f"{path}: unknown robot file type {suffix!r}; expected .toml, .json or .wcrfx")
+        raise ModelError(
+            f"{path}: unknown robot file type {suffix!r}; expected .toml, .json, .wcrfx, a CASPR "
+            "*_cables.xml file or a CASPR model folder"
+        )
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -47,7 +79,12 @@ def read_robot_file(path: str | Path) -> Robot:
     if suffix in (".wcrfx", ".xml"):
         from cablerobot.model.wirex import robot_from_wirex_bytes
 
-        return robot_from_wirex_bytes(raw, str(path))
+        return robot_from_wirex_bytes(raw, str(path), motion_pattern=motion_pattern)
+    if motion_pattern is not None:
+        raise ModelError(
+            f"{path}: motion_pattern overrides apply to WireX and CASPR files; edit the file's "
+            "motion_pattern field instead"
+        )
     try:
         text = raw.decode("utf-8")
         data = tomllib.loads(text) if suffix == ".toml" else json.loads(text)
@@ -58,14 +95,19 @@ def read_robot_file(path: str | Path) -> Robot:
     return robot_from_dict(data, str(path))
 
 
-def load_robot(name_or_path: str | Path) -> Robot:
+def load_robot(
+    name_or_path: str | Path, *, motion_pattern: str | None = None, cable_set: str | None = None
+) -> Robot:
     """Load a bundled robot by name or a robot file by path.
 
     Parameters
     ----------
     name_or_path : str or Path
         ``"copacabana"``, ``"planar4"``, ``"pointmass4"``, or a path to a
-        ``.toml``, ``.json`` or ``.wcrfx`` file.
+        ``.toml``, ``.json`` or ``.wcrfx`` file, a CASPR ``*_cables.xml`` file or
+        a CASPR model folder.
+    motion_pattern, cable_set : str, optional
+        See :func:`read_robot_file`.
 
     Returns
     -------
@@ -80,6 +122,8 @@ def load_robot(name_or_path: str | Path) -> Robot:
     """
     s = str(name_or_path)
     if s in _BUNDLED:
+        if motion_pattern is not None or cable_set is not None:
+            raise ModelError(f"<bundled {s}>: motion_pattern and cable_set apply to WireX and CASPR files")
         text = resources.files("cablerobot.data").joinpath(_BUNDLED[s]).read_text("utf-8")
         robot = robot_from_dict(tomllib.loads(text), f"<bundled {s}>")
         return robot
@@ -88,7 +132,7 @@ def load_robot(name_or_path: str | Path) -> Robot:
         raise ModelError(
             f"unknown robot {s!r}: not a bundled robot ({', '.join(bundled_robots())}) nor a file"
         )
-    return read_robot_file(p)
+    return read_robot_file(p, motion_pattern=motion_pattern, cable_set=cable_set)
 
 
 def save_robot(robot: Robot, path: str | Path, *, overwrite: bool = False) -> Path:

@@ -19,7 +19,7 @@ from typing import Literal
 
 import numpy as np
 
-__all__ = ["MOTION_PATTERNS", "PER_CABLE_FIELDS", "MotionPattern", "Robot"]
+__all__ = ["MOTION_PATTERNS", "PER_CABLE_FIELDS", "MotionPattern", "Robot", "cable_label"]
 
 MotionPattern = Literal["3R3T", "1R2T", "3T"]
 
@@ -53,6 +53,12 @@ PER_CABLE_FIELDS = (
 _ARRAY_FIELDS = (*PER_CABLE_FIELDS, "platform_cog", "platform_inertia", "gravity")
 
 
+def cable_label(cable_names: tuple[str, ...], i: int) -> str:
+    """``"cable k"`` (``k = i + 1``) for row ``i``, plus the cable's name when it is not ``str(k)``."""
+    name = cable_names[i]
+    return f"cable {i + 1}" if name == str(i + 1) else f"cable {i + 1} ({name!r})"
+
+
 def _frozen(a: np.ndarray) -> np.ndarray:
     a = np.array(a, dtype=float)  # own copy
     a.setflags(write=False)
@@ -63,9 +69,10 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 class Robot:
     """A cable-driven parallel robot.
 
-    Per-cable arrays have a leading axis of length ``m`` (cable ``i`` is row
-    ``i``, 0-based; messages call it "cable i" with the 0-based index and its
-    name).
+    Per-cable arrays have a leading axis of length ``m`` (row ``i``, 0-based, in
+    code). Everything a user reads numbers cables from 1, as the paper does:
+    messages, tables and figures say "cable k" with ``k = i + 1`` (and add the
+    file's cable name when it is not just that number), see :meth:`cable_label`.
 
     Parameters
     ----------
@@ -181,8 +188,18 @@ class Robot:
         return bool(np.any(self.pulley_radii > 0.0))
 
     def cable_label(self, i: int) -> str:
-        """Human-readable name of cable ``i`` (0-based) for messages."""
-        return f"cable {i} ({self.cable_names[i]!r})"
+        """Human-readable name of the cable in row ``i`` (0-based) for messages: 1-based.
+
+        Examples
+        --------
+        >>> from cablerobot import load_robot
+        >>> robot = load_robot("copacabana")
+        >>> robot.cable_label(0)
+        'cable 1'
+        >>> robot.replace(cable_names=("A1",) + robot.cable_names[1:]).cable_label(0)
+        "cable 1 ('A1')"
+        """
+        return cable_label(self.cable_names, i)
 
     # ---- comparison and derived robots ------------------------------------
     def __eq__(self, other: object) -> bool:

@@ -338,7 +338,7 @@ def _translate(rd: _Reader, exc: ModelError) -> ModelError:
     return ModelError(f"{rd.source}: {xpath}: {detail}")
 
 
-def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>") -> Robot:
+def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>", *, motion_pattern: str | None = None) -> Robot:
     """Build a :class:`Robot` from the bytes of a WireX ``.wcrfx`` file.
 
     Parameters
@@ -347,6 +347,8 @@ def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>") -> Robot:
         File content (XML).
     source : str
         File name for messages.
+    motion_pattern : {"3R3T", "1R2T", "3T"}, optional
+        Overrides the file's ``motionpattern``.
 
     Returns
     -------
@@ -391,7 +393,7 @@ def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>") -> Robot:
         rd.defaults.append(f"{len(robots)} <robot> elements: only the first is read")
     robot_el, rpath = robots[0], "robot"
 
-    pattern = robot_el.get("motionpattern")
+    pattern = robot_el.get("motionpattern") if motion_pattern is None else motion_pattern
     if pattern is None:
         pattern = "3R3T"
         rd.defaults.append(f"{rpath}@motionpattern missing: 3R3T")

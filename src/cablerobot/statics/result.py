@@ -129,7 +129,7 @@ def make_result(
         flat = np.argmax(np.where(feasible, -np.inf, viol_raw).reshape(-1))
         idx = np.unravel_index(flat, batch) if batch else ()
         cable = int(np.argmin(dist[idx] if batch else dist))
-        who = labels[cable] if labels else f"cable {cable}"
+        who = labels[cable] if labels else f"cable {cable + 1}"
         worst = float(viol_raw[idx] if batch else viol_raw)
         kinds = sorted(set(status[~feasible].reshape(-1).tolist())) if batch else [str(status)]
         where = f" at batch index {tuple(int(i) for i in idx)}" if batch else ""
