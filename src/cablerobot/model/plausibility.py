@@ -34,7 +34,7 @@ def frame_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     --------
     >>> from cablerobot import load_robot
     >>> lo, hi = frame_box(load_robot("planar4"))
-    >>> lo[2] == hi[2] == 0.0
+    >>> bool(lo[2] == hi[2] == 0.0)
     True
     """
     a = np.asarray(robot.frame_anchors, dtype=float)
