@@ -126,6 +126,23 @@ def test_box_guess_contains_pose(bundled_robot, interior_poses):
         assert np.all(lo <= full[:3] + 1e-12) and np.all(full[:3] <= hi + 1e-12)
         g = box_guess(bundled_robot, l)
         assert g.shape == (bundled_robot.pose_size,)
+        g_full = np.zeros(6)
+        g_full[list(bundled_robot.pose_indices)] = g
+        assert np.all(lo <= g_full[:3] + 1e-12) and np.all(g_full[:3] <= hi + 1e-12)
+
+
+def test_suspended_robot_without_redundancy_cold_start(pointmass4):
+    """m = n = 3, all anchors at z = 2.5 m: A^T is singular at the box centre (on the anchor plane), so
+    the start moves along gravity and FK finds the hanging pose (the centre itself stalls at z = 2.5)."""
+    robot = pointmass4.select_cables([0, 1, 2])
+    rng = np.random.default_rng(21)
+    for y in np.column_stack([rng.uniform(-0.4, 0.4, (10, 2)), rng.uniform(0.8, 2.0, 10)]):
+        lengths = cable_lengths(robot, y)
+        g = box_guess(robot, lengths)
+        assert g[2] < 2.5
+        fk = forward_kinematics(robot, lengths)
+        assert fk.success, fk.message
+        np.testing.assert_allclose(fk.pose, y, rtol=0, atol=POSE_TOL)
 
 
 def test_bad_lengths_are_rejected(copacabana):

@@ -27,6 +27,7 @@ import numpy as np
 
 from cablerobot.errors import PoseError
 from cablerobot.kinematics.inverse import SWIVEL_TOL, KinematicsModel, _check_model
+from cablerobot.kinematics.poses import POSE_TEXT
 from cablerobot.model.robot import Robot, cable_label
 
 __all__ = [
@@ -40,7 +41,9 @@ __all__ = [
 
 Backend = Literal["auto", "numba", "numpy"]
 
-_PATTERN_CODES = {"3R3T": 0, "1R2T": 1, "3T": 2}
+_PATTERN_CODES = {"3R3T": 0, "1R2T": 1, "3T": 2, "2T": 3}
+#: pattern code -> pose entries (for messages)
+_POSE_TEXT = {code: POSE_TEXT[name] for name, code in _PATTERN_CODES.items()}
 _NUMBA_STATE: dict[str, Any] = {}
 
 
@@ -133,7 +136,8 @@ class FastRobot:
         Zero for every cable in the standard model.
     pulley_rotations : (m, 3, 3) ndarray
     pattern : int
-        0 spatial (3R3T), 1 planar (1R2T), 2 point mass (3T).
+        0 spatial (3R3T), 1 planar (1R2T), 2 point mass (3T), 3 point mass in
+        the x-y plane (2T).
     pose_indices : tuple of int
         Entries of ``[x, y, z, alpha, beta, gamma]`` given by a pose.
     n, m : int
@@ -248,10 +252,13 @@ def _ik_loops(pose6, a, b, rp, RA, pattern, swivel_tol, lengths, AT):  # pragma:
             AT[0, i] = ux
             AT[1, i] = uy
             AT[2, i] = rbx * uy - rby * ux
-        else:
+        elif pattern == 2:
             AT[0, i] = ux
             AT[1, i] = uy
             AT[2, i] = uz
+        else:
+            AT[0, i] = ux
+            AT[1, i] = uy
     return 0
 
 
@@ -315,8 +322,10 @@ def _ik_numpy(pose6, a, b, rp, RA, pattern, swivel_tol, lengths, AT):
         AT[0] = u[:, 0]
         AT[1] = u[:, 1]
         AT[2] = rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]
-    else:
+    elif pattern == 2:
         AT[:] = u.T
+    else:
+        AT[:] = u[:, :2].T
     return 0
 
 
@@ -373,7 +382,10 @@ def fast_kinematics(
     """
     pose = np.asarray(pose, dtype=np.float64)
     if pose.shape != (len(robot.pose_indices),):
-        raise PoseError(f"Expected `pose` with shape ({len(robot.pose_indices)},), got {pose.shape}")
+        raise PoseError(
+            f"Expected `pose` with shape ({len(robot.pose_indices)},) ({_POSE_TEXT[robot.pattern]}), "
+            f"got {pose.shape}"
+        )
     if robot.pattern == 0:
         pose6 = pose if pose.flags.c_contiguous and pose.flags.writeable else np.array(pose)
     else:

@@ -4,7 +4,10 @@ Levenberg-Marquardt (``scipy.optimize.least_squares(method="lm")``) on the
 length residuals with the analytic Jacobian ``-A`` (mapped to Euler-angle
 rates for spatial robots). Start from a given pose (warm start, e.g. the last
 pose in a control loop) or from the centre of the box
-``max_i(a_i - l_i - |b_i|) <= r <= min_i(a_i + l_i + |b_i|)`` with zero rotation.
+``max_i(a_i - l_i - |b_i|) <= r <= min_i(a_i + l_i + |b_i|)`` with zero rotation
+(moved along gravity when the structure matrix is singular there, as for
+suspended robots). Works for every motion pattern: the unknowns are the pose
+entries (``[x, y]`` for ``"2T"``).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from cablerobot.model.robot import Robot
 from cablerobot.model.schema import MAX_MAGNITUDE
 
 __all__ = [
+    "START_RANK_TOL",
     "ForwardKinematicsResult",
     "box_guess",
     "forward_kinematics",
@@ -58,27 +62,57 @@ class ForwardKinematicsResult:
     message: str | np.ndarray
 
 
-def box_guess(robot: Robot, lengths: np.ndarray) -> np.ndarray:
+#: relative smallest singular value of ``A^T`` below which the box centre is no start for FK
+START_RANK_TOL = 1e-6
+
+
+def box_guess(robot: Robot, lengths: np.ndarray, model: KinematicsModel = "pulley") -> np.ndarray:
     """Initial pose: centre of the box that contains every pose reachable with ``lengths``.
+
+    The box is ``max_i(a_i - l_i - |b_i|) <= r <= min_i(a_i + l_i + |b_i|)``. If
+    the structure matrix is singular at its centre (or the kinematics is
+    undefined there), as for a suspended robot whose anchors all lie in one
+    plane or on one line (e.g. ``m = n``: two cables of a ``"2T"`` robot, the
+    box centre on the line through the anchors), the start moves along gravity
+    to the centre of the box's lower half, where such a robot hangs; the mirror
+    solution on the other side is only found from a guess there.
 
     Parameters
     ----------
     robot : Robot
     lengths : (m,) array_like, m
+    model : {"pulley", "standard"}
+        Kinematic model for the singularity test at the centre.
 
     Returns
     -------
     (pose_size,) ndarray
-        Zero rotation, position at the box centre.
+        Zero rotation, position at the box centre (or the lower half's centre).
     """
     lengths = np.asarray(lengths, dtype=float)
     bn = np.linalg.norm(robot.platform_anchors, axis=1)
     lo = np.max(robot.frame_anchors - (lengths + bn)[:, None], axis=0)
     hi = np.min(robot.frame_anchors + (lengths + bn)[:, None], axis=0)
-    centre = 0.5 * (lo + hi)
     full = np.zeros(6)
-    full[:3] = centre
-    return full[list(robot.pose_indices)]
+    full[:3] = 0.5 * (lo + hi)
+    idx = list(robot.pose_indices)
+    centre = full[idx]
+    g = np.linalg.norm(robot.gravity)
+    if not (np.isfinite(g) and g > 0.0) or _regular_start(robot, centre, model):
+        return centre
+    shifted = full.copy()
+    shifted[:3] += 0.25 * np.abs(hi - lo) * robot.gravity / g
+    return shifted[idx]
+
+
+def _regular_start(robot: Robot, pose: np.ndarray, model: KinematicsModel) -> bool:
+    """True if the kinematics is defined at ``pose`` and ``A^T`` has full rank ``n`` there."""
+    try:
+        AT = structure_matrix_from_geometry(robot, cable_geometry(robot, pose, model))
+    except PoseError:
+        return False
+    sv = np.linalg.svd(AT, compute_uv=False)
+    return bool(sv.size >= robot.n and np.all(np.isfinite(sv)) and sv[robot.n - 1] > START_RANK_TOL * sv[0])
 
 
 def _jacobian(robot: Robot, pose: np.ndarray, model: KinematicsModel) -> tuple[np.ndarray, np.ndarray]:
@@ -149,7 +183,11 @@ def forward_kinematics(
     lengths : (..., m) array_like, m
         Cable lengths in the chosen kinematic model.
     guess : (..., pose_size) array_like, optional
-        Start pose (warm start). Default: the box centre of :func:`box_guess`.
+        Start pose (warm start). Default: the box centre of :func:`box_guess`
+        (moved along gravity where ``A^T`` is singular at the centre). With
+        ``m = n`` cables the lengths have several solutions (a ``"2T"`` robot
+        with two cables: mirror images across the line through the anchors);
+        the one nearest the start is found.
     model : {"pulley", "standard"}
     residual_tol : float, m
         Largest length residual for ``success``; with more cables than degrees
@@ -181,7 +219,7 @@ def forward_kinematics(
     batch = lengths.shape[:-1]
     flat_l = lengths.reshape(-1, robot.m)
     if guess is None:
-        flat_g = np.array([box_guess(robot, l) for l in flat_l])
+        flat_g = np.array([box_guess(robot, l, model) for l in flat_l])
     else:
         g = check_poses(robot, guess, "guess")
         flat_g = np.broadcast_to(g, (*batch, robot.pose_size)).reshape(-1, robot.pose_size)

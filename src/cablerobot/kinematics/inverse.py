@@ -16,6 +16,12 @@ Pulley model (Pott 2012, DESIGN.md 3.1), per cable ``i``:
 With these ``u_i`` the structure matrix ``A^T`` (columns ``[u_i; (R b_i) x u_i]``)
 is the exact Jacobian ``dl/dx = -A``. A cable with ``r_p = 0`` follows the
 standard model ``l_i = |a_i - p|``.
+
+Every motion pattern is computed in 3-D on the embedded full pose (see
+:func:`cablerobot.kinematics.poses.full_poses`); the pattern only picks the rows
+of ``A^T`` (``MOTION_PATTERNS``). Planar robots (``"1R2T"``, ``"2T"``) stay in
+the x-y plane with pulleys when each swivel axis (``R_Ai`` column z) lies in
+that plane: the swivelled pulley plane is then the x-y plane itself.
 """
 
 from __future__ import annotations
@@ -211,8 +217,9 @@ def structure_matrix_from_geometry(robot: Robot, geo: CableGeometry) -> np.ndarr
         As :func:`structure_matrix`.
     """
     u = geo.unit_vectors
-    if robot.motion_pattern == "3T":
-        return np.swapaxes(u, -1, -2).copy()
+    if robot.motion_pattern in ("3T", "2T"):
+        # point mass: the force rows only ([u_x, u_y, u_z] or, in the x-y plane, [u_x, u_y])
+        return np.swapaxes(u[..., : robot.n], -1, -2).copy()
     if robot.motion_pattern == "1R2T":
         tz = geo.rb[..., 0] * u[..., 1] - geo.rb[..., 1] * u[..., 0]
         return np.stack([u[..., 0], u[..., 1], tz], axis=-2)
@@ -222,9 +229,11 @@ def structure_matrix_from_geometry(robot: Robot, geo: CableGeometry) -> np.ndarr
 def structure_matrix(robot: Robot, poses: np.ndarray, model: KinematicsModel = "pulley") -> np.ndarray:
     """Structure matrix ``A^T`` at poses.
 
-    Column ``i`` is ``[u_i; (R b_i) x u_i]`` (spatial), ``[u_x, u_y, (R b_i x u_i)_z]``
-    (planar) or ``u_i`` (point mass), so that ``A^T f`` is the wrench the cable
-    forces ``f`` exert on the platform and ``dl/dx = -A``.
+    Column ``i`` is ``[u_i; (R b_i) x u_i]`` (spatial, ``"3R3T"``),
+    ``[u_x, u_y, (R b_i x u_i)_z]`` (planar, ``"1R2T"``), ``u_i`` (point mass,
+    ``"3T"``) or ``[u_x, u_y]`` (point mass in the x-y plane, ``"2T"``), so that
+    ``A^T f`` is the wrench the cable forces ``f`` exert on the platform and
+    ``dl/dx = -A``.
 
     Parameters
     ----------
@@ -235,6 +244,7 @@ def structure_matrix(robot: Robot, poses: np.ndarray, model: KinematicsModel = "
     Returns
     -------
     (..., n, m) ndarray
+        ``n`` = 6, 3, 3 or 2 for ``"3R3T"``, ``"1R2T"``, ``"3T"``, ``"2T"``.
 
     Examples
     --------

@@ -3,8 +3,9 @@
 A spatial pose is ``[x, y, z, alpha, beta, gamma]`` with the orientation
 ``R = Rz(gamma) @ Ry(beta) @ Rx(alpha)`` (roll-pitch-yaw about the fixed world
 axes; scipy: ``Rotation.from_euler("xyz", [alpha, beta, gamma])``). Planar
-poses are ``[x, y, phi]`` (rotation about world z), point-mass poses
-``[x, y, z]``. Angles are in radians.
+poses are ``[x, y, phi]`` (rotation about world z, ``"1R2T"``), point-mass poses
+``[x, y, z]`` (``"3T"``) and planar point-mass poses ``[x, y]`` (``"2T"``).
+Angles are in radians.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from cablerobot.model.robot import Robot
 from cablerobot.model.schema import MAX_MAGNITUDE
 
 __all__ = [
+    "POSE_TEXT",
     "check_poses",
     "euler_rate_matrix",
     "full_poses",
@@ -84,8 +86,26 @@ def euler_rate_matrix(angles: np.ndarray) -> np.ndarray:
     return E
 
 
+#: the pose entries per motion pattern, for messages
+POSE_TEXT = {
+    "3R3T": "[x, y, z, alpha, beta, gamma]", "1R2T": "[x, y, phi]", "3T": "[x, y, z]", "2T": "[x, y]"
+}
+
+
 def check_poses(robot: Robot, poses: np.ndarray, name: str = "poses") -> np.ndarray:
     """Validate poses for ``robot`` and return them as a float array.
+
+    Parameters
+    ----------
+    robot : Robot
+    poses : (..., robot.pose_size) array_like
+        Poses in the robot's convention (m, rad).
+    name : str
+        Name of the argument in messages.
+
+    Returns
+    -------
+    (..., robot.pose_size) ndarray
 
     Raises
     ------
@@ -98,8 +118,8 @@ def check_poses(robot: Robot, poses: np.ndarray, name: str = "poses") -> np.ndar
     k = robot.pose_size
     if arr.ndim == 0 or arr.shape[-1] != k:
         raise PoseError(
-            f"Expected `{name}` with shape (..., {k}) for robot {robot.name!r} ({robot.motion_pattern}), "
-            f"got {arr.shape}"
+            f"Expected `{name}` with shape (..., {k}) for robot {robot.name!r} ({robot.motion_pattern}, "
+            f"pose {POSE_TEXT.get(robot.motion_pattern, '')}), got {arr.shape}"
         )
     if not np.all(np.isfinite(arr)):
         bad = np.argwhere(~np.all(np.isfinite(arr), axis=-1))[0]
@@ -124,7 +144,20 @@ def full_poses(robot: Robot, poses: np.ndarray) -> np.ndarray:
     Returns
     -------
     (..., 6) ndarray
-        ``[x, y, z, alpha, beta, gamma]`` (missing entries zero).
+        ``[x, y, z, alpha, beta, gamma]`` (missing entries zero: a planar pose
+        ``[x, y, phi]`` gives ``[x, y, 0, 0, 0, phi]``, a ``"2T"`` pose ``[x, y]``
+        gives ``[x, y, 0, 0, 0, 0]``).
+
+    Raises
+    ------
+    PoseError
+        As :func:`check_poses` (wrong trailing size, non-finite or huge values).
+
+    Examples
+    --------
+    >>> from cablerobot import Robot, load_robot
+    >>> full_poses(load_robot("planar4"), [0.1, 0.2, 0.3]).tolist()
+    [0.1, 0.2, 0.0, 0.0, 0.0, 0.3]
     """
     arr = check_poses(robot, poses)
     if robot.motion_pattern == "3R3T":
@@ -135,6 +168,17 @@ def full_poses(robot: Robot, poses: np.ndarray) -> np.ndarray:
 
 
 def reduce_poses(robot: Robot, poses6: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`full_poses`: pick the robot's pose entries from ``(..., 6)`` poses."""
+    """Inverse of :func:`full_poses`: pick the robot's pose entries from ``(..., 6)`` poses.
+
+    Parameters
+    ----------
+    robot : Robot
+    poses6 : (..., 6) array_like
+        Full poses ``[x, y, z, alpha, beta, gamma]`` (m, rad).
+
+    Returns
+    -------
+    (..., robot.pose_size) ndarray
+    """
     poses6 = np.asarray(poses6, dtype=float)
     return poses6[..., list(robot.pose_indices)]

@@ -37,10 +37,10 @@ def parse_xml(raw: bytes, source: str) -> ET.Element:
     --------
     >>> parse_xml(b'<!DOCTYPE cables SYSTEM "cables.dtd"><cables/>', "c.xml").tag
     'cables'
-    >>> parse_xml(b'<!DOCTYPE x [<!ENTITY e "boom">]><x>&e;</x>', "x.xml")
+    >>> parse_xml(b'<!DOCTYPE x [<!ENTITY e "boom">]><x>&e;</x>', "x.xml")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    cablerobot.errors.ModelError: x.xml: refusing an XML file with an entity declaration or external entity (EntitiesForbidden(name='e', system_id=None, public_id=None))
+    cablerobot.errors.ModelError: x.xml: refusing an XML file with an entity declaration or ... entity ...
     """
     try:
         return fromstring(raw, forbid_dtd=False, forbid_entities=True, forbid_external=True)

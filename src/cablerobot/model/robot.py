@@ -8,7 +8,10 @@ its arrays are read-only, so a robot cannot change after validation.
 Every robot is described in 3-D internally. A planar robot (``"1R2T"``) moves
 in the world x-y plane with pose ``[x, y, phi]`` (rotation about world z); its
 anchors have z = 0. A point-mass robot (``"3T"``) has pose ``[x, y, z]`` and no
-orientation (its platform anchors are usually all zero).
+orientation (its platform anchors are usually all zero). A planar point-mass
+robot (``"2T"``) moves in the world x-y plane with pose ``[x, y]``: n = 2, all
+anchors have z = 0 and the platform anchors are zero (CASPR's ``P_XY`` and,
+after mapping the x-z plane onto x-y, ``P_XZ`` joints).
 """
 
 from __future__ import annotations
@@ -21,14 +24,16 @@ import numpy as np
 
 __all__ = ["MOTION_PATTERNS", "PER_CABLE_FIELDS", "MotionPattern", "Robot", "cable_label"]
 
-MotionPattern = Literal["3R3T", "1R2T", "3T"]
+MotionPattern = Literal["3R3T", "1R2T", "3T", "2T"]
 
-#: per motion pattern: (n, pose length, rows of the full 6-row structure matrix
-#: kept, indices of the full pose [x, y, z, a, b, c] given by the reduced pose)
+#: per motion pattern: (n, indices of the full pose [x, y, z, a, b, c] given by the
+#: reduced pose). The same indices pick the rows of the full 6-row structure matrix
+#: and of the full wrench [fx, fy, fz, mx, my, mz] that the pattern keeps.
 MOTION_PATTERNS: dict[str, tuple[int, tuple[int, ...]]] = {
     "3R3T": (6, (0, 1, 2, 3, 4, 5)),
     "1R2T": (3, (0, 1, 5)),
     "3T": (3, (0, 1, 2)),
+    "2T": (2, (0, 1)),
 }
 
 #: fields with one row per cable (leading axis m)
@@ -78,8 +83,9 @@ class Robot:
     ----------
     name : str
         Robot name.
-    motion_pattern : {"3R3T", "1R2T", "3T"}
-        Spatial (n = 6), planar (n = 3) or point-mass (n = 3).
+    motion_pattern : {"3R3T", "1R2T", "3T", "2T"}
+        Spatial (n = 6), planar (n = 3), point-mass (n = 3) or point mass in
+        the x-y plane (n = 2).
     cable_names : tuple of str, length m
         Names of the cables (e.g. ``"1"`` ... ``"8"``).
     frame_anchors : (m, 3) array, m
@@ -111,8 +117,8 @@ class Robot:
         Inertia tensor about the centre of gravity, platform coordinates.
     gravity : (3,) array, m/s^2
         Gravitational acceleration in world coordinates (``[0, 0, -9.81]``
-        for spatial robots; planar robots in a vertical plane use
-        ``[0, -9.81, 0]``).
+        for spatial robots; planar robots (``"1R2T"``, ``"2T"``) in a
+        vertical plane use ``[0, -9.81, 0]``).
     motor_torque_constant, motor_resistance : float
         Motor constant ``k_t`` (N m / A) and winding resistance (Ohm) for the
         copper-loss energy figure.
@@ -164,7 +170,7 @@ class Robot:
 
     @property
     def n(self) -> int:
-        """Degrees of freedom of the platform (6 spatial, 3 planar or point mass)."""
+        """Degrees of freedom of the platform (6 spatial, 3 planar or point mass, 2 planar point mass)."""
         return MOTION_PATTERNS[self.motion_pattern][0]
 
     @property
@@ -174,7 +180,7 @@ class Robot:
 
     @property
     def pose_size(self) -> int:
-        """Length of a pose vector (6 spatial, 3 planar and point mass)."""
+        """Length of a pose vector (6 spatial, 3 planar and point mass, 2 planar point mass)."""
         return len(MOTION_PATTERNS[self.motion_pattern][1])
 
     @property
