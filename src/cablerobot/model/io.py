@@ -46,7 +46,7 @@ def read_robot_file(
     ----------
     path : str or Path
         The file; for CASPR, a ``*_cables.xml`` file or the model folder holding it.
-    motion_pattern : {"3R3T", "1R2T", "3T"}, optional
+    motion_pattern : {"3R3T", "1R2T", "2T", "3T"}, optional
         Overrides the motion pattern a WireX or CASPR file states (e.g. a planar
         robot labelled ``3R3T``); refused for the cablerobot format, whose vectors
         follow its own ``motion_pattern``.
