@@ -59,12 +59,13 @@ def test_info_wirex_file_prints_defaults_as_one_warning_line(capsys, shared_dir)
 
 
 def _table(out):
-    """Rows of the per-cable table: index -> [length, free, wrap_deg, swivel_deg, Cx, Cy, Cz, motor]."""
+    """Rows of the per-cable table: 0-based row -> [length, free, wrap_deg, swivel_deg, Cx, Cy, Cz, motor]
+    (the table numbers cables from 1)."""
     rows = {}
     for line in out.splitlines():
         m = re.match(r"\s*(\d+)\s+\S+ \|(.*)", line)
         if m:
-            rows[int(m.group(1))] = [float(x) for x in m.group(2).replace("|", " ").split()]
+            rows[int(m.group(1)) - 1] = [float(x) for x in m.group(2).replace("|", " ").split()]
     return rows
 
 
@@ -115,7 +116,7 @@ def test_kinematics_point_mass_has_no_angles(capsys):
 
 
 def _assert_one_line_error(err, *fragments):
-    lines = err.strip().splitlines()
+    lines = [ln for ln in err.strip().splitlines() if not ln.startswith("cablerobot: warning: ")]
     assert len(lines) == 1, err
     assert lines[0].startswith("cablerobot: error: ")
     assert "Traceback" not in err

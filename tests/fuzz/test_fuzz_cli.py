@@ -85,7 +85,8 @@ def test_cli_kinematics_random_poses(robot, pose, degrees, model):
 
 
 _TOKENS = ["info", "kinematics", "copacabana", "planar4", "pointmass4", "--pose", "--degrees", "--model",
-           "pulley", "0", "1", "0.5", "nan", "-1", "--version", "bogus", "--bogus", "", "-", "--", "x.toml"]
+           "pulley", "0", "1", "0.5", "nan", "-1", "--version", "bogus", "--bogus", "", "-", "--", "x.toml",
+           "90", "1e4", "--motion-pattern", "3T", "2T", "--cable-set"]
 
 
 @fz.examples(60)

@@ -1,51 +1,145 @@
-"""Helpers shared by the CLI subcommands (output folders, robots, progress)."""
+"""Helpers shared by the CLI subcommands (output folders, robots, poses, progress)."""
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Iterable, Iterator
+import math
+import os
+import tempfile
+import warnings
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 if TYPE_CHECKING:
     from cablerobot.model.robot import Robot
 
 __all__ = [
+    "DEFAULT_ROBOT",
+    "ROBOT_HELP",
     "add_out_arguments",
     "add_robot_argument",
+    "check_out_dir",
     "load_cli_robot",
+    "missing_dirs",
     "parse_pose",
     "prepare_out_dir",
     "progress",
+    "remove_empty_dirs",
+    "robot_for_scenario",
 ]
 
 T = TypeVar("T")
 
+#: the robot a command uses when neither ROBOT nor a scenario names one
+DEFAULT_ROBOT = "copacabana"
 
-def add_robot_argument(parser: argparse.ArgumentParser, *, optional: bool = True) -> None:
-    """Positional ROBOT: a bundled name or a robot file (default ``copacabana``)."""
+ROBOT_HELP = (
+    "bundled robot name (copacabana, planar4, pointmass4) or robot file: cablerobot .toml or .json, "
+    "WireX .wcrfx, CASPR *_cables.xml or a CASPR model folder"
+)
+
+#: motion patterns --motion-pattern offers (spatial, planar, planar point mass, point mass)
+MOTION_PATTERN_CHOICES = ("3R3T", "1R2T", "2T", "3T")
+
+def add_robot_argument(
+    parser: argparse.ArgumentParser, *, optional: bool = True, scenario: bool = False
+) -> None:
+    """Positional ROBOT plus ``--motion-pattern`` and ``--cable-set``.
+
+    With ``optional`` the positional may be left out: ``args.robot`` is then
+    ``None`` and :func:`load_cli_robot` (or, with ``scenario``,
+    :func:`robot_for_scenario`) picks the default, ``copacabana``.
+    """
     if optional:
-        parser.add_argument("robot", nargs="?", default="copacabana",
-                            help="bundled robot name or robot file (.toml, .json, .wcrfx); "
-                            "default: copacabana")
+        default = f"the scenario file's robot, else {DEFAULT_ROBOT}" if scenario else DEFAULT_ROBOT
+        parser.add_argument("robot", nargs="?", default=None, metavar="ROBOT",
+                            help=f"{ROBOT_HELP}; default: {default}")
     else:
-        parser.add_argument("robot", help="bundled robot name or robot file (.toml, .json, .wcrfx)")
+        parser.add_argument("robot", metavar="ROBOT", help=ROBOT_HELP)
+    parser.add_argument("--motion-pattern", choices=MOTION_PATTERN_CHOICES, default=None,
+                        help="override the motion pattern a WireX or CASPR file states: 3R3T spatial, "
+                             "1R2T planar, 2T point mass in a plane, 3T point mass (default: the file's)")
+    parser.add_argument("--cable-set", default=None, metavar="ID",
+                        help="CASPR models: the cable_set id to use (default: the file's default set)")
 
 
-def load_cli_robot(name_or_path: str) -> Robot:
-    """:func:`cablerobot.load_robot` for the CLI: warnings (e.g. WireX defaults) become
-    one line each on stderr, ``cablerobot: warning: ...``, instead of Python's warning format."""
+def load_cli_robot(
+    name_or_path: str | None, *, motion_pattern: str | None = None, cable_set: str | None = None
+) -> Robot:
+    """:func:`cablerobot.load_robot` for the CLI (``None``: ``copacabana``).
+
+    Warnings (e.g. WireX defaults) become one line each on stderr,
+    ``cablerobot: warning: ...``, instead of Python's warning format.
+
+    Parameters
+    ----------
+    name_or_path : str or None
+        Bundled name or robot file.
+    motion_pattern, cable_set : str, optional
+        Passed on to :func:`cablerobot.load_robot`.
+
+    Returns
+    -------
+    Robot
+    """
     import sys
-    import warnings
 
     from cablerobot.model.io import load_robot
 
+    name = DEFAULT_ROBOT if name_or_path is None else name_or_path
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        robot = load_robot(name_or_path)
+        robot = load_robot(name, motion_pattern=motion_pattern, cable_set=cable_set)
     for w in caught:
         print(f"cablerobot: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
     return robot
+
+
+def _same_robot(a: str, b: str) -> bool:
+    if a == b:
+        return True
+    try:
+        return Path(a).exists() and Path(b).exists() and Path(a).resolve() == Path(b).resolve()
+    except OSError:
+        return False
+
+
+def robot_for_scenario(robot_arg: str | None, scenario: Any) -> str:
+    """The robot a scenario-driven command simulates.
+
+    A scenario file that names a ``robot`` decides (a relative path there is
+    relative to the scenario file, see :func:`cablerobot.load_scenario`); a
+    positional ROBOT that names another robot is an error. A bundled scenario's
+    ``robot`` is only a default: the positional ROBOT replaces it. Neither:
+    ``copacabana``.
+
+    Parameters
+    ----------
+    robot_arg : str or None
+        The positional ROBOT (``None`` when not given).
+    scenario : Scenario
+
+    Returns
+    -------
+    str
+        Bundled name or robot file for :func:`load_cli_robot`.
+
+    Raises
+    ------
+    ValueError
+        If the positional ROBOT and the scenario file's ``robot`` differ.
+    """
+    source = str(getattr(scenario, "source", "") or "")
+    named = "robot" in scenario.model_fields_set and not source.startswith("<bundled")
+    if not named:
+        return robot_arg if robot_arg is not None else scenario.robot
+    if robot_arg is not None and not _same_robot(robot_arg, scenario.robot):
+        raise ValueError(
+            f"robot {robot_arg!r} given on the command line conflicts with robot = {scenario.robot!r} in "
+            f"scenario {source}; give only one of them"
+        )
+    return scenario.robot
 
 
 def add_out_arguments(parser: argparse.ArgumentParser, default: str) -> None:
@@ -54,13 +148,53 @@ def add_out_arguments(parser: argparse.ArgumentParser, default: str) -> None:
     parser.add_argument("--force", action="store_true", help="write into a non-empty output folder")
 
 
-def prepare_out_dir(path: str | Path, force: bool) -> Path:
-    """Create the output folder; refuse a non-empty one unless ``force``.
+def missing_dirs(path: str | Path) -> list[Path]:
+    """The folders of ``path`` (itself and its parents) that do not exist yet, deepest last."""
+    p = Path(os.path.abspath(path))
+    out: list[Path] = []
+    while not p.exists() and p != p.parent:
+        out.append(p)
+        p = p.parent
+    return out[::-1]
+
+
+def remove_empty_dirs(dirs: Sequence[Path]) -> None:
+    """Remove those of ``dirs`` that are (still) empty folders, deepest first; never anything else."""
+    for d in reversed(list(dirs)):
+        try:
+            if d.is_dir() and not any(d.iterdir()):
+                d.rmdir()
+        except OSError:
+            return
+
+
+def _why(exc: OSError) -> str:
+    return exc.strerror or str(exc)
+
+
+def check_out_dir(path: str | Path, force: bool) -> Path:
+    """Check that ``--out`` can be written, leaving nothing behind.
+
+    Creates the missing folders and a temporary file in the deepest, then
+    removes what it created. Run it before any computation.
+
+    Parameters
+    ----------
+    path : str or Path
+        The ``--out`` folder.
+    force : bool
+        Writing into a non-empty folder is allowed.
+
+    Returns
+    -------
+    Path
 
     Raises
     ------
     FileExistsError
         If the folder holds files and ``force`` is false, or the path is a file.
+    OSError
+        If the folder cannot be created or written (the message names it and why).
     """
     p = Path(path)
     if p.exists() and not p.is_dir():
@@ -69,51 +203,127 @@ def prepare_out_dir(path: str | Path, force: bool) -> Path:
         raise FileExistsError(
             f"--out {p} is not empty; pass --force to write into it (files may be replaced)"
         )
-    p.mkdir(parents=True, exist_ok=True)
+    created: list[Path] = []
+    try:
+        for d in missing_dirs(p):
+            if d.parent.exists() and not d.parent.is_dir():
+                raise OSError(f"--out {p}: cannot create the folder: {d.parent} is a file")
+            try:
+                d.mkdir()
+            except OSError as exc:
+                raise OSError(f"--out {p}: cannot create the folder {d}: {_why(exc)}") from None
+            created.append(d)
+        try:
+            with tempfile.TemporaryFile(dir=p, prefix=".cablerobot-probe-"):
+                pass
+        except OSError as exc:
+            raise OSError(f"--out {p}: cannot write into the folder: {_why(exc)}") from None
+    finally:
+        remove_empty_dirs(created)
     return p
 
 
-def parse_pose(values: list[float], degrees: bool, robot: Robot) -> list[float]:
+def prepare_out_dir(path: str | Path, force: bool) -> Path:
+    """Check ``--out`` (:func:`check_out_dir`) and create it; call it just before writing.
+
+    Raises
+    ------
+    FileExistsError
+        If the folder holds files and ``force`` is false, or the path is a file.
+    OSError
+        If the folder cannot be created or written.
+    """
+    p = check_out_dir(path, force)
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OSError(f"--out {p}: cannot create the folder: {_why(exc)}") from None
+    return p
+
+
+#: angles above this (rad) on the command line without --degrees are suspect
+_MAX_PLAIN_ANGLE = 2.0 * math.pi
+_FULL_POSE_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
+
+
+def parse_pose(values: Sequence[float], degrees: bool, robot: Robot, option: str = "--pose") -> list[float]:
     """A pose for ``robot`` from the command line, angles converted from degrees if asked.
 
     Which entries are angles follows the robot's motion pattern: ``3R3T`` poses
     ``[x, y, z, alpha, beta, gamma]`` (entries 3-5), ``1R2T`` poses ``[x, y, phi]``
-    (entry 2), ``3T`` poses ``[x, y, z]`` (none).
+    (entry 2), ``3T`` poses ``[x, y, z]`` and ``2T`` poses ``[x, y]`` (none).
+
+    Suspect but valid poses give one :class:`UserWarning` each (the CLI prints it
+    as one line): an angle over 2 pi rad without ``degrees`` ("did you mean
+    --degrees?"), and a position outside the frame box
+    (:func:`cablerobot.model.plausibility.poses_outside_frame_box`).
 
     Parameters
     ----------
-    values : list of float
-        Numbers given to ``--pose``.
+    values : sequence of float
+        Numbers given to the option.
     degrees : bool
         Angles were given in degrees.
     robot : Robot
+    option : str
+        The option's name for messages (``--pose``, ``--from``, ...).
+
+    Returns
+    -------
+    list of float, length robot.pose_size
+        m and rad.
 
     Raises
     ------
-    ValueError
-        If the number of values does not match the robot's pose size.
+    PoseError
+        If the number of values does not match the robot's pose size, or a value is not finite.
 
     Examples
     --------
     >>> from cablerobot import load_robot
-    >>> parse_pose([1, 2, 90], True, load_robot("planar4"))[2]
+    >>> parse_pose([0.1, 0.2, 90], True, load_robot("planar4"))[2]
     1.5707963267948966
-    >>> parse_pose([1, 2, 90], True, load_robot("pointmass4"))
-    [1.0, 2.0, 90.0]
+    >>> parse_pose([0.1, 0.2, 1.5], True, load_robot("pointmass4"))
+    [0.1, 0.2, 1.5]
     """
-    import math
+    import numpy as np
+
+    from cablerobot.errors import PoseError
+    from cablerobot.model.plausibility import frame_box, poses_outside_frame_box
 
     size = robot.pose_size
     if len(values) != size:
-        raise ValueError(
-            f"--pose expects {size} numbers for robot {robot.name!r} ({robot.motion_pattern}), "
+        raise PoseError(
+            f"{option} expects {size} numbers for robot {robot.name!r} ({robot.motion_pattern}), "
             f"got {len(values)}"
         )
     out = [float(v) for v in values]
-    if degrees:
-        for k, full_index in enumerate(robot.pose_indices):
-            if full_index >= 3:  # alpha, beta, gamma of the full pose
-                out[k] = math.radians(out[k])
+    names = [_FULL_POSE_NAMES[k] if robot.motion_pattern != "1R2T" or k < 3 else "phi"
+             for k in robot.pose_indices]
+    for name, v in zip(names, out, strict=True):
+        if not math.isfinite(v):
+            raise PoseError(f"{option}: {name} = {v} for robot {robot.name!r}, expected a finite number")
+    for k, full_index in enumerate(robot.pose_indices):
+        if full_index < 3:  # x, y, z
+            continue
+        if degrees:
+            out[k] = math.radians(out[k])
+        elif abs(out[k]) > _MAX_PLAIN_ANGLE:
+            warnings.warn(
+                f"{option}: angle {names[k]} = {values[k]:g} rad is more than 2 pi; did you mean --degrees?",
+                UserWarning, stacklevel=2,
+            )
+    if bool(poses_outside_frame_box(robot, np.array(out))):
+        lo, hi = frame_box(robot)
+        box = " x ".join(f"[{a:g}, {b:g}]" for a, b, k in zip(lo, hi, range(3), strict=True)
+                         if k in robot.pose_indices)
+        pos = ", ".join(f"{n} = {v:g}" for n, v, k in zip(names, out, robot.pose_indices, strict=True)
+                        if k < 3)
+        warnings.warn(
+            f"{option}: position {pos} m of robot {robot.name!r} lies outside its frame box {box} m "
+            "(frame anchors' bounding box); check the units and the pose order",
+            UserWarning, stacklevel=2,
+        )
     return out
 
 

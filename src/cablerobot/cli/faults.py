@@ -10,6 +10,7 @@ from cablerobot.cli._common import (
     load_cli_robot,
     prepare_out_dir,
     progress,
+    robot_for_scenario,
 )
 
 
@@ -25,8 +26,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
             "summary.json."
         ),
     )
-    add_robot_argument(p)
-    p.add_argument("--scenario", default="handling_short", help="base scenario (default handling_short)")
+    add_robot_argument(p, scenario=True)
+    p.add_argument("--scenario", default="handling_short",
+                   help="base scenario: bundled name or TOML file (default handling_short); a scenario "
+                        "file's robot is the one simulated, and ROBOT may only repeat it")
     p.add_argument("--quick", action="store_true", help="only the sensor dropout and the cable loss")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_out_arguments(p, "faults_out")
@@ -38,8 +41,9 @@ def run(args: argparse.Namespace) -> int:
     from cablerobot.simulation import load_scenario
     from cablerobot.studies.faults import DEFAULT_FAULTS, run_fault_study, write_fault_report
 
-    robot = load_cli_robot(args.robot)
     scenario = load_scenario(args.scenario)  # validate robot and scenario before touching --out
+    robot = load_cli_robot(robot_for_scenario(args.robot, scenario), motion_pattern=args.motion_pattern,
+                           cable_set=args.cable_set)
     out = prepare_out_dir(args.out, args.force)
     faults = DEFAULT_FAULTS
     if args.quick:

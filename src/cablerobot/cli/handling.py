@@ -27,10 +27,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                     "jam) under STD position control and/or adaptive preload control; write logs, a "
                     "Fig. 5 style figure and summary.json.",
     )
-    add_robot_argument(p)
+    add_robot_argument(p, scenario=True)
     p.add_argument("--scenario", default=None, metavar="FILE",
                    help="scenario TOML file or bundled name: handling_default (the default) or "
-                        "handling_short (the same task compressed to 14.5 s)")
+                        "handling_short (the same task compressed to 14.5 s); a scenario file's robot "
+                        "(relative to the file) is the one simulated, and ROBOT may only repeat it")
     p.add_argument("--controller", choices=("std", "apc", "both"), default="both",
                    help="controller(s) to run (default: both)")
     p.add_argument("--seed", type=int, default=None,
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
     from pathlib import Path
 
-    from cablerobot.cli._common import load_cli_robot, prepare_out_dir, progress
+    from cablerobot.cli._common import load_cli_robot, prepare_out_dir, progress, robot_for_scenario
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be a positive number of seconds, got {args.duration:g}")
@@ -64,9 +65,9 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario is not None and args.scenario not in known and not Path(args.scenario).is_file():
         raise FileNotFoundError(f"--scenario {args.scenario}: no such file nor a bundled scenario "
                                 f"({', '.join(known)})")
-    robot = load_cli_robot(args.robot)
-
     scenario = load_scenario(args.scenario)  # validate before touching --out
+    robot = load_cli_robot(robot_for_scenario(args.robot, scenario), motion_pattern=args.motion_pattern,
+                           cable_set=args.cable_set)
     out = prepare_out_dir(args.out, args.force)
 
     from cablerobot.studies.handling import run_handling_study
@@ -78,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     def bar(items, total, desc):
         return progress(items, total=total, desc=desc, enabled=not args.no_progress)
 
-    print(f"cablerobot: simulating {args.controller} on {robot.name!r} ...", file=sys.stderr)
+    print(f"cablerobot: simulating {args.controller} on {robot.name!r} (scenario {scenario.name!r}) ...",
+          file=sys.stderr)
     res = run_handling_study(robot, scenario, args.controller, seed=args.seed, duration=args.duration,
                              progress=bar)
     summary = summarize_handling(res)

@@ -14,7 +14,9 @@ if TYPE_CHECKING:
 
 __all__ = ["format_robot_summary", "register", "run"]
 
-_PATTERN_TEXT = {"3R3T": "spatial", "1R2T": "planar, x-y plane", "3T": "point mass"}
+_PATTERN_TEXT = {
+    "3R3T": "spatial", "1R2T": "planar, x-y plane", "3T": "point mass", "2T": "point mass, x-y plane"
+}
 
 #: per-cable parameters shown once if equal for all cables, else per cable: (attribute, label, unit)
 _PER_CABLE = (
@@ -35,9 +37,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "info",
         help="summary of a robot model (sizes, anchors, pulleys, limits, mass)",
-        description="Print a summary of a robot: motion pattern, m, n, redundancy, per-cable frame and "
-        "platform "
-        "anchors, pulleys, force limits, platform mass and inertia, cable and winch parameters.",
+        description="Print a summary of a robot: motion pattern, m, n, redundancy, frame box, per-cable "
+        "frame and platform anchors (cables numbered from 1), pulleys, force limits, platform mass and "
+        "inertia, cable and winch parameters.",
     )
     add_robot_argument(p)
     p.set_defaults(func=run)
@@ -70,44 +72,65 @@ def format_robot_summary(robot: Robot) -> str:
     """
     from scipy.spatial.transform import Rotation
 
-    lines = [f"robot:          {robot.name}"]
+    from cablerobot.model.plausibility import frame_box
+
+    point_mass = robot.motion_pattern in ("3T", "2T")
+    lines = [f"robot:          {robot.name or '(the file gives no name)'}"]
     lines.append(f"motion pattern: {robot.motion_pattern} ({_PATTERN_TEXT[robot.motion_pattern]})")
     lines.append(
         f"size:           m={robot.m} n={robot.n} redundancy {robot.redundancy} "
         "(cables, degrees of freedom, m - n)"
     )
+    if robot.redundancy > 0:
+        lines.append(f"                {robot.redundancy} internal (nullspace) force"
+                     f"{'s' if robot.redundancy > 1 else ''}: the preload can be chosen (APC)")
+    else:
+        lines.append("                no redundant cable: unique force distribution (feasible iff inside "
+                     "the limits); APC needs m > n")
     if robot.source:
         lines.append(f"source:         {robot.source}")
     if robot.description:
         lines.append(f"description:    {robot.description}")
-    lines.append(f"platform mass:  {_num(robot.platform_mass)} kg")
-    lines.append(f"centre of grav: [{_vec(robot.platform_cog, '{:.6g}')}] m (platform frame)")
-    inertia = robot.platform_inertia
-    if np.count_nonzero(inertia - np.diag(np.diag(inertia))) == 0:
-        lines.append(f"inertia:        diag[{_vec(np.diag(inertia), '{:.6g}')}] kg m^2 (about the cog)")
-    else:
-        rows = "; ".join(_vec(r, "{:.6g}") for r in inertia)
-        lines.append(f"inertia:        [{rows}] kg m^2 (about the cog)")
+    weight = robot.platform_mass * float(np.linalg.norm(robot.gravity))
+    lines.append(f"platform mass:  {_num(robot.platform_mass)} kg (weight {_num(weight)} N)")
+    if not point_mass:
+        lines.append(f"centre of grav: [{_vec(robot.platform_cog, '{:.6g}')}] m (platform frame)")
+        inertia = robot.platform_inertia
+        note = "about the cog" + ("; planar: only Izz acts" if robot.motion_pattern == "1R2T" else "")
+        if np.count_nonzero(inertia - np.diag(np.diag(inertia))) == 0:
+            lines.append(f"inertia:        diag[{_vec(np.diag(inertia), '{:.6g}')}] kg m^2 ({note})")
+        else:
+            rows = "; ".join(_vec(r, "{:.6g}") for r in inertia)
+            lines.append(f"inertia:        [{rows}] kg m^2 ({note})")
     lines.append(f"gravity:        [{_vec(robot.gravity, '{:.6g}')}] m/s^2")
+    lo, hi = frame_box(robot)
+    axes = [k for k in range(3) if k in robot.pose_indices] if robot.motion_pattern in ("1R2T", "2T") \
+        else [0, 1, 2]
+    box = "  ".join(f"{'xyz'[k]} [{lo[k]:.6g}, {hi[k]:.6g}]" for k in axes)
+    lines.append(f"frame box:      {box} m (bounding box of the frame anchors)")
     lines.append(f"pulleys:        {'yes' if robot.has_pulleys else 'none (standard model)'}")
 
     lines.append("")
-    header = (
-        f"{'cable':>6} {'name':>6} | {'frame anchor a_i [m]':^29} | {'platform anchor b_i [m]':^29} | "
-        f"{'r_p [m]':>7} | {'pulley abc [deg]':^23}"
-    )
+    header = f"{'cable':>6} {'name':>6} | {'frame anchor a_i [m]':^29}"
+    if not point_mass:
+        header += f" | {'platform anchor b_i [m]':^29}"
+    if robot.has_pulleys:
+        header += f" | {'r_p [m]':>7} | {'pulley abc [deg]':^23}"
+    header = header.rstrip()
     lines.append(header)
     lines.append("-" * len(header))
     for i in range(robot.m):
-        abc = np.degrees(Rotation.from_matrix(robot.pulley_rotations[i]).as_euler("xyz"))
-        abc = np.where(np.abs(abc) < 5e-9, 0.0, abc)  # print -0.0 and round-off as 0
-        lines.append(
-            f"{i:>6} {robot.cable_names[i]:>6} | {_vec(robot.frame_anchors[i])} | "
-            f"{_vec(robot.platform_anchors[i])} | {robot.pulley_radii[i]:7.4f} | {_vec(abc, '{:7.2f}')}"
-        )
+        row = f"{i + 1:>6} {robot.cable_names[i]:>6} | {_vec(robot.frame_anchors[i])}"
+        if not point_mass:
+            row += f" | {_vec(robot.platform_anchors[i])}"
+        if robot.has_pulleys:
+            abc = np.degrees(Rotation.from_matrix(robot.pulley_rotations[i]).as_euler("xyz"))
+            abc = np.where(np.abs(abc) < 5e-9, 0.0, abc)  # print -0.0 and round-off as 0
+            row += f" | {robot.pulley_radii[i]:7.4f} | {_vec(abc, '{:7.2f}')}"
+        lines.append(row)
 
     lines.append("")
-    lines.append("cable and winch parameters:")
+    lines.append("cable and winch parameters (per cable: cables 1 to m):")
     for attr, label, unit in _PER_CABLE:
         vals = getattr(robot, attr)
         unit_s = f" {unit}" if unit else ""
@@ -121,5 +144,6 @@ def format_robot_summary(robot: Robot) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    print(format_robot_summary(load_cli_robot(args.robot)))
+    robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
+    print(format_robot_summary(robot))
     return 0

@@ -14,11 +14,12 @@ if TYPE_CHECKING:
 
 __all__ = ["format_kinematics", "register", "run"]
 
-_POSE_NAMES = {"3R3T": "x y z alpha beta gamma", "1R2T": "x y phi", "3T": "x y z"}
+_POSE_NAMES = {"3R3T": "x y z alpha beta gamma", "1R2T": "x y phi", "3T": "x y z", "2T": "x y"}
 _WRENCH_ROWS = {
     "3R3T": ("f_x", "f_y", "f_z", "m_x", "m_y", "m_z"),
     "1R2T": ("f_x", "f_y", "m_z"),
     "3T": ("f_x", "f_y", "f_z"),
+    "2T": ("f_x", "f_y"),
 }
 
 
@@ -29,9 +30,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Inverse kinematics of a robot at one pose: cable lengths (pulley or standard model), "
         "free "
         "lengths, wrap and swivel angles, pulley leaving points, motor angles, and the structure matrix A^T "
-        "(rows: force and moment components, columns: cables). Pose: spatial robots x y z alpha beta gamma "
-        "(R = Rz(gamma) Ry(beta) Rx(alpha)), planar robots x y phi, point-mass robots x y z; metres and "
-        "radians (degrees with --degrees).",
+        "(rows: force and moment components, columns: cables, numbered from 1). Pose: spatial robots "
+        "x y z alpha beta gamma (R = Rz(gamma) Ry(beta) Rx(alpha)), planar robots x y phi, point-mass "
+        "robots x y z, planar point-mass robots x y; metres and radians (degrees with --degrees).",
     )
     add_robot_argument(p, optional=False)
     p.add_argument(
@@ -40,7 +41,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         type=float,
         required=True,
         metavar="V",
-        help="pose: x y z alpha beta gamma (spatial), x y phi (planar) or x y z (point mass)",
+        help="pose: x y z alpha beta gamma (spatial), x y phi (planar), x y z (point mass) or x y "
+        "(point mass in a plane)",
     )
     p.add_argument("--degrees", action="store_true", help="the pose's angles are in degrees")
     p.add_argument(
@@ -100,23 +102,23 @@ def format_kinematics(robot: Robot, pose: np.ndarray, model: str = "pulley") -> 
     for i in range(robot.m):
         C = " ".join(f"{c:9.4f}" for c in geo.leaving_points[i])
         lines.append(
-            f"{i:>5} {robot.cable_names[i]:>5} | {geo.lengths[i]:11.6f} {geo.free_lengths[i]:10.6f} | "
+            f"{i + 1:>5} {robot.cable_names[i]:>5} | {geo.lengths[i]:11.6f} {geo.free_lengths[i]:10.6f} | "
             f"{np.degrees(geo.wrap_angles[i]):10.4f} {np.degrees(geo.swivel_angles[i]):12.4f} | {C} | "
             f"{phi[i]:11.4f}"
         )
     lines += [
         "",
-        f"structure matrix A^T ({robot.n} x {robot.m}); column i = cable i, A^T f = wrench on the "
-        "platform [N, N m]",
+        f"structure matrix A^T ({robot.n} x {robot.m}); column k = cable k (numbered from 1), "
+        "A^T f = wrench on the platform [N, N m]",
     ]
-    lines.append(" " * 5 + " ".join(f"{robot.cable_names[i]:>9}" for i in range(robot.m)))
+    lines.append(" " * 5 + " ".join(f"{i + 1:>9}" for i in range(robot.m)))
     for label, row in zip(_WRENCH_ROWS[robot.motion_pattern], AT, strict=True):
         lines.append(f"{label:<5}" + " ".join(f"{v:9.5f}" for v in row))
     return "\n".join(lines)
 
 
 def run(args: argparse.Namespace) -> int:
-    robot = load_cli_robot(args.robot)
+    robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
     pose = parse_pose(args.pose, args.degrees, robot)
     print(format_kinematics(robot, np.array(pose), args.model))
     return 0
