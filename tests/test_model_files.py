@@ -83,6 +83,7 @@ def test_round_trip_with_pulleys_all_patterns(tmp_path, pulley_robot, suffix):
     assert load_robot(path) == pulley_robot
 
 
+@pytest.mark.filterwarnings("ignore::UserWarning")  # random masses up to 1 t: weight over sum(f_max)
 @settings(max_examples=20, deadline=None)
 @given(
     anchors=st.lists(st.floats(-5, 5, allow_nan=False), min_size=24, max_size=24),
@@ -195,10 +196,23 @@ def test_wrong_vector_length_planar(tmp_path):
 
 
 @pytest.mark.parametrize("key", ["frame_anchor", "platform_anchor"])
-def test_duplicate_anchor(tmp_path, base_dict, key):
+def test_shared_anchor_is_legal(tmp_path, base_dict, key):
+    """Two cables may share a platform point (IPAnema, CableMasterRobot) or a frame point, as in WireX."""
     d = copy.deepcopy(base_dict)
     d["cables"][5][key] = list(d["cables"][2][key])
-    _expect_error(tmp_path, d, ".toml", rf"cables\[5\]\.{key}: duplicate anchor: equals cables\[2\]\.{key}")
+    robot = read_robot_file(_write(tmp_path, d, ".toml"))
+    attr = key + "s"
+    np.testing.assert_array_equal(getattr(robot, attr)[5], getattr(robot, attr)[2])
+    assert robot.m == 8
+
+
+def test_duplicate_cable(tmp_path, base_dict):
+    d = copy.deepcopy(base_dict)
+    for key in ("frame_anchor", "platform_anchor"):
+        d["cables"][5][key] = list(d["cables"][2][key])
+    _expect_error(
+        tmp_path, d, ".toml", r"cables\[5\]\.frame_anchor: duplicate cable: frame anchor .* of cables\[2\]"
+    )
 
 
 def test_duplicate_cable_name(tmp_path, base_dict):
@@ -210,15 +224,44 @@ def test_duplicate_cable_name(tmp_path, base_dict):
 @pytest.mark.parametrize(
     ("robot", "keep", "expect"),
     [
-        ("copacabana", 6, r"cables: a 3R3T robot \(n = 6\) needs at least n \+ 1 = 7 cables, got 6"),
-        ("planar4", 3, r"cables: a 1R2T robot \(n = 3\) needs at least n \+ 1 = 4 cables, got 3"),
-        ("pointmass4", 3, r"cables: a 3T robot \(n = 3\) needs at least n \+ 1 = 4 cables, got 3"),
+        ("copacabana", 5, r"cables: a 3R3T robot \(n = 6\) needs at least n = 6 cables, got 5"),
+        ("planar4", 2, r"cables: a 1R2T robot \(n = 3\) needs at least n = 3 cables, got 2"),
+        ("pointmass4", 2, r"cables: a 3T robot \(n = 3\) needs at least n = 3 cables, got 2"),
     ],
 )
-def test_fewer_than_n_plus_one_cables(tmp_path, robot, keep, expect):
+def test_fewer_than_n_cables(tmp_path, robot, keep, expect):
     d = robot_to_dict(load_robot(robot))
     d["cables"] = d["cables"][:keep]
     _expect_error(tmp_path, d, ".toml", expect)
+
+
+@pytest.mark.parametrize(("robot", "keep"), [("copacabana", [0, 1, 2, 4, 5, 6]), ("planar4", [0, 1, 2])])
+def test_robot_without_redundancy_loads(tmp_path, robot, keep):
+    """m = n (suspended 6-cable robots such as FAST or NIST RoboCrane) is a valid robot file."""
+    d = robot_to_dict(load_robot(robot))
+    d["cables"] = [d["cables"][i] for i in keep]
+    r = read_robot_file(_write(tmp_path, d, ".toml"))
+    assert (r.m, r.redundancy) == (len(keep), 0)
+    np.testing.assert_array_equal(r.frame_anchors, load_robot(robot).frame_anchors[keep])
+
+
+@pytest.mark.parametrize("pattern", ["1R2T", "2T"])
+def test_planar_center_of_gravity_defaults_to_zero(tmp_path, pattern):
+    """Regression: a planar file without center_of_gravity was refused ("expected ... 2 numbers, got 3")."""
+    d = robot_to_dict(load_robot("planar4"))
+    del d["platform"]["center_of_gravity"]
+    d["motion_pattern"] = pattern
+    if pattern == "2T":  # a point mass in the x-y plane: no platform anchors, no inertia needed
+        del d["platform"]["inertia"]
+        for c in d["cables"]:
+            del c["platform_anchor"]
+    r = read_robot_file(_write(tmp_path, d, ".json"))
+    assert r.motion_pattern == pattern
+    np.testing.assert_array_equal(r.platform_cog, np.zeros(3))
+    np.testing.assert_array_equal(r.gravity, [0.0, -9.81, 0.0])
+    if pattern == "2T":
+        np.testing.assert_array_equal(r.platform_anchors, np.zeros((r.m, 3)))
+        assert r.pose_size == 2
 
 
 @pytest.mark.parametrize(
@@ -294,8 +337,8 @@ def test_unknown_field_and_bad_pattern(tmp_path, base_dict):
     d["cables"][3]["colour"] = "red"
     _expect_error(tmp_path, d, ".toml", r"cables\[3\]\.colour: Extra inputs are not permitted")
     d = copy.deepcopy(base_dict)
-    d["motion_pattern"] = "2T"
-    _expect_error(tmp_path, d, ".json", r"motion_pattern: Input should be '3R3T', '1R2T' or '3T'")
+    d["motion_pattern"] = "2R3T"
+    _expect_error(tmp_path, d, ".json", r"motion_pattern: Input should be '3R3T', '1R2T', '3T' or '2T'")
 
 
 def test_malformed_files(tmp_path):

@@ -2,16 +2,20 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import re
 import warnings
+import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from cablerobot import ModelError, cable_lengths, load_robot, save_robot, structure_matrix
-from cablerobot.model.wirex import box_inertia, robot_from_wirex_bytes
+from cablerobot.model.schema import BUILTIN_DEFAULTS
+from cablerobot.model.wirex import WIREX_PULLEY_RADIUS, box_inertia, robot_from_wirex_bytes
 
 
 @pytest.fixture(scope="module")
@@ -22,6 +26,9 @@ def wirex_dir(shared_dir):
 @pytest.fixture(scope="module")
 def ipanema_text(wirex_dir) -> str:
     return (wirex_dir / "COPacabana_Handling_WireX.wcrfx").read_text("utf-8")
+
+
+pytestmark = pytest.mark.filterwarnings("ignore:.*WireX file lacks data:UserWarning")
 
 
 def _load_quiet(path):
@@ -109,24 +116,60 @@ def test_inertia_entries_and_off_diagonals(ipanema_text, tmp_path):
     np.testing.assert_array_equal(robot.platform_inertia, [[14, 0.5, 0], [0.5, 12, -0.25], [0, -0.25, 3]])
 
 
-def test_missing_winch_type_names_the_chain(ipanema_text, tmp_path):
-    text = ipanema_text.replace(
-        '<chain id="3" winchtype="IPAnema-Winde">', '<chain id="3" winchtype="Other">'
-    )
-    _expect(
-        tmp_path,
-        text,
-        r"robot/geometry/chain\[3\]@winchtype: names winch type 'Other', which the file "
-        r"does not define \(defined: \['IPAnema-Winde'\]\)",
-    )
+_SECOND_WINCH = """    <winch name="Small">
+        <cable f_max="300" /><motor inertia="0.0002" gear_ratio="7" /><drum r_drum="0.03" />
+    </winch>
+</models>"""
+
+
+def test_undefined_winch_type_falls_back_to_the_first_winch(ipanema_text, tmp_path):
+    """WireX's reader never reads winchtype; its winch data is the file's first <winch> (loadXML(root, 1))."""
+    text = ipanema_text.replace("</models>", _SECOND_WINCH)
+    text = text.replace('<chain id="3" winchtype="IPAnema-Winde">', '<chain id="3" winchtype="Other">')
+    text = text.replace('<chain id="5" winchtype="IPAnema-Winde">', '<chain id="5" winchtype="Small">')
+    path = _write(tmp_path, text)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        robot = load_robot(path)
+    msgs = [str(w.message) for w in rec]
+    fallback = [m for m in msgs if "winchtype" in m]
+    assert fallback == [
+        f"{path}: robot/geometry/chain[3]@winchtype = 'Other', a winch type the file does not define: the "
+        "file's first <winch> 'IPAnema-Winde' used, as WireX does (its reader ignores winchtype)"
+    ]
+    # chain 3 gets the first winch's values, chain 5 the winch it names
+    first, small = (720.0, 0.1, 3.0, 0.001527), (300.0, 0.03, 7.0, 0.0002)
+    for i, (f_max, r_drum, gear, inertia) in enumerate([first] * 4 + [small] + [first] * 3):
+        got = (robot.f_max[i], robot.drum_radii[i], robot.gear_ratios[i], robot.motor_inertias[i])
+        assert got == (f_max, r_drum, gear, inertia), robot.cable_label(i)
+
+
+def test_ipanema2_winch_fallback_values(wirex_dir):
+    """IPAnema2 names 'IPAnema-Winde' but defines only 'defaultWinch' (f_max = 0: WireX's placeholder)."""
+    path = wirex_dir / "IPAnema2.wcrfx"
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        robot = load_robot(path)
+    msgs = [str(w.message) for w in rec]
+    assert any("chain[1..8]@winchtype = 'IPAnema-Winde'" in m and "'defaultWinch' used" in m for m in msgs)
+    assert any('winch[@name="defaultWinch"]/cable@f_max = 0' in m and "f_max = 700 N used" in m for m in msgs)
+    assert all(m.startswith(f"{path}: ") and "\n" not in m for m in msgs)
+    np.testing.assert_array_equal(robot.drum_radii, 0.05)  # defaultWinch's r_drum
+    np.testing.assert_array_equal(robot.f_max, BUILTIN_DEFAULTS["f_max"])
+    # <motor ratio="1"> is not WireX's gear_ratio attribute: the default
+    np.testing.assert_array_equal(robot.gear_ratios, BUILTIN_DEFAULTS["gear_ratio"])
+    np.testing.assert_array_equal(robot.pulley_radii, 0.25)
 
 
 def test_xml_paths_in_schema_errors(ipanema_text, tmp_path):
-    # duplicate frame anchor (checked by the shared schema, reported with the XML path)
-    dup = ipanema_text.replace(
-        'x="0.741559" y="2.575853" z="-0.498823"', 'x="-1.144991" y="2.148683" z="-0.503384"'
-    )
-    _expect(tmp_path, dup, r"robot/geometry/chain\[6\]/base@x,y,z: duplicate anchor")
+    # a duplicate cable (both anchors; checked by the shared schema, reported with the XML path)
+    root = ET.fromstring(ipanema_text)
+    chains = root.findall("robot/geometry/chain")
+    chains[5].remove(chains[5].find("base"))
+    chains[5].remove(chains[5].find("platform"))
+    for tag in ("base", "platform"):
+        chains[5].append(copy.deepcopy(chains[1].find(tag)))
+    _expect(tmp_path, ET.tostring(root).decode(), r"robot/geometry/chain\[6\]/base@x,y,z: duplicate cable")
     _expect(
         tmp_path,
         ipanema_text.replace('mass="25.000000"', 'mass="0"'),
@@ -167,13 +210,21 @@ def test_xml_paths_in_schema_errors(ipanema_text, tmp_path):
     _expect(tmp_path, word, r"robot/geometry/chain\[3\]/base@y: expected a number, got 'one'")
 
 
-def test_fewer_chains_than_n_plus_one(ipanema_text, tmp_path):
+def test_six_chains_load_without_redundancy(ipanema_text, tmp_path):
     start = ipanema_text.index('<chain id="7"')
+    end = ipanema_text.index("</geometry>")
+    robot = _load_quiet(_write(tmp_path, ipanema_text[:start] + ipanema_text[end:]))
+    assert (robot.m, robot.n, robot.redundancy) == (6, 6, 0)
+
+
+def test_fewer_chains_than_n_and_no_other_pattern_fits(ipanema_text, tmp_path):
+    start = ipanema_text.index('<chain id="6"')
     end = ipanema_text.index("</geometry>")
     _expect(
         tmp_path,
         ipanema_text[:start] + ipanema_text[end:],
-        r"robot/geometry: a 3R3T robot \(n = 6\) needs at least n \+ 1 = 7 cables, got 6",
+        r"robot@motionpattern: motion pattern '3R3T' needs at least n = 6 cables, the file has 5, and the "
+        r"geometry fits no other motion pattern; pass motion_pattern= \(CLI: --motion-pattern\)",
     )
 
 
@@ -188,7 +239,8 @@ def test_missing_elements_and_attributes(ipanema_text, tmp_path):
     _expect(
         tmp_path,
         ipanema_text.replace('motionpattern="3R3T"', 'motionpattern="2R3T"'),
-        r"robot@motionpattern: expected one of \['1R2T', '3R3T', '3T'\], got '2R3T'",
+        r"robot@motionpattern: WireX motion pattern '2R3T' is not supported by cablerobot .*"
+        r"pass motion_pattern= \(CLI: --motion-pattern\)",
     )
     _expect(tmp_path, "<robot/>", r"robot: expected the root element <models>, got <robot>")
 
@@ -197,12 +249,21 @@ def test_missing_elements_and_attributes(ipanema_text, tmp_path):
     "head",
     [
         '<!DOCTYPE models [<!ENTITY big "x">]>',
-        '<!ENTITY x SYSTEM "file:///etc/passwd">',
-        "<!doctype models>",
+        '<!DOCTYPE models [<!ENTITY x SYSTEM "file:///etc/passwd">]>',
+        '<!DOCTYPE models SYSTEM "models.dtd" [<!ENTITY big "x">]>',
     ],
 )
-def test_doctype_and_entities_are_refused(ipanema_text, tmp_path, head):
-    _expect(tmp_path, head + ipanema_text, r"refusing an XML file with a DOCTYPE or ENTITY declaration")
+def test_entity_declarations_are_refused(ipanema_text, tmp_path, head):
+    _expect(tmp_path, head + ipanema_text, r"refusing an XML file with an entity declaration or external")
+
+
+@pytest.mark.parametrize(
+    "head", ['<!DOCTYPE models SYSTEM "http://example.invalid/models.dtd">', "<!DOCTYPE models>"]
+)
+def test_doctype_naming_an_external_dtd_is_accepted(ipanema_text, tmp_path, head):
+    """Like CASPR's files: the DTD is named, never fetched; the robot is the same as without it."""
+    robot = _load_quiet(_write(tmp_path, head + ipanema_text))
+    assert robot == _load_quiet(_write(tmp_path, ipanema_text, "plain.wcrfx"))
 
 
 def test_malformed_xml(tmp_path):
@@ -218,17 +279,137 @@ PLANAR = """<models><robot name="p" motionpattern="1R2T"><geometry>
 
 
 def test_planar_wirex_robot(tmp_path):
-    with pytest.warns(UserWarning, match="chains without base@radius: no pulley"):
+    with pytest.warns(UserWarning, match=r"p.wcrfx: robot/geometry/chain\[1..4\]/base@radius missing: "
+                      r"WireX's default pulley radius 0.1 m used"):
         robot = robot_from_wirex_bytes(PLANAR.format(z=0).encode(), "p.wcrfx")
     assert (robot.m, robot.n, robot.motion_pattern, robot.cable_names) == (4, 3, "1R2T", ("a", "b", "c", "d"))
-    assert not robot.has_pulleys
+    np.testing.assert_array_equal(robot.pulley_radii, WIREX_PULLEY_RADIUS)
     np.testing.assert_array_equal(robot.platform_cog, [0.01, 0, 0])
     with pytest.raises(
         ModelError,
-        match=r"p.wcrfx: robot/geometry/chain\[1\]/platform@z: a planar \(1R2T\) robot "
-        r"moves in the x-y plane: expected z = 0, got 0.5",
+        match=r"p.wcrfx: robot/geometry/chain\[2\]/platform@z: a planar \(1R2T\) robot "
+        r"moves in the x-y plane: expected z = 0.5 as in chain\[1\], got 0",
     ):
         robot_from_wirex_bytes(PLANAR.format(z=0.5).encode(), "p.wcrfx")
+
+
+def test_missing_pulley_radius_is_wireX_default(ipanema_text, tmp_path):
+    """WireX (CRobotData::getXmlNode) assumes 0.1 m when <base> has no radius; the importer did 0."""
+    text = ipanema_text.replace(' radius="0.100000"', ' radius="0.05"').replace(' radius="0.05"', "", 2)
+    path = _write(tmp_path, text)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        robot = load_robot(path)
+    msgs = [str(w.message) for w in rec if "base@radius" in str(w.message)]
+    assert msgs == [f"{path}: robot/geometry/chain[1,2]/base@radius missing: WireX's default pulley radius "
+                    "0.1 m used"]
+    np.testing.assert_array_equal(robot.pulley_radii, [0.1, 0.1] + [0.05] * 6)
+
+
+@pytest.fixture(scope="module")
+def planar_file(wirex_dir):
+    return wirex_dir / "2DIPAnema2.wcrfx"
+
+
+def test_2dipanema2_is_read_as_planar(planar_file):
+    """4 cables labelled 3R3T, every anchor in z = 0: read as 1R2T, one warning naming the override."""
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        robot = load_robot(planar_file)
+    msgs = [str(w.message) for w in rec if "motionpattern" in str(w.message)]
+    assert msgs == [
+        f"{planar_file}: robot@motionpattern = '3R3T' needs at least n = 6 cables, the file has 4; "
+        "every anchor lies in the plane z = 0: read as '1R2T' (pose [x, y, phi]); override with "
+        "motion_pattern= / --motion-pattern"
+    ]
+    assert (robot.motion_pattern, robot.m, robot.n, robot.redundancy) == ("1R2T", 4, 3, 1)
+    root = ET.parse(planar_file).getroot()
+    xy = [[float(c.find(t).get(k)) for k in "xy"] for c in root.iter("chain") for t in ("base",)]
+    np.testing.assert_array_equal(robot.frame_anchors, np.c_[xy, np.zeros(4)])
+    np.testing.assert_array_equal(robot.platform_cog, [0.0, 1.0, 0.0])  # the file's z = 0.2 dropped, warned
+    assert any("centerofgravity@z = 0.2 dropped" in str(w.message) for w in rec)
+    # the planar kinematics work: lengths at the frame centre are the in-plane distances (+ pulley wrap)
+    pose = np.r_[robot.frame_anchors[:, :2].mean(axis=0), 0.0]
+    assert np.all(np.isfinite(cable_lengths(robot, pose)))
+    assert structure_matrix(robot, pose).shape == (3, 4)
+
+
+def test_motion_pattern_override_wins(planar_file):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        robot = load_robot(planar_file, motion_pattern="3T")
+    assert (robot.motion_pattern, robot.n) == ("3T", 3)
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        load_robot(planar_file, motion_pattern="1R2T")
+    assert not any("motionpattern" in str(w.message) for w in rec)  # asked for: no inference, no warning
+    with pytest.raises(ModelError, match=r"a 3R3T robot \(n = 6\) needs at least n = 6 cables, got 4"):
+        _load_quiet_pattern(planar_file, "3R3T")
+    with pytest.raises(ModelError, match=r"motion_pattern \(override\): expected one of"):
+        _load_quiet_pattern(planar_file, "6R")
+
+
+def _load_quiet_pattern(path, pattern):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return load_robot(path, motion_pattern=pattern)
+
+
+POINT = """<models><robot name="pm" motionpattern="3R3T"><geometry>
+  <chain id="1"><base x="0" y="2" z="{z}" radius="0"/><platform x="0" y="0" z="0"/></chain>
+  <chain id="2"><base x="-2" y="-1" z="2" radius="0"/><platform x="0" y="0" z="0"/></chain>
+  <chain id="3"><base x="2" y="-1" z="2" radius="0"/><platform x="0" y="0" z="0"/></chain>
+  <chain id="4"><base x="0" y="0" z="-1" radius="0"/><platform x="0" y="0" z="0"/></chain>
+</geometry><platform mass="1.5"/></robot></models>"""
+
+
+def test_point_mass_geometry_is_read_as_3t():
+    with pytest.warns(UserWarning, match=r"robot@motionpattern = '3R3T' needs at least n = 6 cables, the "
+                      r"file has 4; every platform anchor is the same point: read as '3T'"):
+        robot = robot_from_wirex_bytes(POINT.format(z=2).encode(), "pm.wcrfx")
+    assert (robot.motion_pattern, robot.m, robot.redundancy) == ("3T", 4, 1)
+
+
+def test_planar_point_mass_is_read_as_2t():
+    text = """<models><robot name="pm2"><geometry>
+      <chain id="1"><base x="0" y="2" z="0" radius="0"/><platform x="0" y="0" z="0"/></chain>
+      <chain id="2"><base x="-2" y="-1" z="0" radius="0"/><platform x="0" y="0" z="0"/></chain>
+      <chain id="3"><base x="2" y="-1" z="0" radius="0"/><platform x="0" y="0" z="0"/></chain>
+    </geometry><platform mass="1.5"/></robot></models>"""
+    with pytest.warns(UserWarning, match=r"read as '2T' \(pose \[x, y\]\)"):
+        robot = robot_from_wirex_bytes(text.encode(), "pm.wcrfx")
+    assert (robot.motion_pattern, robot.m, robot.n) == ("2T", 3, 2)
+    np.testing.assert_array_equal(robot.platform_anchors, np.zeros((3, 3)))
+
+
+def test_shared_platform_points_are_legal(wirex_dir):
+    """IPAnema: cables 1 and 5 (2 and 6, ...) end in one platform point, as WireX allows."""
+    robot = _load_quiet(wirex_dir / "IPAnema.wcrfx")
+    np.testing.assert_array_equal(robot.platform_anchors[:4], robot.platform_anchors[4:])
+    assert robot.m == 8 and not np.array_equal(robot.frame_anchors[:4], robot.frame_anchors[4:])
+
+
+WIREX_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "wirex"
+WIREX_FILES = sorted(WIREX_DIR.glob("*.wcrfx"))
+
+
+@pytest.mark.parametrize("path", WIREX_FILES, ids=[p.stem for p in WIREX_FILES])
+def test_every_wirex_file_loads(path):
+    """Plain load_robot(path), no override; every warning is one line naming the file."""
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        robot = load_robot(path)
+    assert robot.m >= robot.n
+    assert all(issubclass(w.category, UserWarning) for w in rec)
+    for w in rec:
+        msg = str(w.message)
+        assert msg.startswith(f"{path}: ") and "\n" not in msg, msg
+    pose = np.zeros(robot.pose_size)
+    k = min(3, robot.pose_size)
+    pose[:k] = robot.frame_anchors.mean(axis=0)[:k]
+    if robot.motion_pattern == "1R2T":
+        pose[2] = 0.0
+    assert np.all(np.isfinite(structure_matrix(robot, pose)))
 
 
 def test_box_inertia_floor():

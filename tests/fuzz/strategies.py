@@ -323,7 +323,7 @@ def assert_typed_error(exc: BaseException, *, fragment: str | None = None) -> No
 def assert_valid_robot(r: cr.Robot) -> None:
     """Every documented model invariant holds for a loaded robot."""
     m = r.m
-    assert m >= r.n + 1
+    assert m >= r.n  # m = n (no redundancy) is a valid robot
     for name in ("frame_anchors", "platform_anchors", "pulley_rotations", "platform_cog", "platform_inertia",
                  "gravity", "pulley_radii", "drum_radii", "gear_ratios", "motor_inertias", "motor_torque_max",
                  "motor_speed_max", "length_offsets", "EA", "damping", "f_min", "f_max"):

@@ -21,8 +21,10 @@ from cablerobot.model.schema import robot_from_dict
 
 from . import strategies as fz
 
-# the WireX reader warns (UserWarning) about every documented default it fills in; expected here
-pytestmark = pytest.mark.filterwarnings("ignore:.*WireX file lacks data:UserWarning")
+# expected here, one UserWarning line each: the WireX reader's documented defaults and WireX semantics
+# (fallback winch, default pulley radius, inferred motion pattern), and the plausibility warnings of
+# robot_from_dict on mutated values (1e13 m anchors, ...)
+pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
 
 def _load_or_error(path, source_fragment: str) -> cr.Robot | None:

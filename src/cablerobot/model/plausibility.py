@@ -11,10 +11,27 @@ import numpy as np
 
 from cablerobot.model.robot import Robot
 
-__all__ = ["FRAME_BOX_MARGIN", "frame_box", "poses_outside_frame_box"]
+__all__ = [
+    "FRAME_BOX_MARGIN",
+    "LENGTH_RANGE",
+    "MAX_FORCE",
+    "MAX_GRAVITY",
+    "MAX_MASS",
+    "frame_box",
+    "poses_outside_frame_box",
+    "robot_warnings",
+]
 
 #: relative margin (of the box diagonal) by which a pose may leave the frame box before it is "outside"
 FRAME_BOX_MARGIN = 0.05
+#: plausible range (m) of a robot's lengths: frame size, anchor coordinates, pulley and drum radii
+LENGTH_RANGE = (0.01, 1000.0)
+#: platform mass (kg) above which a robot file is suspect (10 t)
+MAX_MASS = 1e4
+#: cable force limit (N) above which a robot file is suspect (1 MN)
+MAX_FORCE = 1e6
+#: magnitude of gravity (m/s^2) above which a robot file is suspect (mm/s^2 instead of m/s^2)
+MAX_GRAVITY = 100.0
 
 
 def frame_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
@@ -74,3 +91,125 @@ def poses_outside_frame_box(robot: Robot, poses: np.ndarray, margin: float = FRA
     checked = hi_k > lo_k
     out = (pos < lo_k - tol) | (pos > hi_k + tol)
     return np.any(out & checked, axis=-1)
+
+
+def _cables(robot: Robot, rows: np.ndarray) -> str:
+    """``"cable 2, cable 5"`` (1-based labels) for the 0-based ``rows``; all cables as ``"every cable"``."""
+    rows = [int(i) for i in np.flatnonzero(rows)]
+    if len(rows) == robot.m and robot.m > 1:
+        return "every cable"
+    shown = ", ".join(robot.cable_label(i) for i in rows[:4])
+    return shown + (f" and {len(rows) - 4} more" if len(rows) > 4 else "")
+
+
+def _g(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def robot_warnings(robot: Robot) -> list[str]:
+    """Valid but suspect values of a robot: one message (one line) per finding, never an error.
+
+    Checks (each names the source, the field, the suspect value and the likely mistake):
+
+    - frame size (diagonal of the frame anchors' bounding box), anchor coordinates, platform size,
+      non-zero pulley radii and drum radii outside :data:`LENGTH_RANGE` (1 cm .. 1 km: millimetres
+      instead of metres, or the reverse);
+    - a pulley radius over half the frame size (pulley radius in mm while anchors are in m);
+    - a platform mass over :data:`MAX_MASS` (10 t: grams instead of kilograms);
+    - a force limit ``f_max`` over :data:`MAX_FORCE` (1 MN: mN or a wrong factor);
+    - cables that together cannot hold the platform's weight (``sum f_max < m_p |g|``: limits in kN
+      instead of N, or the mass too large);
+    - gravity over :data:`MAX_GRAVITY` (100 m/s^2: mm/s^2 instead of m/s^2).
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    list of str
+        Messages ``"<source>: <field>: <value> ...: <likely cause>"``; empty for a plausible robot.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> robot = load_robot("copacabana")
+    >>> robot_warnings(robot)
+    []
+    >>> [msg.split(": ")[1] for msg in robot_warnings(robot.replace(platform_mass=2e4))]
+    ['platform.mass', 'f_max']
+    """
+    src = robot.source or robot.name or "<robot>"
+    lo_ok, hi_ok = LENGTH_RANGE
+    rng = "outside 1 cm .. 1 km"
+    out: list[str] = []
+
+    a = np.asarray(robot.frame_anchors, dtype=float)
+    frame = float(np.linalg.norm(np.ptp(a, axis=0))) if a.size else 0.0
+    if frame > hi_ok or frame < lo_ok:
+        out.append(
+            f"{src}: cables[*].frame_anchor: the frame anchors span {_g(frame)} m (bounding-box diagonal), "
+            f"{rng}: coordinates in mm instead of m (or km)?"
+        )
+    coord = float(np.max(np.abs(a))) if a.size else 0.0
+    if coord > hi_ok and frame <= hi_ok:  # a far-away frame of plausible size (else: the size check)
+        rows = np.any(np.abs(a) > hi_ok, axis=1)
+        out.append(
+            f"{src}: cables[*].frame_anchor: {_cables(robot, rows)} has a coordinate of {_g(coord)} m, "
+            f"{rng}: coordinates in mm instead of m, or an offset origin?"
+        )
+    b = np.asarray(robot.platform_anchors, dtype=float)
+    plat = float(np.linalg.norm(np.ptp(b, axis=0))) if b.size else 0.0
+    if plat > hi_ok or 0.0 < plat < lo_ok:
+        out.append(
+            f"{src}: cables[*].platform_anchor: the platform anchors span {_g(plat)} m, {rng}: "
+            "coordinates in mm instead of m?"
+        )
+
+    rp = np.asarray(robot.pulley_radii, dtype=float)
+    bad = (rp > 0.0) & ((rp < lo_ok) | (rp > hi_ok))
+    if np.any(bad):
+        out.append(
+            f"{src}: pulley_radius: {_cables(robot, bad)}: {_g(float(rp[bad][0]))} m, {rng}: "
+            "radius in mm instead of m?"
+        )
+    big = (rp > 0.5 * frame) & ~bad & (frame > 0.0)
+    if np.any(big):
+        out.append(
+            f"{src}: pulley_radius: {_cables(robot, big)}: {_g(float(rp[big][0]))} m, more than half the "
+            f"frame size ({_g(frame)} m): radius in mm instead of m?"
+        )
+    rd = np.asarray(robot.drum_radii, dtype=float)
+    bad = (rd < lo_ok) | (rd > hi_ok)
+    if np.any(bad):
+        out.append(
+            f"{src}: drum_radius: {_cables(robot, bad)}: {_g(float(rd[bad][0]))} m, {rng}: "
+            "radius in mm instead of m (or the diameter)?"
+        )
+
+    mass = float(robot.platform_mass)
+    if mass > MAX_MASS:
+        out.append(
+            f"{src}: platform.mass: {_g(mass)} kg, over {_g(MAX_MASS / 1e3)} t: mass in g instead of kg?"
+        )
+    fmax = np.asarray(robot.f_max, dtype=float)
+    bad = fmax > MAX_FORCE
+    if np.any(bad):
+        out.append(
+            f"{src}: f_max: {_cables(robot, bad)}: {_g(float(fmax[bad][0]))} N, over 1 MN: "
+            "a wrong unit or factor (N expected)?"
+        )
+    g = float(np.linalg.norm(robot.gravity))
+    weight = mass * g
+    total = float(np.sum(fmax))
+    if weight > 0.0 and total < weight:
+        out.append(
+            f"{src}: f_max: the cables together hold at most {_g(total)} N (sum of f_max), less than the "
+            f"platform's weight {_g(weight)} N ({_g(mass)} kg): no pose is feasible; limits in kN instead "
+            "of N, or the mass too large?"
+        )
+    if g > MAX_GRAVITY:
+        out.append(
+            f"{src}: gravity: |g| = {_g(g)} m/s^2, over {_g(MAX_GRAVITY)} m/s^2: mm/s^2 instead of m/s^2?"
+        )
+    return out

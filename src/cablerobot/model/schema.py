@@ -7,6 +7,7 @@ The format (``format = "cablerobot-robot/1"``) is documented in
 
 from __future__ import annotations
 
+import warnings
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -14,15 +15,55 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from cablerobot._validation import format_location
 from cablerobot.errors import ModelError
+from cablerobot.model.plausibility import robot_warnings
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
 
-__all__ = ["FORMAT", "ORTHONORMAL_TOL", "CableEntry", "RobotFile", "robot_from_dict", "robot_to_dict"]
+__all__ = [
+    "FILE_PATTERNS",
+    "FORMAT",
+    "ORTHONORMAL_TOL",
+    "CableEntry",
+    "RobotFile",
+    "default_gravity",
+    "robot_from_dict",
+    "robot_to_dict",
+    "vector_dim",
+]
 
 FORMAT = "cablerobot-robot/1"
 #: largest entry of |R^T R - I| accepted for a pulley rotation matrix
 ORTHONORMAL_TOL = 1e-6
-#: smallest distance (m) between two frame anchors (or two platform anchors) of different cables
+#: two cables whose frame anchors and platform anchors are both closer than this (m) are the same cable
 DUPLICATE_TOL = 1e-9
+
+#: motion patterns a robot file may state (the ``motion_pattern`` field)
+FILE_PATTERNS = ("3R3T", "1R2T", "3T", "2T")
+#: motion patterns whose file vectors (anchors, centre of gravity) have 2 entries: the world x-y plane
+_PLANAR = ("1R2T", "2T")
+#: motion patterns of a point-mass platform: platform anchors optional (default zero)
+_POINT_MASS = ("3T", "2T")
+
+
+def vector_dim(pattern: str) -> int:
+    """Length of the anchor and centre-of-gravity vectors in a file of motion pattern ``pattern``.
+
+    Examples
+    --------
+    >>> vector_dim("1R2T"), vector_dim("2T"), vector_dim("3T")
+    (2, 2, 3)
+    """
+    return 2 if pattern in _PLANAR else 3
+
+
+def default_gravity(pattern: str) -> list[float]:
+    """Gravity (m/s^2, world) when a file gives none: ``-y`` in a planar robot's plane, else ``-z``.
+
+    Examples
+    --------
+    >>> default_gravity("2T"), default_gravity("3R3T")
+    ([0.0, -9.81, 0.0], [0.0, 0.0, -9.81])
+    """
+    return [0.0, -9.81, 0.0] if pattern in _PLANAR else [0.0, 0.0, -9.81]
 
 #: largest magnitude accepted for any number in a robot file (SI units); larger values are unit
 #: mistakes or garbage, and their squares and products would overflow float64 in the kinematics
@@ -66,7 +107,8 @@ class CableEntry(CableDefaults):
 
 class PlatformEntry(_Strict):
     mass: Positive
-    center_of_gravity: Vector = Field(default_factory=lambda: [0.0, 0.0, 0.0])
+    #: default: zero, with the dimension of the motion pattern (2 for planar, 3 otherwise)
+    center_of_gravity: Vector | None = None
     inertia: list[Vector] | None = None
 
 
@@ -81,7 +123,7 @@ class RobotFile(_Strict):
     format: Literal["cablerobot-robot/1"] = FORMAT
     name: str
     description: str = ""
-    motion_pattern: Literal["3R3T", "1R2T", "3T"]
+    motion_pattern: Literal["3R3T", "1R2T", "3T", "2T"]
     gravity: Vector | None = None
     platform: PlatformEntry
     drive: DriveEntry = Field(default_factory=DriveEntry)
@@ -148,6 +190,12 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
     ------
     ModelError
         Names ``source``, the field path and the expectation.
+
+    Warns
+    -----
+    UserWarning
+        One line per finding of :func:`cablerobot.model.plausibility.robot_warnings`
+        (valid but suspect values: millimetres for metres, kN for N, ...).
     """
     try:
         spec = RobotFile.model_validate(data)
@@ -159,12 +207,18 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         raise _fail(source, format_location(tuple(err["loc"])), f"{err['msg']}{got_s}{more}") from None
 
     pattern = spec.motion_pattern
-    n = MOTION_PATTERNS[pattern][0]
-    dim = 2 if pattern == "1R2T" else 3
-    m = len(spec.cables)
-    if m < n + 1:
+    if pattern not in MOTION_PATTERNS:  # stated by the file format, not (yet) by the kinematics
         raise _fail(
-            source, "cables", f"a {pattern} robot (n = {n}) needs at least n + 1 = {n + 1} cables, got {m}"
+            source, "motion_pattern", f"motion pattern {pattern!r} is not supported by this version of "
+            f"cablerobot (supported: {sorted(MOTION_PATTERNS)})",
+        )
+    n = MOTION_PATTERNS[pattern][0]
+    dim = vector_dim(pattern)
+    m = len(spec.cables)
+    if m < n:
+        raise _fail(
+            source, "cables", f"a {pattern} robot (n = {n}) needs at least n = {n} cables, got {m} "
+            f"(m = {m} < n = {n}: the platform cannot be held in all {n} degrees of freedom)",
         )
 
     fields = list(BUILTIN_DEFAULTS)
@@ -174,9 +228,9 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         p = f"cables[{i}]"
         a = _vec(source, f"{p}.frame_anchor", c.frame_anchor, dim)
         if c.platform_anchor is None:
-            if pattern != "3T":
+            if pattern not in _POINT_MASS:
                 raise _fail(source, f"{p}.platform_anchor", "field required for a robot with a platform")
-            b = np.zeros(3)
+            b = np.zeros(dim)
         else:
             b = _vec(source, f"{p}.platform_anchor", c.platform_anchor, dim)
         if dim == 2:
@@ -217,19 +271,23 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         dup = next(nm for nm in names if names.count(nm) > 1)
         raise _fail(source, "cables", f"cable names must be unique, {dup!r} appears twice")
     frame_a, plat_a = np.array(frame), np.array(plat)
-    for arr, key in ((frame_a, "frame_anchor"), (plat_a, "platform_anchor")):
-        if pattern == "3T" and key == "platform_anchor":
-            continue  # a point-mass platform has all anchors at the same point
-        d = np.linalg.norm(arr[:, None, :] - arr[None, :, :], axis=-1)
-        np.fill_diagonal(d, np.inf)
-        if np.min(d) <= DUPLICATE_TOL:
-            i, j = np.unravel_index(np.argmin(d), d.shape)
-            i, j = sorted((int(i), int(j)))
-            raise _fail(
-                source, f"cables[{j}].{key}", f"duplicate anchor: equals cables[{i}].{key} {arr[i].tolist()}"
-            )
+    # Shared anchors are legal, as in WireX (which checks none): two cables may end in one platform point
+    # (IPAnema, CableMasterRobot, EndlessZ) or start from one frame point. Two cables sharing both
+    # anchors are the same cable twice, which is refused.
+    d_frame = np.linalg.norm(frame_a[:, None, :] - frame_a[None, :, :], axis=-1)
+    d_plat = np.linalg.norm(plat_a[:, None, :] - plat_a[None, :, :], axis=-1)
+    same = (d_frame <= DUPLICATE_TOL) & (d_plat <= DUPLICATE_TOL)
+    np.fill_diagonal(same, False)
+    if np.any(same):
+        i, j = sorted(int(k) for k in np.argwhere(same)[0])
+        raise _fail(
+            source, f"cables[{j}].frame_anchor", f"duplicate cable: frame anchor {frame_a[j].tolist()} and "
+            f"platform anchor {plat_a[j].tolist()} equal those of cables[{i}] (two cables need "
+            "different frame or platform anchors)",
+        )
 
-    cog = _vec(source, "platform.center_of_gravity", spec.platform.center_of_gravity, dim)
+    raw_cog = spec.platform.center_of_gravity
+    cog = _vec(source, "platform.center_of_gravity", raw_cog if raw_cog is not None else [0.0] * dim, dim)
     if dim == 2:
         cog = np.append(cog, 0.0)
     if spec.platform.inertia is None:
@@ -240,10 +298,10 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         inertia = _mat3(source, "platform.inertia", spec.platform.inertia)
         if not np.allclose(inertia, inertia.T, atol=1e-12) or np.min(np.linalg.eigvalsh(inertia)) <= 0:
             raise _fail(source, "platform.inertia", "expected a symmetric positive definite 3x3 matrix")
-    default_g = [0.0, -9.81, 0.0] if pattern == "1R2T" else [0.0, 0.0, -9.81]
+    default_g = default_gravity(pattern)
     gravity = _vec(source, "gravity", spec.gravity if spec.gravity is not None else default_g, 3)
 
-    return Robot(
+    robot = Robot(
         name=spec.name,
         description=spec.description,
         motion_pattern=pattern,
@@ -270,6 +328,9 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         motor_resistance=spec.drive.resistance,
         source=source,
     )
+    for msg in robot_warnings(robot):
+        warnings.warn(msg, UserWarning, stacklevel=2)
+    return robot
 
 
 def _f(x: float) -> float:
@@ -278,7 +339,7 @@ def _f(x: float) -> float:
 
 def robot_to_dict(robot: Robot) -> dict[str, Any]:
     """The file description of ``robot``, every per-cable field written out (round trip exact)."""
-    dim = 2 if robot.motion_pattern == "1R2T" else 3
+    dim = vector_dim(robot.motion_pattern)
     cables = []
     for i in range(robot.m):
         c: dict[str, Any] = {

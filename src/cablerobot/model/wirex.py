@@ -61,10 +61,18 @@ from typing import Any
 import numpy as np
 
 from cablerobot.errors import ModelError
+from cablerobot.model._xml import parse_xml
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
-from cablerobot.model.schema import BUILTIN_DEFAULTS, FORMAT, MAX_MAGNITUDE, robot_from_dict
+from cablerobot.model.schema import BUILTIN_DEFAULTS, FORMAT, MAX_MAGNITUDE, robot_from_dict, vector_dim
 
-__all__ = ["INERTIA_FLOOR", "box_inertia", "robot_from_wirex_bytes"]
+__all__ = ["INERTIA_FLOOR", "WIREX_PULLEY_RADIUS", "box_inertia", "robot_from_wirex_bytes"]
+
+#: pulley radius (m) WireX assumes when ``<base>`` has no ``radius`` (``CRobotData::setMotionPattern``
+#: and ``getXmlNode``: "assuming default radius 0.1")
+WIREX_PULLEY_RADIUS = 0.1
+#: motion patterns WireX knows (``CRobotData::getXmlNode``); any other string WireX reads as 3R3T
+_WIREX_PATTERNS = ("1T", "2T", "3T", "1R2T", "2R3T", "3R3T")
+_POSE_TEXT = {"3R3T": "[x, y, z, a, b, c]", "1R2T": "[x, y, phi]", "3T": "[x, y, z]", "2T": "[x, y]"}
 
 #: smallest principal moment of the default box inertia, as a fraction of
 #: ``mass * 1 m^2`` (used when the platform anchors span no volume)
@@ -85,7 +93,6 @@ _UNITS = {
     "motor_speed_max": " rad/s",
     "length_offset": " m",
 }
-_FORBIDDEN = re.compile(rb"<!\s*(DOCTYPE|ENTITY)", re.IGNORECASE)
 
 
 def box_inertia(mass: float, platform_anchors: np.ndarray) -> np.ndarray:
@@ -117,7 +124,16 @@ class _Reader:
 
     def __init__(self, source: str) -> None:
         self.source = source
+        #: this package's documented defaults for what WireX files do not hold (one warning line)
         self.defaults: list[str] = []
+        #: WireX semantics applied where the file is silent or odd (one warning line each)
+        self.deviations: list[str] = []
+        #: chains (1-based) without ``base@radius``
+        self.no_radius: list[int] = []
+        #: (named winch type, winch type used) -> chains (1-based) that fell back to the first winch
+        self.winch_fallback: dict[tuple[str | None, str], list[int]] = {}
+        #: winch attributes holding WireX's placeholder 0 -> file field that takes the default instead
+        self.placeholders: dict[str, str] = {}
         #: file-format field path (``cables[2].EA``) -> XML path that supplied it
         self.origin: dict[str, str] = {}
 
@@ -153,17 +169,6 @@ class _Reader:
         return found, f"{xpath}/{tag}"
 
 
-def _parse(raw: bytes, source: str) -> ET.Element:
-    if _FORBIDDEN.search(raw):
-        raise ModelError(
-            f"{source}: refusing an XML file with a DOCTYPE or ENTITY declaration (not used by WireX)"
-        )
-    try:
-        return ET.fromstring(raw)
-    except ET.ParseError as exc:
-        raise ModelError(f"{source}: not valid XML: {exc}") from None
-
-
 def _winch_types(rd: _Reader, root: ET.Element) -> dict[str, tuple[ET.Element, str]]:
     winches: dict[str, tuple[ET.Element, str]] = {}
     for k, w in enumerate(root.findall("winch"), start=1):
@@ -189,7 +194,12 @@ def _cable_type(rd: _Reader, root: ET.Element) -> tuple[ET.Element, str] | None:
 def _winch_fields(
     rd: _Reader, winch: tuple[ET.Element, str] | None, ctype: tuple[ET.Element, str] | None, field_path: str
 ) -> dict[str, float]:
-    """Per-cable fields from the winch type and the cable type (missing ones left to the defaults)."""
+    """Per-cable fields from the winch type and the cable type (missing ones left to the defaults).
+
+    A ``0`` in a winch field that must be positive (``f_max``, ``r_drum``, ``gear_ratio``,
+    ``inertia``) is WireX's writer placeholder for "not set" (``f_max="0.000000"``): it is
+    treated as missing and noted in ``rd.placeholders``.
+    """
     out: dict[str, float] = {}
     if ctype is not None:
         el, path = ctype
@@ -215,6 +225,9 @@ def _winch_fields(
             if sub is None:
                 continue
             val = rd.number(sub, f"{wpath}/{tag}", attr)
+            if val == 0.0 and key != "length_offset":
+                rd.placeholders.setdefault(f"{wpath}/{tag}@{attr}", key)
+                continue
             if val is not None:
                 out[key] = val
                 rd.origin[f"{field_path}.{key}"] = f"{wpath}/{tag}@{attr}"
@@ -225,23 +238,16 @@ def _chain(
     rd: _Reader,
     chain: ET.Element,
     path: str,
-    dim: int,
     winches: dict[str, tuple[ET.Element, str]],
     ctype: tuple[ET.Element, str] | None,
     index: int,
 ) -> dict[str, Any]:
+    """One ``<chain>`` as a cable entry; anchors in 3-D (planar robots are projected later)."""
     fp = f"cables[{index}]"
     base, bpath = rd.child(chain, path, "base")
     plat, ppath = rd.child(chain, path, "platform")
     a = [rd.required(base, bpath, k) for k in _XYZ]
     b = [rd.required(plat, ppath, k) for k in _XYZ]
-    if dim == 2:
-        for vec, p in ((a, bpath), (b, ppath)):
-            if vec[2] != 0.0:
-                raise rd.fail(
-                    f"{p}@z", f"a planar (1R2T) robot moves in the x-y plane: expected z = 0, got {vec[2]:g}"
-                )
-        a, b = a[:2], b[:2]
     entry: dict[str, Any] = {"name": chain.get("id", str(index + 1)), "frame_anchor": a, "platform_anchor": b}
     rd.origin[f"{fp}.frame_anchor"] = f"{bpath}@x,y,z"
     rd.origin[f"{fp}.platform_anchor"] = f"{ppath}@x,y,z"
@@ -257,28 +263,140 @@ def _chain(
         entry["pulley_rotation"] = [vals[0:3], vals[3:6], vals[6:9]]
         rd.origin[f"{fp}.pulley_rotation"] = f"{bpath}@a11..a33"
     radius = rd.number(base, bpath, "radius")
-    if radius is not None:
-        entry["pulley_radius"] = radius
-        rd.origin[f"{fp}.pulley_radius"] = f"{bpath}@radius"
+    if radius is None:  # WireX (CRobotData::getXmlNode): "assuming default radius 0.1"
+        radius = WIREX_PULLEY_RADIUS
+        rd.no_radius.append(index + 1)
+    entry["pulley_radius"] = radius
+    rd.origin[f"{fp}.pulley_radius"] = f"{bpath}@radius"
 
+    winch = None
     if winches:
         wname = chain.get("winchtype")
-        if wname is None:
-            if len(winches) != 1:
-                raise rd.fail(
-                    f"{path}@winchtype", f"attribute required: the file defines winch types {sorted(winches)}"
-                )
-            wname = next(iter(winches))
-        if wname not in winches:
-            raise rd.fail(
-                f"{path}@winchtype",
-                f"names winch type {wname!r}, which the file does not define (defined: {sorted(winches)})",
-            )
-        winch = winches[wname]
-    else:
-        winch = None
+        if wname is not None and wname in winches:
+            winch = winches[wname]
+        else:
+            # WireX's robot reader never reads winchtype; its winch data is the file's first <winch>
+            # (CWinchParameter::loadXML(root, id = 1)). Follow it and say so.
+            first = next(iter(winches))
+            rd.winch_fallback.setdefault((wname, first), []).append(index + 1)
+            winch = winches[first]
     entry.update(_winch_fields(rd, winch, ctype, fp))
     return entry
+
+
+def _chains_text(numbers: list[int], total: int) -> str:
+    """XPath-like name of some chains: ``chain[3]``, ``chain[1..8]`` (all) or ``chain[1,4]``."""
+    if len(numbers) == 1:
+        return f"chain[{numbers[0]}]"
+    if numbers == list(range(1, total + 1)):
+        return f"chain[1..{total}]"
+    return f"chain[{','.join(map(str, numbers))}]"
+
+
+def _same(values: np.ndarray) -> bool:
+    """All entries equal to within a relative 1e-9 of their scale."""
+    return bool(np.ptp(values) <= 1e-9 * max(1.0, float(np.max(np.abs(values)))))
+
+
+def _infer_pattern(a: np.ndarray, b: np.ndarray) -> tuple[str | None, str]:
+    """The motion pattern the anchors clearly show, and why (None if they show none).
+
+    Planar: every frame anchor has one z and every platform anchor has one z (the cables lie in a
+    plane z = const). Point mass: every platform anchor is the same point.
+    """
+    planar = _same(a[:, 2]) and _same(b[:, 2])
+    point = bool(np.all(np.ptp(b, axis=0) <= 1e-9 * max(1.0, float(np.max(np.abs(b))))))
+    if planar and point:
+        if "2T" in MOTION_PATTERNS:
+            why = f"every anchor lies in the plane z = {a[0, 2]:g} and the platform anchors are one point"
+            return "2T", why
+        return None, ""
+    if planar:
+        return "1R2T", f"every anchor lies in the plane z = {a[0, 2]:g}"
+    if point:
+        return "3T", "every platform anchor is the same point"
+    return None, ""
+
+
+def _resolve_pattern(
+    rd: _Reader, robot_el: ET.Element, rpath: str, cables: list[dict[str, Any]], override: str | None
+) -> str:
+    """The motion pattern: the override, else the file's (WireX's reading), inferred if it cannot fit."""
+    field = f"{rpath}@motionpattern"
+    if override is not None:
+        if override not in MOTION_PATTERNS:
+            raise ModelError(
+                f"{rd.source}: motion_pattern (override): expected one of {sorted(MOTION_PATTERNS)}, "
+                f"got {override!r}"
+            )
+        return override
+    stated = robot_el.get("motionpattern")
+    if stated is None:
+        pattern = "3R3T"  # WireX's CRobotData::getXmlNode: no attribute means 3R3T
+        note = "missing: WireX reads it as 3R3T"
+    elif stated in MOTION_PATTERNS:
+        pattern, note = stated, ""
+    elif stated in _WIREX_PATTERNS:
+        raise rd.fail(
+            field,
+            f"WireX motion pattern {stated!r} is not supported by cablerobot (supported: "
+            f"{sorted(MOTION_PATTERNS)}); pass motion_pattern= (CLI: --motion-pattern) to read the file "
+            "as one of those",
+        )
+    else:
+        pattern = "3R3T"  # WireX maps any unknown string to 3R3T
+        note = f"{stated!r} is not a WireX motion pattern: WireX reads it as 3R3T"
+    m = len(cables)
+    n = MOTION_PATTERNS[pattern][0]
+    if m >= n:
+        if note:
+            rd.deviations.append(
+                f"{field} {note}; used 3R3T (override: motion_pattern= / --motion-pattern)"
+            )
+        return pattern
+    a = np.array([c["frame_anchor"] for c in cables], dtype=float).reshape(-1, 3)
+    b = np.array([c["platform_anchor"] for c in cables], dtype=float).reshape(-1, 3)
+    inferred, why = _infer_pattern(a, b) if m else (None, "")
+    shown = repr(stated) if stated is not None else "(missing, read as '3R3T')"
+    if inferred is None or m < MOTION_PATTERNS[inferred][0]:
+        fits = ""
+        if inferred is not None:
+            fits = f" (it shows {inferred}: {why}, which needs {MOTION_PATTERNS[inferred][0]} cables)"
+        raise rd.fail(
+            field,
+            f"motion pattern {shown} needs at least n = {n} cables, the file has {m}, and the geometry "
+            f"fits no other motion pattern{fits}; pass motion_pattern= (CLI: --motion-pattern) with the "
+            f"robot's pattern (one of {sorted(MOTION_PATTERNS)}) or add chains",
+        )
+    rd.deviations.append(
+        f"{field} = {shown} needs at least n = {n} cables, the file has {m}; {why}: read as {inferred!r} "
+        f"(pose {_POSE_TEXT[inferred]}); override with motion_pattern= / --motion-pattern"
+    )
+    return inferred
+
+
+def _project_planar(
+    rd: _Reader, cables: list[dict[str, Any]], gpath: str, pattern: str
+) -> None:
+    """Planar robot: keep x, y of every anchor; the anchors must lie in planes z = const."""
+    if not cables:
+        return
+    for key, tag in (("frame_anchor", "base"), ("platform_anchor", "platform")):
+        z = np.array([c[key][2] for c in cables], dtype=float)
+        if not _same(z):
+            k = int(np.argmax(np.abs(z - z[0]) > 1e-9 * max(1.0, float(np.max(np.abs(z))))))
+            raise rd.fail(
+                f"{gpath}/chain[{k + 1}]/{tag}@z",
+                f"a planar ({pattern}) robot moves in the x-y plane: expected z = {z[0]:g} as in "
+                f"chain[1], got {z[k]:g}",
+            )
+        if z[0] != 0.0:
+            rd.deviations.append(
+                f"{gpath}/chain[1..{len(cables)}]/{tag}@z = {z[0]:g} for every chain: the plane z = {z[0]:g} "
+                f"is the planar ({pattern}) robot's x-y plane; z dropped"
+            )
+        for c in cables:
+            c[key] = c[key][:2]
 
 
 def _inertia(rd: _Reader, platform: ET.Element, path: str, mass: float | None, anchors: list) -> Any:
@@ -338,7 +456,9 @@ def _translate(rd: _Reader, exc: ModelError) -> ModelError:
     return ModelError(f"{rd.source}: {xpath}: {detail}")
 
 
-def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>", *, motion_pattern: str | None = None) -> Robot:
+def robot_from_wirex_bytes(
+    raw: bytes, source: str = "<wirex>", *, motion_pattern: str | None = None
+) -> Robot:
     """Build a :class:`Robot` from the bytes of a WireX ``.wcrfx`` file.
 
     Parameters
@@ -383,7 +503,7 @@ def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>", *, motion_patter
     (4, 3, 1.5)
     """
     rd = _Reader(source)
-    root = _parse(raw, source)
+    root = parse_xml(raw, source)
     if root.tag != "models":
         raise rd.fail(root.tag, f"expected the root element <models>, got <{root.tag}>")
     robots = root.findall("robot")
@@ -392,14 +512,6 @@ def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>", *, motion_patter
     if len(robots) > 1:
         rd.defaults.append(f"{len(robots)} <robot> elements: only the first is read")
     robot_el, rpath = robots[0], "robot"
-
-    pattern = robot_el.get("motionpattern") if motion_pattern is None else motion_pattern
-    if pattern is None:
-        pattern = "3R3T"
-        rd.defaults.append(f"{rpath}@motionpattern missing: 3R3T")
-    if pattern not in MOTION_PATTERNS:
-        raise rd.fail(f"{rpath}@motionpattern", f"expected one of {sorted(MOTION_PATTERNS)}, got {pattern!r}")
-    dim = 2 if pattern == "1R2T" else 3
 
     winches = _winch_types(rd, root)
     ctype = _cable_type(rd, root)
@@ -412,10 +524,30 @@ def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>", *, motion_patter
 
     geometry, gpath = rd.child(robot_el, rpath, "geometry")
     chains = geometry.findall("chain")
-    cables = [
-        _chain(rd, ch, f"{gpath}/chain[{k + 1}]", dim, winches, ctype, k) for k, ch in enumerate(chains)
-    ]
+    cables = [_chain(rd, ch, f"{gpath}/chain[{k + 1}]", winches, ctype, k) for k, ch in enumerate(chains)]
     rd.origin["cables"] = gpath
+    m = len(cables)
+    if rd.no_radius:
+        rd.deviations.append(
+            f"{gpath}/{_chains_text(rd.no_radius, m)}/base@radius missing: WireX's default pulley radius "
+            f"{WIREX_PULLEY_RADIUS:g} m used"
+        )
+    for (named, used), numbers in rd.winch_fallback.items():
+        what = "missing" if named is None else f"= {named!r}, a winch type the file does not define"
+        rd.deviations.append(
+            f"{gpath}/{_chains_text(numbers, m)}@winchtype {what}: the file's first <winch> {used!r} "
+            "used, as WireX does (its reader ignores winchtype)"
+        )
+    for attr_path, key in rd.placeholders.items():
+        rd.deviations.append(
+            f"{attr_path} = 0 (WireX's placeholder for 'not set'): default {key} = "
+            f"{BUILTIN_DEFAULTS[key]:g}{_UNITS[key]} used"
+        )
+
+    pattern = _resolve_pattern(rd, robot_el, rpath, cables, motion_pattern)
+    dim = vector_dim(pattern)
+    if dim == 2:
+        _project_planar(rd, cables, gpath, pattern)
 
     platform, ppath = rd.child(robot_el, rpath, "platform")
     mass = rd.number(platform, ppath, "mass")
@@ -427,6 +559,11 @@ def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>", *, motion_patter
     if cog_el is not None:
         cpath = f"{ppath}/centerofgravity"
         cog = [rd.number(cog_el, cpath, k, 0.0) for k in _XYZ]
+        if dim == 2 and cog[2] != 0.0:
+            rd.deviations.append(
+                f"{cpath}@z = {cog[2]:g} dropped: a planar ({pattern}) robot's centre of gravity lies in "
+                f"its x-y plane; used [{cog[0]:g}, {cog[1]:g}]"
+            )
         plat["center_of_gravity"] = cog[:dim]
         rd.origin["platform.center_of_gravity"] = f"{cpath}@x,y,z"
     if pattern == "3R3T" or platform.find("inertiatensor") is not None:
@@ -439,8 +576,6 @@ def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>", *, motion_patter
         rd.defaults.append(
             "per-cable defaults " + ", ".join(f"{k} = {BUILTIN_DEFAULTS[k]:g}{_UNITS[k]}" for k in defaulted)
         )
-    if any("pulley_radius" not in c for c in cables):
-        rd.defaults.append("chains without base@radius: no pulley (radius 0)")
 
     data = {
         "format": FORMAT,
@@ -456,6 +591,8 @@ def robot_from_wirex_bytes(raw: bytes, source: str = "<wirex>", *, motion_patter
         robot = robot_from_dict(data, source)
     except ModelError as exc:
         raise _translate(rd, exc) from None
+    for msg in rd.deviations:
+        warnings.warn(f"{source}: {msg}", UserWarning, stacklevel=3)
     if rd.defaults:
         warnings.warn(
             f"{source}: WireX file lacks data; documented defaults used (docs/robot-format.md): "

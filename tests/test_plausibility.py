@@ -1,0 +1,130 @@
+"""Plausibility warnings at load time: valid but suspect robots (mm for m, kN for N, a 20 t platform).
+
+Each check fires on a made-up robot with exactly that mistake (a copy of a bundled robot, changed in one
+field), through the file reader (``robot_from_dict`` warns for every reader), and never on the bundled robots.
+"""
+
+from __future__ import annotations
+
+import copy
+import warnings
+
+import numpy as np
+import pytest
+
+from cablerobot import load_robot
+from cablerobot.model.plausibility import robot_warnings
+from cablerobot.model.schema import robot_from_dict, robot_to_dict
+
+
+@pytest.fixture(scope="module")
+def copa() -> dict:
+    return robot_to_dict(load_robot("copacabana"))
+
+
+def _messages(data: dict, source: str = "made-up.toml") -> list[str]:
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        robot = robot_from_dict(data, source)
+    msgs = [str(w.message) for w in rec if issubclass(w.category, UserWarning)]
+    assert msgs == robot_warnings(robot)  # the loader warns exactly what the function finds
+    assert all("\n" not in m and m.startswith(f"{source}: ") for m in msgs)
+    return msgs
+
+
+@pytest.mark.parametrize("name", ["copacabana", "planar4", "pointmass4"])
+def test_bundled_robots_load_without_any_warning(name):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        robot = load_robot(name)
+    assert robot_warnings(robot) == []
+
+
+def test_anchors_in_millimetres(copa):
+    d = copy.deepcopy(copa)
+    for c in d["cables"]:
+        c["frame_anchor"] = [1000.0 * x for x in c["frame_anchor"]]
+        c["platform_anchor"] = [1000.0 * x for x in c["platform_anchor"]]
+    msgs = _messages(d)
+    frame = [m for m in msgs if "cables[*].frame_anchor" in m]
+    assert len(frame) == 1 and "outside 1 cm .. 1 km" in frame[0] and "mm instead of m" in frame[0]
+    size = float(np.linalg.norm(np.ptp(1000.0 * load_robot("copacabana").frame_anchors, axis=0)))
+    assert f"{size:.4g} m" in frame[0]  # the suspect value, independently computed
+    assert any("cables[*].platform_anchor" in m for m in msgs)  # the platform is 1 km wide now too
+
+
+def test_frame_far_from_the_origin(copa):
+    d = copy.deepcopy(copa)
+    for c in d["cables"]:
+        c["frame_anchor"][0] += 5000.0
+    msgs = _messages(d)
+    assert len(msgs) == 1 and "every cable has a coordinate of" in msgs[0] and "1 km" in msgs[0]
+
+
+def test_limits_in_kilonewton(copa):
+    d = copy.deepcopy(copa)
+    for c in d["cables"]:
+        c["f_min"], c["f_max"] = c["f_min"] / 1000.0, c["f_max"] / 1000.0
+    msgs = _messages(d)
+    assert len(msgs) == 1 and msgs[0].startswith("made-up.toml: f_max: the cables together hold at most")
+    weight = copa["platform"]["mass"] * 9.81
+    assert f"{8 * 0.7:.4g} N" in msgs[0] and f"{weight:.4g} N" in msgs[0] and "kN instead of N" in msgs[0]
+
+
+def test_limits_over_a_meganewton(copa):
+    d = copy.deepcopy(copa)
+    d["cables"][4]["f_max"] = 2e6
+    msgs = _messages(d)
+    assert msgs == ["made-up.toml: f_max: cable 5: 2e+06 N, over 1 MN: a wrong unit or factor (N expected)?"]
+
+
+def test_twenty_tonne_platform(copa):
+    d = copy.deepcopy(copa)
+    d["platform"]["mass"] = 2e4
+    for c in d["cables"]:  # strong enough cables, so that only the mass is suspect
+        c["f_max"] = 1e5
+    msgs = _messages(d)
+    assert msgs == ["made-up.toml: platform.mass: 2e+04 kg, over 10 t: mass in g instead of kg?"]
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "expect"),
+    [
+        ("pulley_radius", 35.0, "pulley_radius: every cable: 35 m, more than half the frame size"),
+        ("pulley_radius", 0.004, "pulley_radius: every cable: 0.004 m, outside 1 cm .. 1 km"),
+        ("drum_radius", 0.0005, "drum_radius: every cable: 0.0005 m, outside 1 cm .. 1 km"),
+        ("drum_radius", 5e3, "drum_radius: every cable: 5000 m, outside 1 cm .. 1 km"),
+    ],
+)
+def test_radii(copa, field, value, expect):
+    d = copy.deepcopy(copa)
+    for c in d["cables"]:
+        c[field] = value
+    msgs = _messages(d)
+    assert len(msgs) == 1 and expect in msgs[0]
+
+
+def test_one_cable_is_named_one_based(copa):
+    d = copy.deepcopy(copa)
+    d["cables"][2]["drum_radius"] = 50.0e3  # the third cable, "cable 3"
+    assert _messages(d) == [
+        "made-up.toml: drum_radius: cable 3: 5e+04 m, outside 1 cm .. 1 km: radius in mm instead of m "
+        "(or the diameter)?"
+    ]
+
+
+def test_gravity_in_mm_per_s2():
+    d = robot_to_dict(load_robot("planar4"))
+    d["gravity"] = [0.0, -9810.0, 0.0]
+    msgs = _messages(d)
+    assert any(m.startswith("made-up.toml: gravity: |g| = 9810 m/s^2") for m in msgs)
+
+
+def test_plausible_variations_stay_silent(copa):
+    """Near the thresholds but plausible: a 1 cm pulley, a 9 t platform on strong cables, a 900 m frame."""
+    d = copy.deepcopy(copa)
+    for c in d["cables"]:
+        c["pulley_radius"], c["f_max"] = 0.01, 2e5
+        c["frame_anchor"] = [150.0 * x for x in c["frame_anchor"]]
+    d["platform"]["mass"] = 9e3
+    assert _messages(d) == []
