@@ -414,3 +414,16 @@ def test_every_wirex_file_loads(path):
 
 def test_box_inertia_floor():
     np.testing.assert_array_equal(box_inertia(2.0, np.zeros((4, 3))), np.eye(3) * 2e-3)
+
+
+def test_a_file_without_a_robot_name_is_named_after_the_file(tmp_path):
+    corners = [(0, 2, 2), (-2, -1, 2), (2, -1, 2), (0, 0, 0)]
+    chains = "".join(f'<chain id="{k}"><base x="{x}" y="{y}" z="{z}" radius="0"/>'
+                     '<platform x="0" y="0" z="0"/></chain>' for k, (x, y, z) in enumerate(corners, start=1))
+    xml = f'<models><robot name=" " motionpattern="3T"><geometry>{chains}</geometry>' \
+          '<platform mass="1.5"/></robot></models>'
+    path = tmp_path / "my_lab_robot.wcrfx"
+    path.write_text(xml)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        assert load_robot(path).name == "my_lab_robot"

@@ -95,6 +95,12 @@ _UNITS = {
 }
 
 
+def _stem(source: str) -> str:
+    """The file name without folder and suffix: the robot's name when the file gives none."""
+    name = source.replace("\\", "/").rsplit("/", 1)[-1]
+    return name.rsplit(".", 1)[0] if "." in name else (name or "wirex robot")
+
+
 def box_inertia(mass: float, platform_anchors: np.ndarray) -> np.ndarray:
     """Inertia of a solid box of ``mass`` spanning the platform anchors' bounding box.
 
@@ -579,7 +585,7 @@ def robot_from_wirex_bytes(
 
     data = {
         "format": FORMAT,
-        "name": robot_el.get("name", "wirex robot"),
+        "name": (robot_el.get("name") or "").strip() or _stem(source),
         "description": robot_el.get("description", ""),
         "motion_pattern": pattern,
         "platform": plat,
