@@ -77,12 +77,11 @@ def test_closed_forms_equilibrium_and_honest_flags(name):
     icf_ok = np.asarray(icf.feasible)
     assert np.all(icf_ok[cf_ok])  # ICF keeps every CF success unchanged
     np.testing.assert_allclose(icf.forces[cf_ok], cf.forces[cf_ok], atol=1e-12)
-    if robot.redundancy == 1:
-        np.testing.assert_array_equal(icf_ok, cf_ok)  # no cable can be fixed with rho = 1
-    else:
-        assert icf_ok.sum() > cf_ok.sum()  # ICF rescues some poses
-        fixed = icf.iterations > 0
-        assert np.any(fixed & icf_ok)
+    # ICF rescues some poses, also with rho = 1 (the last fix leaves the square system, DESIGN.md 3.4)
+    assert icf_ok.sum() > cf_ok.sum()
+    fixed = icf.iterations > 0
+    assert np.any(fixed & icf_ok)
+    assert np.all(icf.iterations <= robot.redundancy)
 
 
 def test_single_pose_and_errors():
@@ -99,7 +98,8 @@ def test_single_pose_and_errors():
 
 
 def _icf_reference(AT, w, lo, hi, atol):
-    """Pott's improved closed form written out per pose with plain pinv (independent of the batch code)."""
+    """Pott's improved closed form written out per pose with plain pinv (independent of the batch code):
+    fix while more than n columns remain, then test the square system (DESIGN.md 3.4, WireX, CASPR)."""
     n, m = AT.shape
     active, fixed, fm = np.ones(m, dtype=bool), np.zeros(m), 0.5 * (lo + hi)
 
@@ -114,7 +114,7 @@ def _icf_reference(AT, w, lo, hi, atol):
         v = np.where(active, np.maximum(f - hi, lo - f), -np.inf)
         if v.max() <= atol:
             return f, fixes, True
-        if active.sum() - 1 <= n:  # fixing one more would leave only n columns
+        if active.sum() <= n:  # the square system is violated: nothing left to fix
             return f, fixes, False
         j = int(np.argmax(v))
         fixed[j] = hi[j] if f[j] > hi[j] else lo[j]
@@ -123,9 +123,12 @@ def _icf_reference(AT, w, lo, hi, atol):
         f = cf()
 
 
-@pytest.mark.parametrize("name", ["copacabana", "spatial9", "planar10", "pointmass8"])
+@pytest.mark.parametrize(
+    "name", ["copacabana", "spatial9", "planar10", "pointmass8", "copacabana7", "planar4", "pointmass4"]
+)
 def test_improved_closed_form_equals_a_per_pose_reference(name):
-    """Verdict, forces and number of fixed cables against the loop above, with several fixes (rho >= 3)."""
+    """Verdict, forces and number of fixed cables against the loop above, with several fixes (rho >= 3)
+    and with the single fix that leaves the square system (rho = 1)."""
     path = Path(__file__).with_name("test_preload.py")
     spec = importlib.util.spec_from_file_location("_preload_cases", path)
     cases = importlib.util.module_from_spec(spec)
@@ -145,3 +148,148 @@ def test_improved_closed_form_equals_a_per_pose_reference(name):
     assert 10 <= ref_ok.sum() < len(poses)
     if robot.redundancy >= 3:
         assert np.any(res.iterations[np.asarray(res.feasible)] >= 2)  # the multi-fix path is exercised
+    if robot.redundancy == 1:
+        assert np.any(res.iterations[np.asarray(res.feasible)] == 1)  # the square-system path is exercised
+
+
+# ---------------------------------------------------------------------------------------------
+# ICF down to the square system (DESIGN.md 3.4): redundancy 1 and an independent WireX port
+# ---------------------------------------------------------------------------------------------
+
+
+def _wirex_icf(AT, w_c, lo, hi):
+    """A literal port of WireX's recursive ``getDistributionAdvancedClosedForm`` (StructureMatrix.cpp):
+    WireX's sign ``A^T f = -w``, explicit pseudo-inverse ``A (A^T A)^-1``, LU solve when square, column
+    deletion and recursion. Returns ``(f, success, fixes)``."""
+    w = -np.asarray(w_c, float)
+    n, m = AT.shape
+    fref = 0.5 * (lo + hi)
+    if m == n:
+        f = np.linalg.solve(AT, -w)
+    else:
+        A = AT.T
+        f = fref - A @ np.linalg.inv(AT @ A) @ (w + AT @ fref)
+    index, violation = -1, 0.0
+    for i in range(m):
+        if f[i] < lo[i]:
+            if violation < lo[i] - f[i]:
+                violation, index = lo[i] - f[i], i
+        elif f[i] > hi[i]:
+            if violation < f[i] - hi[i]:
+                violation, index = f[i] - hi[i], i + m
+    if index == -1:
+        return f, True, 0
+    if m == n:
+        return f, False, 0
+    j, at_max = (index, False) if index < m else (index - m, True)
+    keep = [i for i in range(m) if i != j]
+    bound = hi[j] if at_max else lo[j]
+    wred = w + AT[:, j] * bound
+    fred, ok, fixes = _wirex_icf(AT[:, keep], -wred, lo[keep], hi[keep])
+    out = np.empty(m)
+    out[keep] = fred
+    out[j] = bound
+    return out, ok, fixes + 1
+
+
+def _random_problems(rng, k, n, m):
+    """Random full-rank A^T, limits and wrenches of forces drawn a little beyond the limits."""
+    AT = rng.normal(size=(k, n, m))
+    lo = rng.uniform(0.0, 50.0, (k, m))
+    hi = lo + rng.uniform(100.0, 700.0, (k, m))
+    f = rng.uniform(lo - 0.3 * (hi - lo), hi + 0.3 * (hi - lo))
+    return AT, np.einsum("knm,km->kn", AT, f), lo, hi
+
+
+@pytest.mark.parametrize(("base", "m"), [("planar4", 4), ("planar4", 5), ("pointmass4", 6), ("copacabana", 7),
+                                         ("copacabana", 8)])  # fmt: skip
+def test_icf_equals_a_wirex_port_and_never_beats_the_lp(base, m):
+    """Random small problems (rho = 1..3): verdict, forces and fixes equal the recursive WireX port;
+    ICF success implies the LP finds a distribution; CF success implies ICF success with the same forces."""
+    robot = load_robot(base)
+    robot = robot.select_cables([i % robot.m for i in range(m)])
+    n = robot.n
+    rng = np.random.default_rng(100 + m)
+    AT, w, lo, hi = _random_problems(rng, 200, n, m)
+    res = closed_form_forces(robot, None, w, lo, hi, improved=True, AT=AT)
+    cf = closed_form_forces(robot, None, w, lo, hi, AT=AT)
+    exists, _ = force_distribution_exists(AT, w, lo, hi)
+    ref_ok = np.zeros(200, dtype=bool)
+    for i in range(200):
+        f, ok, fixes = _wirex_icf(AT[i], w[i], lo[i], hi[i])
+        ref_ok[i] = ok
+        margin = np.minimum(f - lo[i], hi[i] - f).min()
+        if abs(margin) < 1e-6:  # on a limit the exact comparison of WireX and the tolerance may differ
+            continue
+        assert bool(res.feasible[i]) == ok, i
+        np.testing.assert_allclose(res.forces[i], f, atol=1e-7, err_msg=str(i))
+        assert res.iterations[i] == fixes, i
+    feas = np.asarray(res.feasible)
+    np.testing.assert_allclose(np.einsum("knm,km->kn", AT, res.forces), w, atol=1e-8)
+    assert np.all(res.forces[feas] >= lo[feas] - res.tol) and np.all(res.forces[feas] <= hi[feas] + res.tol)
+    assert not np.any(feas & ~exists)
+    assert np.all(feas[np.asarray(cf.feasible)])
+    assert np.any(feas & ~np.asarray(cf.feasible))  # ICF rescues some problems, also with rho = 1
+    assert np.any(res.iterations[feas] == m - n)  # some succeed only on the square system
+    assert 20 <= ref_ok.sum() < 200
+
+
+def test_icf_succeeds_where_cf_fails_with_redundancy_one():
+    """copacabana without cable 8 (rho = 1): search a pose and wrench (seeded) where CF violates a limit
+    and ICF, after its single fix, finds a distribution within the limits."""
+    robot = load_robot("copacabana").select_cables(range(7))
+    assert robot.redundancy == 1
+    rng = np.random.default_rng(7)
+    lo, hi = np.array([-0.2, -0.2, 0.8, -0.05, -0.05, -0.05]), np.array([0.2, 0.2, 1.5, 0.05, 0.05, 0.05])
+    for _ in range(50):
+        pose = lo + (hi - lo) * rng.random(6)
+        ext = rng.normal(0.0, 0.2 * robot.f_max.mean(), 6) * np.array([1, 1, 1, 0.05, 0.05, 0.05])
+        w = gravity_wrench(robot, pose, external_wrench=ext)
+        cf = closed_form_forces(robot, pose, w)
+        icf = closed_form_forces(robot, pose, w, improved=True)
+        if icf.feasible and not cf.feasible:
+            break
+    else:  # pragma: no cover - the seeded search finds one in the first few draws
+        pytest.fail("no pose where ICF succeeds and CF fails")
+    AT = structure_matrix(robot, pose)
+    f = icf.forces
+    np.testing.assert_allclose(AT @ f, w, atol=1e-8)
+    assert np.all(f >= robot.f_min - icf.tol) and np.all(f <= robot.f_max + icf.tol)
+    assert cf.status == "violated" and icf.status == "feasible" and icf.iterations == 1
+    # the fixed cable is the one CF violated most, at the bound it violated
+    v = np.maximum(cf.forces - robot.f_max, robot.f_min - cf.forces)
+    j = int(np.argmax(v))
+    bound = robot.f_max[j] if cf.forces[j] > robot.f_max[j] else robot.f_min[j]
+    assert f[j] == bound
+    # the other six are the unique solution of the square system
+    keep = [i for i in range(7) if i != j]
+    np.testing.assert_allclose(f[keep], np.linalg.solve(AT[:, keep], w - AT[:, j] * bound), atol=1e-8)
+    assert force_distribution_exists(AT, w, robot.f_min, robot.f_max)[0]
+
+
+def test_icf_fails_honestly_when_the_square_system_violates():
+    """rho = 1, a problem whose square system after the fix still violates: status "violated", the
+    returned forces balance w_c, one fix, and the LP decides the truth independently."""
+    robot = load_robot("planar4")
+    rng = np.random.default_rng(11)
+    AT, w, lo, hi = _random_problems(rng, 300, 3, 4)
+    res = closed_form_forces(robot, None, w, lo, hi, improved=True, AT=AT)
+    bad = np.flatnonzero(~np.asarray(res.feasible))
+    assert bad.size
+    assert set(np.unique(res.status[bad])) == {"violated"}
+    assert np.all(res.iterations[bad] == 1)
+    np.testing.assert_allclose(np.einsum("knm,km->kn", AT[bad], res.forces[bad]), w[bad], atol=1e-8)
+    exists, _ = force_distribution_exists(AT, w, lo, hi)
+    assert np.any(~exists[bad])  # some are truly infeasible
+
+
+def test_icf_square_step_on_a_nearly_singular_subset_keeps_the_balance():
+    """Fuzzing found it: a pose 1e9 m away, rho = 1. The square system left after the fix is nearly
+    singular and its solution (1e10 N) did not balance w_c; ICF must keep the last balanced forces."""
+    robot = load_robot("pointmass4")
+    pose, w = np.array([0.0, 1e9, 0.0]), np.array([30.0, 0.0, 49.62])
+    res = closed_form_forces(robot, pose, w, f_min=5.0, f_max=200.0, improved=True)
+    AT = structure_matrix(robot, pose)
+    scale = max(1.0, float(np.abs(res.forces).max()))
+    np.testing.assert_allclose(AT @ res.forces, w, rtol=0, atol=1e-9 * scale * robot.m)
+    assert not res.feasible and res.status == "violated" and np.all(np.isfinite(res.forces))

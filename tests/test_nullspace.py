@@ -54,8 +54,9 @@ def test_rank_deficient_names_batch_index_and_tolerance():
     with pytest.raises(PoseError, match="rank_tol"):
         nullspace(bad[1])
     nullspace(bad[0])
-    with pytest.raises(ValueError, match="m > n"):
-        nullspace(np.eye(6))
+    with pytest.raises(ValueError, match="m >= n"):
+        nullspace(np.eye(6)[:, :5])  # fewer cables than degrees of freedom
+    assert nullspace(np.eye(6)).shape == (6, 0)  # m = n: an empty basis
     with pytest.raises(ValueError, match="`N`"):
         advanced_structure_matrix(AT, np.zeros((8, 3)))
 

@@ -145,6 +145,36 @@ def test_batch_equals_loop_or_names_batch_index(name, k, data):
         np.testing.assert_allclose(res.forces[i], one.forces, rtol=1e-7, atol=1e-7 * float(np.max(r.f_max)))
 
 
+@fz.examples(60)
+@given(name=st.sampled_from(["copacabana", "pointmass4"]),
+       method=st.sampled_from(["exact", "slsqp", "cf", "icf"]), data=st.data())
+def test_square_robot_gives_the_unique_distribution(name, method, data):
+    """m = n (the first n cables): every method returns ``A^-T w_c``, feasible iff the LP finds a distribution
+    (the only one), or a typed error; never NaN."""
+    full = fz.robot(name)
+    r = full.select_cables(range(full.n))
+    pose, w, eta, f_min, f_max = data.draw(fz.statics_cases(name))
+    f_min, f_max = (x[: r.m] if np.ndim(x) else x for x in (f_min, f_max))
+    if method in ("cf", "icf"):
+        res = _solve(cr.closed_form_forces, r, pose, w, f_min=f_min, f_max=f_max, improved=method == "icf")
+    else:
+        res = _solve(cr.preload_forces, r, pose, w, eta, f_min=f_min, f_max=f_max, method=method)
+    if res is None:
+        return
+    lo, hi = _limits(r, f_min, f_max)
+    AT, scale = _check_common(r, pose, w, lo, hi, res)
+    assert res.status in ("optimal", "feasible", "infeasible") and "m = n" in res.message
+    t_star = fz.minimax_violation(AT, w, lo, hi)
+    if t_star is None:
+        return
+    band = 1e-6 * scale
+    if res.feasible:
+        assert t_star <= res.tol + band, (t_star, res.message)
+    else:
+        assert t_star >= res.tol - band, (t_star, res.message)
+        assert abs(res.violation - t_star) <= 2 * res.tol + band, (t_star, res.violation)
+
+
 _BAD = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([-1e-300, 1 + 1e-15, 1e308]),
                  st.lists(st.floats(-10, 10), min_size=0, max_size=9))
 

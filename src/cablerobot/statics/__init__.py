@@ -15,7 +15,7 @@ from cablerobot.statics.nullspace import (
     pseudo_inverse_and_nullspace,
     pseudo_inverse_and_nullspace_qr,
 )
-from cablerobot.statics.preload import SCIPY_RTOL, preload_forces
+from cablerobot.statics.preload import SCIPY_RTOL, eta_has_effect, preload_forces
 from cablerobot.statics.result import STATUS_CODES, PreloadResult
 from cablerobot.statics.wrench import gravity_wrench
 
@@ -29,6 +29,7 @@ __all__ = [
     "advanced_structure_matrix",
     "align_nullspace",
     "closed_form_forces",
+    "eta_has_effect",
     "force_distribution_exists",
     "gravity_wrench",
     "inverse_advanced_structure_matrix",

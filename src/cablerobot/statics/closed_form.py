@@ -5,9 +5,32 @@ feasible if every force is inside the limits. It equals the exact solution for
 ``eta = 0.5`` whenever it is feasible.
 
 Improved closed form (ICF): while infeasible, fix the cable with the largest
-violation at its violated bound, move its contribution to the wrench, drop its
-column and redo CF on the remaining cables; fail when only ``n`` columns would
-remain (so for rho = 1 ICF equals CF).
+violation at its violated bound, move its contribution to the wrench
+(``w_c <- w_c - a_j f_j``), drop its column and redo CF on the remaining
+cables with their own midpoints ``f_m``. Fixing goes on while more than ``n``
+columns remain; once exactly ``n`` are left, their forces are the unique
+solution of the square system, and the method succeeds iff they are inside
+the limits (so with redundancy 1 ICF can still succeed where CF fails; with
+``m = n`` ICF equals CF equals ``A^{-T} w_c``).
+
+This follows WireX (``CForceDistribution::getDistributionAdvancedClosedForm``
+in ``WireLib/StructureMatrix.cpp``: recursive, reduces while ``cols > rows``,
+LU solve for the square system) and CASPR (``id_cf_icfm.m``: loop, gives up
+when fewer than ``n`` columns would remain). Details and differences:
+
+* Which cable: the largest violation ``max(f_i - f_max_i, f_min_i - f_i)``
+  over the free cables; a tie goes to the lowest cable index (as WireX;
+  CASPR prefers a lower-limit violation over an equal upper one).
+* Which bound: the violated one (upper if ``f_i > f_max_i``, else lower), as both.
+* Tolerance: a violation counts when it exceeds ``tol * max(1, |f_min|,
+  |f_max|)`` (WireX compares exactly, CASPR with 1e-6 N absolute).
+* A reduced ``A^T`` that loses rank (a singular subset of cables): WireX's LU
+  and CASPR's ``A/(A A')`` would give inf/NaN; here the iteration stops, keeps
+  the last balanced forces and reports ``"violated"``.
+* On failure all three return the last iterate (it balances ``w_c`` but
+  violates a limit).
+* With ``m = n`` a violated unique solution is provably infeasible: status
+  ``"infeasible"`` (both references just return "infeasible").
 """
 
 from __future__ import annotations
@@ -20,7 +43,7 @@ from cablerobot.model.robot import Robot
 from cablerobot.statics._checks import prepare
 from cablerobot.statics.exact import FEAS_RTOL
 from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_qr
-from cablerobot.statics.preload import force_scale
+from cablerobot.statics.preload import UNIQUE_NOTE, force_scale
 from cablerobot.statics.result import PreloadResult, make_result
 
 __all__ = ["closed_form_forces"]
@@ -67,8 +90,15 @@ def closed_form_forces(
     -------
     PreloadResult
         Status ``"feasible"`` or ``"violated"`` (a closed form proves
-        nothing about infeasibility); ``A^T f = w_c`` holds in every case;
-        ``iterations`` counts the cables fixed by ICF.
+        nothing about infeasibility), except for ``m = n``: the unique
+        distribution ``A^{-T} w_c``, ``"infeasible"`` when it violates a limit;
+        ``A^T f = w_c`` holds in every case; ``iterations`` counts the cables
+        fixed by ICF (at most ``m - n``).
+
+    Raises
+    ------
+    PoseError
+        If ``A^T`` is rank deficient (singular pose; names the batch index).
 
     Examples
     --------
@@ -93,10 +123,13 @@ def closed_form_forces(
     if improved:
         f, iters = _improve(AT, pinv, w, lo, hi, fm, f, atol, rank_tol)
     viol = np.maximum(f - hi, lo - f).max(axis=-1)
-    status = np.where(viol <= atol, "feasible", "violated")
+    # with m = n the distribution is unique: a violation proves infeasibility
+    status = np.where(viol <= atol, "feasible", "violated" if m > n else "infeasible")
     lam = np.einsum("...mr,...m->...r", np.broadcast_to(N, (*batch, m, m - n)), f)
     method = "icf" if improved else "cf"
     note = "" if not improved else "improved closed form (Pott 2014)"
+    if m == n:
+        note = f"{note}; {UNIQUE_NOTE}" if note else UNIQUE_NOTE
     return make_result(
         f,
         lam,
@@ -113,7 +146,8 @@ def closed_form_forces(
 
 
 def _improve(AT, pinv, w, lo, hi, fm, f, atol, rank_tol):
-    """ICF iterations on the batch (flattened internally)."""
+    """ICF iterations on the batch (flattened internally): at most ``m - n`` fixes, the last one
+    leaving the square system of ``n`` free cables. Returns forces ``(..., m)`` and fixes ``(...)``."""
     batch = f.shape[:-1]
     n, m = AT.shape[-2:]
     B = int(np.prod(batch))
@@ -123,8 +157,10 @@ def _improve(AT, pinv, w, lo, hi, fm, f, atol, rank_tol):
     active = np.ones((B, m), dtype=bool)
     fixed = np.zeros((B, m))
     stuck = np.zeros(B, dtype=bool)
-    wscale = max(1.0, float(np.abs(w).max(initial=0.0)))
-    for k in range(1, m - n):  # after k fixes, m - k > n columns remain
+    # balance tolerance on the problem's scale, not on the new forces' (a nearly singular reduced A^T
+    # gives huge forces whose relative residual is small though they do not balance w_c; fuzzing, 1e9 m)
+    bscale = 1e-9 * (1.0 + np.abs(w).max(axis=-1) + np.maximum(np.abs(lo), np.abs(hi)).max(axis=-1))
+    for k in range(1, m - n + 1):  # after k fixes m - k >= n columns remain (the last: a square system)
         v = np.where(active, np.maximum(f - hi, lo - f), -np.inf)
         bi = np.flatnonzero((v.max(axis=-1) > atol) & ~stuck)
         if bi.size == 0:
@@ -144,7 +180,7 @@ def _improve(AT, pinv, w, lo, hi, fm, f, atol, rank_tol):
         fnew = np.where(act, fr, fix)
         # a reduced A^T that lost rank cannot balance w_c: keep the last valid forces
         resid = np.abs(np.einsum("bnm,bm->bn", AT[bi], fnew) - w[bi]).max(axis=-1)
-        good = resid <= 1e-9 * wscale * np.maximum(1.0, np.abs(fnew).max(axis=-1))
+        good = resid <= bscale[bi]
         g = bi[good]
         active[g], fixed[g], f[g], iters[g] = act[good], fix[good], fnew[good], k
         stuck[bi[~good]] = True

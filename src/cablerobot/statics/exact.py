@@ -10,6 +10,10 @@ both call these. The problem (DESIGN.md 3.3) is the Euclidean projection of
 * No distribution (empty polytope): the forces with the smallest largest limit
   violation ``t*`` (rho <= 2: vertex enumeration; rho >= 3: an LP with
   HiGHS), and among those the one nearest ``f_ref``.
+* rho = 0 (``m = n``, no redundancy): the polytope is a point, ``f = f_p =
+  A^{-T} w_c`` is the only distribution; optimal iff inside the limits, else
+  (provably) infeasible. Routed around the compiled kernels (nothing to solve);
+  ``f_ref`` has no effect.
 
 Feasibility tolerance: a distribution counts as feasible when no force lies
 more than ``rtol * max(1, |f_min|, |f_max|)`` newtons outside its limits.
@@ -114,6 +118,7 @@ def minimax_forces(
     Parameters
     ----------
     N : (B, m, rho) ndarray
+        Orthonormal nullspace bases (``rho = 0``: ``f_p`` is the only distribution).
     f_p, f_min, f_max : (B, m) ndarray, N
 
     Returns
@@ -124,6 +129,9 @@ def minimax_forces(
         Smallest achievable largest violation (negative: the largest margin).
     """
     B, m, r = N.shape
+    if r == 0:  # no redundancy: the only distribution is f_p
+        f = np.array(f_p, dtype=float)
+        return np.empty((B, 0)), f, np.maximum(f - f_max, f_min - f).max(-1)
     if r <= 2:
         if resolve_backend(backend) == "numba":
             k = _kernels("numba")
@@ -176,7 +184,8 @@ def project_preload(
     Parameters
     ----------
     N : (..., m, rho) array_like
-        Orthonormal nullspace bases.
+        Orthonormal nullspace bases. ``rho = 0`` (``m = n``) is allowed: the
+        result is ``f_p`` itself, status 0 iff it is inside the limits.
     f_p : (..., m) array_like, N
         Particular solutions of ``A^T f = w_c``.
     f_ref, f_min, f_max : (..., m) array_like, N
@@ -203,6 +212,15 @@ def project_preload(
     tol = _tol(rtol, fmin, fmax)
     max_iter = 20 * m if max_iter is None else int(max_iter)
     be = resolve_backend(backend)
+    if r == 0:  # m = n: the polytope is the single point f_p (no kernel needed)
+        viol = np.maximum(fp - fmax, fmin - fp).max(axis=-1, initial=-np.inf)
+        return ExactPreload(
+            fp.reshape(*batch, m),
+            np.empty((*batch, 0)),
+            (viol > tol).astype(np.int64).reshape(batch),
+            np.zeros(batch, dtype=np.int64),
+            viol.reshape(batch),
+        )
     if be == "numba" or r >= 3:
         k = _kernels(be)
         lam, f = np.empty((B, r)), np.empty((B, m))
@@ -317,6 +335,7 @@ def preload_exact(
     AT = np.asarray(AT, dtype=np.float64)
     if (
         AT.ndim == 2
+        and AT.shape[1] > AT.shape[0]  # m = n takes the batch path (a square solve, no projection)
         and np.ndim(w_c) == 1
         and np.ndim(f_ref) <= 1
         and np.ndim(f_min) <= 1

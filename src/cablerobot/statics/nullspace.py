@@ -5,6 +5,11 @@
 ``f = A^{T+} w_c + N lam``. ``N`` is unique only up to an orthogonal factor:
 :func:`align_nullspace` rotates a sequence of bases so that ``lam`` is
 continuous along a path.
+
+Robots without redundancy (``m = n``, rho = 0) are accepted everywhere here:
+``N`` is an empty ``(m, 0)`` basis, ``A^{T+} = A^{-T}`` and the advanced
+structure matrix is ``A^T`` itself. A rank-deficient square ``A^T`` (singular
+pose) raises :class:`~cablerobot.errors.PoseError` as in the redundant case.
 """
 
 from __future__ import annotations
@@ -33,8 +38,11 @@ def _check_AT(AT: np.ndarray, name: str = "AT") -> np.ndarray:
     if arr.ndim < 2:
         raise ValueError(f"Expected `{name}` with shape (..., n, m), got {arr.shape}")
     n, m = arr.shape[-2:]
-    if m <= n:
-        raise ValueError(f"`{name}` with shape (..., n, m) needs m > n (a redundant robot), got {arr.shape}")
+    if m < n:
+        raise ValueError(
+            f"`{name}` with shape (..., n, m) needs m >= n (at least as many cables as degrees of freedom), "
+            f"got {arr.shape}"
+        )
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"`{name}` has non-finite entries")
     return arr
@@ -63,7 +71,7 @@ def nullspace(AT: np.ndarray, rank_tol: float = RANK_TOL) -> np.ndarray:
     Parameters
     ----------
     AT : (..., n, m) array_like
-        Structure matrices, ``m > n``.
+        Structure matrices, ``m >= n``.
     rank_tol : float
         Relative rank tolerance: ``A^T`` is rank deficient if its smallest
         singular value is at most ``rank_tol`` times its largest.
@@ -71,7 +79,8 @@ def nullspace(AT: np.ndarray, rank_tol: float = RANK_TOL) -> np.ndarray:
     Returns
     -------
     N : (..., m, rho) ndarray
-        ``A^T N = 0`` and ``N^T N = I``, ``rho = m - n``.
+        ``A^T N = 0`` and ``N^T N = I``, ``rho = m - n`` (an empty ``(..., m, 0)``
+        array when ``m = n``).
 
     Raises
     ------
@@ -101,7 +110,7 @@ def pseudo_inverse_and_nullspace(AT: np.ndarray, rank_tol: float = RANK_TOL) -> 
     Parameters
     ----------
     AT : (..., n, m) array_like
-        Structure matrices, ``m > n``.
+        Structure matrices, ``m >= n`` (``m = n``: ``pinv`` is the inverse, ``N`` empty).
     rank_tol : float
         Relative rank tolerance (as in :func:`nullspace`).
 
@@ -273,7 +282,7 @@ def align_nullspace(N_seq: np.ndarray) -> np.ndarray:
     if N_seq.ndim != 3:
         raise ValueError(f"Expected `N_seq` with shape (k, m, rho), got {N_seq.shape}")
     k = N_seq.shape[0]
-    if k < 2:
+    if k < 2 or N_seq.shape[-1] == 0:  # nothing to align (one basis, or rho = 0)
         return N_seq.copy()
     P = _polar(np.swapaxes(N_seq[1:], -1, -2) @ N_seq[:-1])  # (k-1, rho, rho)
     Q = np.empty((k, *P.shape[1:]))

@@ -11,6 +11,11 @@
   trusted: the limits are checked here (SLSQP's flag cannot tell an infeasible
   problem from a converged one), and a violating result gets status
   ``"violated"``, not ``"infeasible"`` (nothing is proven).
+* Robots without redundancy (``m = n``, rho = 0): every method returns the
+  unique distribution ``f = A^{-T} w_c`` (no solver runs, ``eta`` has no
+  effect; the message says so): status ``"optimal"`` if it is inside the
+  limits, else ``"infeasible"`` (proven, there is no other distribution).
+  :func:`eta_has_effect` tells beforehand.
 """
 
 from __future__ import annotations
@@ -25,12 +30,41 @@ from cablerobot.statics.exact import FEAS_RTOL, project_preload
 from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_qr
 from cablerobot.statics.result import PreloadResult, make_result
 
-__all__ = ["SCIPY_RTOL", "force_scale", "preload_forces"]
+__all__ = ["SCIPY_RTOL", "UNIQUE_NOTE", "eta_has_effect", "force_scale", "preload_forces"]
 
 #: default relative feasibility tolerance when checking SLSQP/COBYLA results
 SCIPY_RTOL = 1e-6
 
 _EXACT_STATUS = np.array(["optimal", "infeasible", "violated"])
+
+#: note appended to the message of every result on a robot without redundancy
+UNIQUE_NOTE = "m = n (no redundancy): the unique distribution A^-T w_c; eta and the method have no effect"
+
+
+def eta_has_effect(robot: Robot) -> bool:
+    """Whether the preload level ``eta`` can change the cable forces of ``robot``.
+
+    Only the redundancy ``rho = m - n`` decides it: with ``m = n`` the force
+    distribution ``A^{-T} w_c`` is unique, so every ``eta`` (and every method)
+    gives the same forces.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    bool
+        ``robot.redundancy > 0``.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> robot = load_robot("copacabana")
+    >>> eta_has_effect(robot), eta_has_effect(robot.select_cables(range(6)))
+    (True, False)
+    """
+    return robot.redundancy > 0
 
 
 def force_scale(f_min: np.ndarray, f_max: np.ndarray) -> float:
@@ -90,6 +124,7 @@ def preload_forces(
     N : (..., m, rho) array_like, optional
         Orthonormal nullspace basis (e.g. aligned along a path) in which
         ``lam`` is reported; default a Householder-QR basis (see ``basis`` of the result).
+        ``(..., m, 0)`` for ``m = n``.
     warm_start : (..., m) array_like, N, optional
         Previous forces: start of SLSQP/COBYLA (``lam = N^T (f_prev - f_p)``).
         The exact method does not need one (ignored). Default start: ``lam = 0``.
@@ -107,7 +142,10 @@ def preload_forces(
     -------
     PreloadResult
         Batch shape = broadcast of the batch shapes of ``poses``/``AT``,
-        ``w_c``, ``eta`` and the limits.
+        ``w_c``, ``eta`` and the limits. For ``m = n`` (``rho = 0``, see
+        :func:`eta_has_effect`) the unique distribution ``A^{-T} w_c`` for
+        every method and ``eta``: status ``"optimal"`` or ``"infeasible"``,
+        ``lam`` of shape ``(..., 0)``, and the message says so.
 
     Raises
     ------
@@ -143,6 +181,22 @@ gravity_wrench(robot, pose)))
     fref = e * prob.f_max + (1.0 - e) * prob.f_min
     scale = force_scale(prob.f_min, prob.f_max)
     labels = tuple(robot.cable_label(i) for i in range(m))
+    if rho == 0:  # the polytope is the single point f_p: no solver, for every method
+        rtol = (FEAS_RTOL if method == "exact" else SCIPY_RTOL) if tol is None else float(tol)
+        sol = project_preload(Nb, fp, fref, prob.f_min, prob.f_max, rtol=rtol, backend=backend)
+        return make_result(
+            sol.forces,
+            sol.lam,
+            _EXACT_STATUS[sol.status],
+            sol.iterations,
+            prob.f_min,
+            prob.f_max,
+            method=method,
+            tol=rtol * scale,
+            labels=labels,
+            note=UNIQUE_NOTE,
+            basis=Nb,
+        )
     if method == "exact":
         rtol = FEAS_RTOL if tol is None else float(tol)
         sol = project_preload(Nb, fp, fref, prob.f_min, prob.f_max, rtol=rtol, backend=backend)

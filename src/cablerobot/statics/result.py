@@ -33,7 +33,9 @@ class PreloadResult:
         Nullspace coordinates ``N^T (f - f_p)`` in the basis :attr:`basis`
         (the one passed as ``N``, else a Householder-QR basis; use
         :func:`cablerobot.align_nullspace` and pass ``N`` for a basis that is
-        continuous along a path).
+        continuous along a path). Shape ``(..., 0)`` for a robot without
+        redundancy (``m = n``): its distribution is unique and the message
+        says that ``eta`` and the method had no effect.
     feasible : bool or (...) ndarray of bool
         All forces within ``[f_min - tol, f_max + tol]``.
     status : str or (...) ndarray of str
