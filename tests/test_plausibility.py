@@ -128,3 +128,17 @@ def test_plausible_variations_stay_silent(copa):
         c["frame_anchor"] = [150.0 * x for x in c["frame_anchor"]]
     d["platform"]["mass"] = 9e3
     assert _messages(d) == []
+
+
+def test_planar_pulley_whose_swivel_axis_leaves_the_plane():
+    planar = load_robot("planar4")
+    # swivel axes along world x (in the plane): silent, with a radius
+    in_plane = np.array([[[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]] * planar.m)
+    ok = planar.replace(pulley_radii=np.full(planar.m, 0.05), pulley_rotations=in_plane)
+    assert robot_warnings(ok) == []
+    # identity frames: swivel axis = world z, out of the x-y plane (as in WireX's 2DIPAnema2)
+    tilted = ok.replace(pulley_rotations=np.array([np.eye(3)] * planar.m))
+    msgs = robot_warnings(tilted)
+    assert len(msgs) == 1 and "pulley_rotation" in msgs[0] and "not in the x-y plane" in msgs[0]
+    # without pulleys the axis does not matter
+    assert robot_warnings(tilted.replace(pulley_radii=np.zeros(planar.m))) == []

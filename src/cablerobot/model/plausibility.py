@@ -17,6 +17,7 @@ __all__ = [
     "MAX_FORCE",
     "MAX_GRAVITY",
     "MAX_MASS",
+    "PLANAR_AXIS_TOL",
     "frame_box",
     "poses_outside_frame_box",
     "robot_warnings",
@@ -106,6 +107,10 @@ def _g(x: float) -> str:
     return f"{x:.4g}"
 
 
+#: largest |z component| of a planar robot's pulley swivel axis accepted as "in the plane"
+PLANAR_AXIS_TOL = 1e-6
+
+
 def robot_warnings(robot: Robot) -> list[str]:
     """Valid but suspect values of a robot: one message (one line) per finding, never an error.
 
@@ -119,7 +124,9 @@ def robot_warnings(robot: Robot) -> list[str]:
     - a force limit ``f_max`` over :data:`MAX_FORCE` (1 MN: mN or a wrong factor);
     - cables that together cannot hold the platform's weight (``sum f_max < m_p |g|``: limits in kN
       instead of N, or the mass too large);
-    - gravity over :data:`MAX_GRAVITY` (100 m/s^2: mm/s^2 instead of m/s^2).
+    - gravity over :data:`MAX_GRAVITY` (100 m/s^2: mm/s^2 instead of m/s^2);
+    - a planar robot's pulley whose swivel axis leaves the x-y plane (``|R_A[2, 2]| >``
+      :data:`PLANAR_AXIS_TOL`): the cable wraps out of the plane.
 
     Parameters
     ----------
@@ -179,6 +186,16 @@ def robot_warnings(robot: Robot) -> list[str]:
             f"{src}: pulley_radius: {_cables(robot, big)}: {_g(float(rp[big][0]))} m, more than half the "
             f"frame size ({_g(frame)} m): radius in mm instead of m?"
         )
+    if robot.motion_pattern in ("1R2T", "2T"):
+        axis_z = np.abs(np.asarray(robot.pulley_rotations, dtype=float)[:, 2, 2])  # swivel axis . world z
+        tilted = (rp > 0.0) & (axis_z > PLANAR_AXIS_TOL)
+        if np.any(tilted):
+            out.append(
+                f"{src}: pulley_rotation: {_cables(robot, tilted)}: the pulley's swivel axis (its z axis) is "
+                f"not in the x-y plane of a planar ({robot.motion_pattern}) robot: the cable wraps out of the "
+                f"plane by up to the pulley radius ({_g(float(rp[tilted].max()))} m) and the planar structure "
+                "matrix ignores that; give swivel axes in the plane, or pulley_radius = 0"
+            )
     rd = np.asarray(robot.drum_radii, dtype=float)
     bad = (rd < lo_ok) | (rd > hi_ok)
     if np.any(bad):
