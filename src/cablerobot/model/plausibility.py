@@ -192,9 +192,9 @@ def robot_warnings(robot: Robot) -> list[str]:
         if np.any(tilted):
             out.append(
                 f"{src}: pulley_rotation: {_cables(robot, tilted)}: the pulley's swivel axis (its z axis) is "
-                f"not in the x-y plane of a planar ({robot.motion_pattern}) robot: the cable wraps out of the "
-                f"plane by up to the pulley radius ({_g(float(rp[tilted].max()))} m) and the planar structure "
-                "matrix ignores that; give swivel axes in the plane, or pulley_radius = 0"
+                f"not in the x-y plane of a planar ({robot.motion_pattern}) robot: the cable wraps out of "
+                f"the plane by up to the pulley radius ({_g(float(rp[tilted].max()))} m) and the planar "
+                "structure matrix ignores that; give swivel axes in the plane, or pulley_radius = 0"
             )
     rd = np.asarray(robot.drum_radii, dtype=float)
     bad = (rd < lo_ok) | (rd > hi_ok)
