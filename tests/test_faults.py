@@ -37,20 +37,20 @@ def test_fault_detected_and_handled(name):
     log = _run(spec, duration=spec["t_start"] + 1.5)
     _check_commands(log)
     kinds = DETECTING_EVENTS[spec["kind"]]["apc"]
-    hits = [e for e in log.events if e.kind in kinds and e.cable == spec["cable"]]
+    hits = [e for e in log.events if e.kind in kinds and e.cable == spec["cable"] - 1]  # 1-based in the file
     assert hits and spec["t_start"] <= hits[0].t <= spec["t_start"] + 0.3
     assert any(e.kind == f"inject_{spec['kind']}" for e in log.events)
     r = score_fault_run(name, spec, log, "apc")
     assert r.detected and r.completed and r.within_limits_share > 0.95
     if spec["kind"] == "torque_saturation":
-        assert any(e.kind == "force_limit_reduced" and e.cable == spec["cable"] for e in log.events)
+        assert any(e.kind == "force_limit_reduced" and e.cable == spec["cable"] - 1 for e in log.events)
 
 
 def test_sensor_fault_leaves_the_force_loop():
     spec = DEFAULT_FAULTS["sensor_bias"]
     sc = SHORT.with_changes(faults=[spec])
     log = run_handling(None, sc, "apc", duration=spec["t_start"] + 1.0)
-    c = spec["cable"]
+    c = spec["cable"] - 1
     after = log.t > spec["t_start"] + 0.01
     # the 80 N bias never reaches the force loop: the true force of that cable does not drop by the bias
     drop = log.forces_true[log.t < spec["t_start"], c][-1] - log.forces_true[after, c].min()
@@ -61,7 +61,7 @@ def test_std_detects_dropout_without_nan():
     spec = DEFAULT_FAULTS["sensor_dropout_nan"]
     log = _run(spec, "std", duration=spec["t_start"] + 0.5)
     _check_commands(log)
-    assert any(e.kind == "sensor_fault" and e.cable == spec["cable"] for e in log.events)
+    assert any(e.kind == "sensor_fault" and e.cable == spec["cable"] - 1 for e in log.events)
 
 
 def test_long_jam_detected_and_clamped():
@@ -78,7 +78,7 @@ def test_cable_loss_replans_and_keeps_remaining_forces_within_limits():
     spec = DEFAULT_FAULTS["cable_loss"]
     log = _run(spec)
     _check_commands(log)
-    c, t0 = spec["cable"], spec["t_start"]
+    c, t0 = spec["cable"] - 1, spec["t_start"]
     loss = [e for e in log.events if e.kind == "cable_loss"]
     assert loss and loss[0].cable == c and loss[0].t - t0 < 0.1
     assert any(e.kind == "replan" for e in log.events)
@@ -130,8 +130,8 @@ def test_bad_faults_rejected_with_field_path(fault, path):
 
 
 def test_fault_cable_index_checked_against_robot():
-    sc = SHORT.with_changes(faults=[{"kind": "cable_loss", "cable": 8, "t_start": 1.0}])
-    with pytest.raises(ScenarioError, match=r"faults\[0\]\.cable"):
+    sc = SHORT.with_changes(faults=[{"kind": "cable_loss", "cable": 9, "t_start": 1.0}])
+    with pytest.raises(ScenarioError, match=r"faults\[0\]\.cable: the robot has 8 cables \(1\.\.8\), got 9"):
         run_handling(None, sc, "apc", duration=0.1)
 
 

@@ -214,7 +214,7 @@ def test_control_events_come_from_the_simulation_log():
     from cablerobot.simulation import load_scenario, run_handling
     from cablerobot.studies.handling import trace_from_log
 
-    fault = {"kind": "sensor_dropout", "cable": 2, "t_start": 0.2, "duration": 0.2, "mode": "nan"}
+    fault = {"kind": "sensor_dropout", "cable": 3, "t_start": 0.2, "duration": 0.2, "mode": "nan"}  # row 2
     scen = load_scenario("handling_short").with_changes(faults=[fault])
     log = run_handling(ROBOT, scen, "apc", duration=0.6)
     tr = trace_from_log(log)
@@ -251,7 +251,7 @@ def test_study_and_figure_take_a_run_with_a_dropped_out_sensor(tmp_path):
     from cablerobot.studies.handling_plots import plot_handling
     from cablerobot.studies.handling_summary import summarize_handling
 
-    fault = {"kind": "sensor_dropout", "cable": 2, "t_start": 0.2, "duration": 0.3, "mode": "nan"}
+    fault = {"kind": "sensor_dropout", "cable": 3, "t_start": 0.2, "duration": 0.3, "mode": "nan"}  # row 2
     scen = load_scenario("handling_short").with_changes(faults=[fault])
     res = run_handling_study(ROBOT, scen, "apc", duration=0.8)
     tr = res.traces["apc"]

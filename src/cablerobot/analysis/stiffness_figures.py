@@ -53,6 +53,8 @@ def _translation_rotation(robot: Robot) -> tuple[list[int], list[int]]:
         return [0, 1, 2], [3, 4, 5]
     if robot.motion_pattern == "1R2T":
         return [0, 1], [2]
+    if robot.motion_pattern == "2T":
+        return [0, 1], []
     return [0, 1, 2], []
 
 

@@ -28,6 +28,7 @@ __all__ = [
     "matrix_euler",
     "pid_update",
     "position_step",
+    "project_nullspace",
     "pulley_geometry",
     "wrench_check",
 ]
@@ -247,6 +248,38 @@ def pid_update(error, kp, ki, kd, dt, alpha, lim, integral, ef, started, active,
         u[i] = min(lim, max(-lim, ui))
 
 
+def project_nullspace(N, idx, full, loop, v, tmp) -> None:
+    """Project the planned cables' entries of ``v`` (m,) onto ``span(N)``: ``v_a <- N N^T v_a``.
+
+    ``N`` (k, rho) is an orthonormal basis of ``ker A^T`` of the ``k`` planned
+    cables ``idx`` (all ``m`` in order when ``full``); ``tmp`` (rho,) is scratch.
+    Entries of cables with ``loop[i] == 0`` (not in the force loop) are set to 0
+    first; entries of unplanned cables are left alone. This keeps the force
+    PID's integral in the nullspace: a component outside it (accumulated while
+    infeasible targets were clamped, or left from the nullspace of an earlier
+    pose) would pull the platform off its pose, and the error of a feasible
+    cycle (which lies in the nullspace) could never unwind it.
+    """
+    k = N.shape[0]
+    rho = N.shape[1]
+    for i in range(k):
+        j = i if full else idx[i]
+        if loop[j] == 0:
+            v[j] = 0.0
+    for c in range(rho):
+        s = 0.0
+        for i in range(k):
+            j = i if full else idx[i]
+            s += N[i, c] * v[j]
+        tmp[c] = s
+    for i in range(k):
+        j = i if full else idx[i]
+        s = 0.0
+        for c in range(rho):
+            s += N[i, c] * tmp[c]
+        v[j] = s
+
+
 def check_forces(f, f_prev, same, lo, hi, max_jump, freeze_n, flags) -> int:
     """Plausibility of the force readings ``f`` (m,) against range, rate and freezing.
 
@@ -355,6 +388,7 @@ _NAMES = (
     "fk_gauss_newton",
     "position_step",
     "pid_update",
+    "project_nullspace",
     "check_forces",
     "check_encoders",
     "drive_check",

@@ -45,7 +45,25 @@ from cablerobot.errors import ModelError, PoseError
 from cablerobot.kinematics.fast import FastRobot, fast_kinematics
 from cablerobot.model.robot import Robot
 
-__all__ = ["ApcController", "StdController"]
+__all__ = ["ApcController", "StdController", "apc_redundancy_message"]
+
+
+def apc_redundancy_message(robot: Robot) -> str:
+    """The one-line refusal of APC on a robot without redundant cables (``m <= n``).
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> r6 = load_robot("copacabana").select_cables(range(6), name="six")
+    >>> apc_redundancy_message(r6)
+    "APC needs redundant cables: robot 'six' has m = n = 6 (redundancy 0); use STD (position control)"
+    """
+    m, n = robot.m, robot.n
+    sizes = f"m = n = {m}" if m == n else f"m = {m} < n = {n}"
+    return (
+        f"APC needs redundant cables: robot {robot.name!r} has {sizes} (redundancy {m - n}); "
+        "use STD (position control)"
+    )
 
 
 class StdController:
@@ -64,7 +82,8 @@ class StdController:
     dt : float, s
         Control period (default: the reference's sample period).
     supervision : SupervisorOptions, optional
-        Thresholds of the measurement checks (default: :class:`SupervisorOptions()`).
+        Thresholds of the measurement checks (default:
+        :meth:`SupervisorOptions.for_robot`, the defaults scaled to the robot's force limits).
 
     Attributes (updated by every :meth:`step`, read-only for callers)
     ----------
@@ -134,6 +153,8 @@ class StdController:
         self._omega_prev = np.zeros(m)
         self._phi_prev = np.zeros(m)
         self._have_phi = False
+        if supervision is None:
+            supervision = SupervisorOptions.for_robot(robot)
         self.supervisor = Supervisor(
             m, self.dt, self._speed_max, supervision, detect_loss=self.name == "apc"
         )
@@ -304,10 +325,13 @@ class ApcController(StdController):
         supervision: SupervisorOptions | None = None,
         force_margin: float = 0.0,
     ) -> None:
+        if robot.m <= robot.n:
+            raise ModelError(apc_redundancy_message(robot))
         super().__init__(
             robot, reference, kv=kv, velocity_feedforward=velocity_feedforward, dt=dt, supervision=supervision
         )
         m = robot.m
+        self._project = _kernels()["project_nullspace"]
         self.f_min = np.ascontiguousarray(
             np.broadcast_to(robot.f_min if f_min is None else f_min, (m,)), dtype=float
         )
@@ -356,6 +380,7 @@ class ApcController(StdController):
         self._hi_a = np.ascontiguousarray(self.f_max_effective[self._idx])
         self._N = np.empty((k, max(k - n, 0)))
         self._fp, self._lam, self._fa = np.empty(k), np.empty(max(k - n, 0)), np.empty(k)
+        self._ptmp = np.empty(max(k - n, 0))
         numba = resolve_backend("auto") == "numba"
         self._chain = statics_kernels("numba")["preload_chain"] if numba else None
 
@@ -373,8 +398,11 @@ class ApcController(StdController):
             if st == 3:
                 return None, 3, float("inf")
             return self._fa, int(st), float(v)
+        from cablerobot.statics.nullspace import pseudo_inverse_and_nullspace_qr
+
         try:
             sol = preload_exact(AT, w, fref, self._fmin_a, self._fmax_a)
+            self._N[...] = pseudo_inverse_and_nullspace_qr(AT)[1]  # for the integral's projection
         except PoseError:
             return None, 3, float("inf")
         return np.asarray(sol.forces), int(sol.status), float(sol.violation)
@@ -463,6 +491,8 @@ class ApcController(StdController):
                 sup.log(t, "feasible", -1, "feasible for 50 cycles")
         np.subtract(ftar, f, out=self._err)
         u = self.pid.update(self._err, self.force_loop)
+        if st != 3:  # keep the integral in ker A^T(y_tar): no wind-up outside it (see project_nullspace)
+            self._project(self._N, self._idx, self._full, self.force_loop, self.pid.integral, self._ptmp)
         self.omega -= u
         if not self._full:
             self.omega[self.active == 0] = 0.0

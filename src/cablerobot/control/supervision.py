@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -122,6 +123,38 @@ class SupervisorOptions:
     drive_force_margin: float = 0.9
     wrench_time_constant: float = 0.3
     wrench_threshold: float = 120.0
+
+    @classmethod
+    def for_robot(cls, robot: Any, **changes: Any) -> SupervisorOptions:
+        """Thresholds scaled to a robot's force limits (the defaults suit limits up to 700 N).
+
+        The force thresholds in N (``force_low``, ``force_high``, ``max_force_step``,
+        ``wrench_threshold``) scale with ``s = max(f_max) / 700 N`` (never below 1),
+        and ``loss_force`` is at most 30 % of the smallest ``f_min`` (a cable that
+        legitimately carries little must not count as lost). The bundled robot
+        (f_max 700 N, f_min 50 N) gets the plain defaults. ``changes`` override.
+
+        Examples
+        --------
+        >>> from cablerobot import load_robot
+        >>> r = load_robot("copacabana")
+        >>> SupervisorOptions.for_robot(r) == SupervisorOptions()
+        True
+        >>> big = SupervisorOptions.for_robot(r.replace(f_max=r.f_max * 10, f_min=r.f_min / 10))
+        >>> big.force_high, big.max_force_step, big.loss_force
+        (20000.0, 300.0, 1.5)
+        """
+        d = cls()
+        sc = max(1.0, float(np.max(robot.f_max)) / 700.0)
+        vals = {
+            "force_low": d.force_low * sc,
+            "force_high": d.force_high * sc,
+            "max_force_step": d.max_force_step * sc,
+            "wrench_threshold": d.wrench_threshold * sc,
+            "loss_force": min(d.loss_force, 0.3 * float(np.min(robot.f_min))),
+        }
+        vals.update(changes)
+        return cls(**{**{f: getattr(d, f) for f in d.__dataclass_fields__}, **vals})
 
     def __post_init__(self) -> None:
         for name in (

@@ -85,7 +85,7 @@ def perturbed_robot(robot: Robot, mismatch: Mismatch, seed: int | np.random.Gene
     db = rng.standard_normal((m, 3)) * mismatch.platform_anchor_std
     dr = np.clip(rng.standard_normal(m), -3, 3) * mismatch.drum_radius_rel_std
     de = np.clip(rng.standard_normal(m), -3, 3) * mismatch.EA_rel_std
-    if robot.motion_pattern == "1R2T":
+    if robot.motion_pattern in ("1R2T", "2T"):
         da[:, 2] = 0.0
         db[:, 2] = 0.0
     return robot.replace(

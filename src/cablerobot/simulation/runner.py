@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import gc
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -13,6 +14,8 @@ import numpy as np
 
 from cablerobot.control import ApcController, ControlEvent, SampledReference, StdController
 from cablerobot.control._kernels import kernels as _ctl_kernels
+from cablerobot.control.controllers import apc_redundancy_message
+from cablerobot.control.tuning import check_gains, suggest_gains
 from cablerobot.errors import ModelError, ScenarioError
 from cablerobot.kinematics.drives import motor_angles_from_lengths
 from cablerobot.kinematics.inverse import cable_lengths
@@ -201,28 +204,36 @@ class _Events:
 
 
 class _Faults:
-    """The scenario's ``[[faults]]`` applied to the plant and the sensor readings."""
+    """The scenario's ``[[faults]]`` applied to the plant and the sensor readings.
 
-    def __init__(self, sc: Scenario, m: int, total: float, labels: tuple[str, ...]) -> None:
+    Each fault's ``cable`` (1-based number or name, see
+    :meth:`~cablerobot.simulation.scenario.FaultSpec.cable_index`) is resolved
+    to its 0-based row once, here; the events carry the row (``ControlEvent.cable``)
+    and the cable's label in their text.
+    """
+
+    def __init__(self, sc: Scenario, robot: Robot, total: float) -> None:
         self.items = []
         for i, f in enumerate(sc.faults):
-            if f.cable is not None and f.cable >= m:
+            try:
+                c = f.cable_index(robot.cable_names)
+            except ValueError as exc:
                 raise ScenarioError(
-                    f"{sc.source or 'scenario'}: faults[{i}].cable: the robot has {m} cables (0..{m - 1}), "
-                    f"got {f.cable}"
-                )
+                    f"{sc.source or 'scenario'}: faults[{i}].cable: {exc} (robot {robot.name!r})"
+                ) from None
             a, b = f.window(total)
-            self.items.append([f, a, b, False, False, 0.0])  # spec, start, end, started, ended, frozen value
+            # spec, start, end, started, ended, frozen value, cable row
+            self.items.append([f, a, b, False, False, 0.0, c])
         self.any = bool(self.items)
         self.next_change = min((it[1] for it in self.items), default=np.inf)
-        self.labels = labels
+        self.labels = tuple(robot.cable_label(i) for i in range(robot.m))
         self.events: list[ControlEvent] = []
         self.sensor = [it for it in self.items if it[0].kind in ("sensor_dropout", "sensor_bias")]
         self.encoder = [it for it in self.items if it[0].kind == "encoder_glitch"]
         self.jams = [it for it in self.items if it[0].kind == "jam"]
 
-    def _label(self, f) -> str:
-        return "" if f.cable is None else f" on {self.labels[f.cable]}"
+    def _label(self, c: int) -> str:
+        return "" if c < 0 else f" on {self.labels[c]}"
 
     def update(self, t: float, plant: Plant) -> None:
         """Start and end faults at ``t`` (plant-side ones act on ``plant``)."""
@@ -230,28 +241,25 @@ class _Faults:
             return
         nxt = np.inf
         for it in self.items:
-            f, a, b, started, ended, _ = it
+            f, a, b, started, ended, _, c = it
             if not started and t >= a:
                 it[3] = True
                 if f.kind == "sensor_dropout" and f.mode == "freeze":
-                    it[5] = float(plant.f_winch[f.cable])
+                    it[5] = float(plant.f_winch[c])
                 if f.kind == "torque_saturation":
-                    plant.set_torque_limit(f.cable, f.value * float(plant.robot.motor_torque_max[f.cable]))
+                    plant.set_torque_limit(c, f.value * float(plant.robot.motor_torque_max[c]))
                 if f.kind == "cable_loss":
-                    plant.cut_cable(f.cable)
+                    plant.cut_cable(c)
                 what = {"sensor_dropout": f"mode {f.mode}", "cable_loss": "permanent"}
                 what = what.get(f.kind, f"{f.value:g}")
                 self.events.append(
-                    ControlEvent(t, f"inject_{f.kind}", -1 if f.cable is None else f.cable,
-                                 f"injected{self._label(f)} ({what}) until {b:g} s")
-                )  # fmt: skip
+                    ControlEvent(t, f"inject_{f.kind}", c, f"injected{self._label(c)} ({what}) until {b:g} s")
+                )
             if it[3] and not ended and t >= b and f.kind != "cable_loss":
                 it[4] = True
                 if f.kind == "torque_saturation":
-                    plant.set_torque_limit(f.cable, None)
-                self.events.append(
-                    ControlEvent(t, f"end_{f.kind}", -1 if f.cable is None else f.cable, "fault over")
-                )
+                    plant.set_torque_limit(c, None)
+                self.events.append(ControlEvent(t, f"end_{f.kind}", c, f"fault{self._label(c)} over"))
             if not it[3]:
                 nxt = min(nxt, a)
             elif not it[4] and f.kind != "cable_loss":
@@ -260,17 +268,17 @@ class _Faults:
 
     def sensors(self, fmeas: np.ndarray, enc: np.ndarray) -> None:
         """Corrupt the readings in place while sensor faults are active."""
-        for f, _a, _b, started, ended, frozen in self.sensor:
+        for f, _a, _b, started, ended, frozen, c in self.sensor:
             if started and not ended:
                 if f.kind == "sensor_bias":
-                    fmeas[f.cable] += f.value
+                    fmeas[c] += f.value
                 elif f.mode == "nan":
-                    fmeas[f.cable] = np.nan
+                    fmeas[c] = np.nan
                 else:
-                    fmeas[f.cable] = frozen
-        for f, _a, _b, started, ended, _ in self.encoder:
+                    fmeas[c] = frozen
+        for f, _a, _b, started, ended, _, c in self.encoder:
             if started and not ended:
-                enc[f.cable] += f.value
+                enc[c] += f.value
 
     def jam_force(self, t: float) -> float:
         """Extra downward pull (N) of the jam faults at ``t``."""
@@ -282,16 +290,48 @@ class _Faults:
         return out
 
 
+def _force_gains(robot: Robot, sc: Scenario, home: np.ndarray) -> tuple[float, float]:
+    """``(kp, ki)`` of the scenario, or derived from the robot where it leaves them out."""
+    c = sc.controller
+    if c.kp is not None and c.ki is not None:
+        return c.kp, c.ki
+    s = suggest_gains(robot, home, kv=c.kv)
+    return (s.kp if c.kp is None else c.kp), (s.ki if c.ki is None else c.ki)
+
+
+def _check_controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenario) -> None:
+    """One ``UserWarning`` per controller parameter implausible for this robot (control/tuning.py)."""
+    c = sc.controller
+    home = ref.poses[0]
+    kp, ki = _force_gains(robot, sc, home) if kind == "apc" else (None, None)
+    step = max(1, round(0.01 / ref.dt))  # cable speeds from the reference every 10 ms
+    poses = ref.poses[::step]
+    if poses.shape[0] >= 2:
+        lengths = cable_lengths(robot, poses)
+        peak = np.max(np.abs(np.diff(lengths, axis=0)), axis=0) / (step * ref.dt)
+    else:
+        peak = None
+    msgs = check_gains(
+        robot, home, kv=c.kv, kp=kp, ki=ki, output_limit=c.output_limit if kind == "apc" else None,
+        force_margin=c.force_margin if kind == "apc" else 0.0, f_min=c.f_min, f_max=c.f_max,
+        dt=sc.control_period, kp_velocity=sc.plant.kp_velocity, peak_cable_speed=peak,
+        velocity_feedforward=c.velocity_feedforward,
+    )  # fmt: skip
+    for msg in msgs:
+        warnings.warn(f"{sc.source or sc.name}: {msg}", UserWarning, stacklevel=3)
+
+
 def _controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenario) -> StdController:
     c = sc.controller
     if kind == "std":
         return StdController(robot, ref, kv=c.kv, velocity_feedforward=c.velocity_feedforward)
+    kp, ki = _force_gains(robot, sc, ref.poses[0])
     return ApcController(
         robot,
         ref,
         kv=c.kv,
-        kp=c.kp,
-        ki=c.ki,
+        kp=kp,
+        ki=ki,
         kd=c.kd,
         output_limit=c.output_limit,
         f_min=c.f_min,
@@ -362,6 +402,8 @@ def run_handling(
         raise ModelError(
             f"run_handling needs a spatial robot (3R3T); {model.name!r} is {model.motion_pattern}"
         )
+    if controller == "apc" and model.m <= model.n:
+        raise ModelError(apc_redundancy_message(model))
     seed = sc.seed if seed is None else int(seed)
     if seed < 0:
         raise ScenarioError(f"seed must be an integer >= 0, got {seed}")
@@ -383,6 +425,7 @@ def run_handling(
     traj = sc.build_trajectory()
     times = np.arange(n_steps + 1) * dt
     ref = SampledReference(0.0, dt, traj.poses(times), np.clip(sc.eta_schedule()(times), 0.0, 1.0))
+    _check_controller(controller, model, ref, sc)
     ctl = _controller(controller, model, ref, sc)
 
     home = traj.start
@@ -396,7 +439,7 @@ def run_handling(
     bias = rng_bias.standard_normal(m) * sc.plant.force_bias_std
     noise = rng_noise.standard_normal((n_steps, m)) * sc.plant.force_noise_std
     ev = _Events(sc)
-    fl = _Faults(sc, m, total, tuple(model.cable_label(i) for i in range(m)))
+    fl = _Faults(sc, model, total)
 
     n_log = (n_steps - 1) // log_every + 1
     L = {

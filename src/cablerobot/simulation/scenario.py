@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from cablerobot._validation import format_location
 from cablerobot.errors import ScenarioError
@@ -24,6 +24,7 @@ from cablerobot.simulation.plant import Payload, PlantOptions
 from cablerobot.simulation.trajectory import EtaSchedule, Trajectory
 
 __all__ = [
+    "CABLE_NUMBERING",
     "FAULT_KINDS",
     "FORMAT",
     "FaultSpec",
@@ -66,11 +67,15 @@ class _Section(BaseModel):
 
 
 class ControllerSection(_Section):
-    """Controller gains and force limits (section ``[controller]``)."""
+    """Controller gains and force limits (section ``[controller]``).
+
+    ``kp``/``ki`` None (not given): derived from the robot's drive data by
+    :func:`cablerobot.control.tuning.suggest_gains` (0.02 and 1.0 on copacabana).
+    """
 
     kv: NonNegative = 16.7
-    kp: NonNegative = 0.02
-    ki: NonNegative = 1.0
+    kp: NonNegative | None = None
+    ki: NonNegative | None = None
     kd: NonNegative = 0.0
     output_limit: Positive = 60.0
     velocity_feedforward: bool = False
@@ -153,16 +158,66 @@ class TrajectorySection(_Section):
         return np.concatenate([self.home_position, np.radians(self.home_orientation_deg)])
 
 
+#: what a fault's ``cable`` field means (the messages of a bad value repeat it)
+CABLE_NUMBERING = (
+    "cables are numbered from 1 as in the paper (1 = the robot file's first [[cables]] entry), "
+    "or given by their name in the robot file"
+)
+
+
 class FaultSpec(_Section):
-    """A scheduled fault (``[[faults]]``; see docs/scenario-format.md)."""
+    """A scheduled fault (``[[faults]]``; see docs/scenario-format.md).
+
+    ``cable`` is the cable's number, 1-based as everywhere a user reads
+    (``cable = 5`` is the fifth ``[[cables]]`` entry, row 4 in code), or the
+    cable's name (a string); :meth:`cable_index` resolves it against a robot.
+    """
 
     kind: FaultKind
-    cable: Annotated[int, Field(ge=0, le=1000)] | None = None
+    cable: int | str | None = None
     t_start: NonNegative
     duration: Positive | None = None
     magnitude: Finite | None = None
     mode: Literal["nan", "freeze"] = "nan"
     ramp: Positive = 0.05
+
+    @field_validator("cable", mode="before")
+    @classmethod
+    def _cable_number(cls, v: Any) -> Any:
+        if v is None:
+            return v
+        if isinstance(v, bool) or not isinstance(v, int | str):
+            raise ValueError(f"expected a cable number (1, 2, ...) or a cable name; {CABLE_NUMBERING}")
+        if isinstance(v, int) and not 1 <= v <= 1000:
+            what = "0 is not a cable: the first cable is 1" if v == 0 else "expected a cable number 1..1000"
+            raise ValueError(f"{what}; {CABLE_NUMBERING}")
+        if isinstance(v, str) and not v.strip():
+            raise ValueError(f"empty cable name; {CABLE_NUMBERING}")
+        return v
+
+    def cable_index(self, cable_names: tuple[str, ...] | list[str]) -> int:
+        """0-based row of ``cable`` in a robot with these cable names (-1 for none).
+
+        A string matches a cable's name; an int is the 1-based number.
+
+        Raises
+        ------
+        ValueError
+            Unknown name or a number beyond the robot's cables (the message says
+            how cables are numbered).
+        """
+        c = self.cable
+        m = len(cable_names)
+        if c is None:
+            return -1
+        if isinstance(c, str):
+            if c in cable_names:
+                return list(cable_names).index(c)
+            shown = ", ".join(repr(n) for n in list(cable_names)[:12]) + (", ..." if m > 12 else "")
+            raise ValueError(f"no cable named {c!r} (names: {shown}); {CABLE_NUMBERING}")
+        if c > m:
+            raise ValueError(f"the robot has {m} cables (1..{m}), got {c}; {CABLE_NUMBERING}")
+        return c - 1
 
     @property
     def value(self) -> float:
@@ -338,7 +393,7 @@ def _check_faults(sc: Scenario, source: str, total: float) -> None:
     for i, f in enumerate(sc.faults):
         where = f"faults[{i}]"
         if f.kind != "jam" and f.cable is None:
-            raise _fail(source, f"{where}.cable", f"a {f.kind} fault needs the cable index")
+            raise _fail(source, f"{where}.cable", f"a {f.kind} fault needs the cable ({CABLE_NUMBERING})")
         if f.kind == "jam" and f.cable is not None:
             raise _fail(source, f"{where}.cable", "a jam acts on the object, not on a cable")
         if f.t_start >= total:
@@ -399,7 +454,9 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     path : str, Path or None
         A ``.toml`` file, a bundled name (``"handling_default"``, or
         ``"handling_short"``: the same task compressed to 14.5 s for tests), or
-        None for the bundled default.
+        None for the bundled default. A relative ``robot`` file path in a
+        scenario file is taken relative to that file's folder (``Scenario.robot``
+        then holds the joined path).
 
     Returns
     -------
@@ -434,4 +491,15 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+    if not source.startswith("<bundled") and isinstance(data.get("robot"), str):
+        data["robot"] = _robot_beside(data["robot"], Path(path).parent)
     return scenario_from_dict(data, source)
+
+
+def _robot_beside(robot: str, folder: Path) -> str:
+    """A scenario's ``robot``: a relative file path is relative to the scenario file's folder."""
+    from cablerobot.model.io import bundled_robots
+
+    if robot in bundled_robots() or not robot or Path(robot).is_absolute():
+        return robot
+    return str(folder / robot)

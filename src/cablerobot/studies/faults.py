@@ -15,7 +15,8 @@ and each run is scored:
 - task completed: the run finished and that error stayed below
   ``completion_tolerance`` (50 mm; the fault-free runs stay near 13 mm).
 
-The lost cable is cable 5 (index 4), a lower cable: losing any other cable of
+Cables are numbered from 1 (``cable = 5`` is the fifth cable, row 4 in code), as in
+scenario files. The lost cable is cable 5, a lower cable: losing any other cable of
 the bundled robot leaves no force distribution inside [50, 700] N at most poses
 (checked with the exact solver), so the platform would not be held whatever the
 controller does.
@@ -45,15 +46,16 @@ __all__ = [
     "write_fault_report",
 ]
 
-#: name -> ``[[faults]]`` entry, timed for the ``handling_short`` scenario
+#: name -> ``[[faults]]`` entry, timed for the ``handling_short`` scenario; ``cable`` is the
+#: 1-based cable number (or name) as in the scenario file
 DEFAULT_FAULTS: dict[str, dict[str, Any]] = {
-    "sensor_dropout_nan": dict(kind="sensor_dropout", cable=2, t_start=3.0, duration=1.0, mode="nan"),
-    "sensor_dropout_freeze": dict(kind="sensor_dropout", cable=2, t_start=3.0, duration=1.0, mode="freeze"),
-    "sensor_bias": {"kind": "sensor_bias", "cable": 2, "t_start": 3.0, "duration": 2.0, "magnitude": 80.0},
-    "encoder_glitch": {"kind": "encoder_glitch", "cable": 2, "t_start": 3.0, "duration": 0.02},
-    "torque_saturation": dict(kind="torque_saturation", cable=2, t_start=3.0, duration=3.0, magnitude=0.25),
+    "sensor_dropout_nan": dict(kind="sensor_dropout", cable=3, t_start=3.0, duration=1.0, mode="nan"),
+    "sensor_dropout_freeze": dict(kind="sensor_dropout", cable=3, t_start=3.0, duration=1.0, mode="freeze"),
+    "sensor_bias": {"kind": "sensor_bias", "cable": 3, "t_start": 3.0, "duration": 2.0, "magnitude": 80.0},
+    "encoder_glitch": {"kind": "encoder_glitch", "cable": 3, "t_start": 3.0, "duration": 0.02},
+    "torque_saturation": dict(kind="torque_saturation", cable=3, t_start=3.0, duration=3.0, magnitude=0.25),
     "jam_long": {"kind": "jam", "t_start": 11.9, "duration": 1.0, "magnitude": 600.0},
-    "cable_loss": {"kind": "cable_loss", "cable": 4, "t_start": 3.0},
+    "cable_loss": {"kind": "cable_loss", "cable": 5, "t_start": 3.0},
 }
 
 #: fault kind -> event kinds that count as its detection (per controller)
@@ -74,7 +76,7 @@ class FaultResult:
     fault: str
     kind: str
     controller: str
-    cable: int
+    cable: int | None
     t_start: float
     detected: bool
     delay: float | None
@@ -93,13 +95,26 @@ def score_fault_run(
     *,
     force_tolerance: float = 5.0,
     completion_tolerance: float = 0.05,
+    redundancy: int | None = None,
 ) -> FaultResult:
-    """Score one run (``log`` None: the simulation failed, e.g. the platform left its workspace)."""
+    """Score one run (``log`` None: the simulation failed, e.g. the platform left its workspace).
+
+    ``FaultResult.cable`` is the 1-based cable number (None for a fault on no cable).
+    ``redundancy`` (the robot's ``m - n``, if given) makes a cable loss honest about
+    what is left: with no redundancy left APC can only run as STD, and with fewer
+    cables than degrees of freedom the platform is not held at all; the reaction
+    says so (``no redundancy left: ...``).
+    """
+    from cablerobot.simulation.scenario import FaultSpec
+
     kind = spec["kind"]
-    cable = int(spec.get("cable", -1) if spec.get("cable") is not None else -1)
+    fs = FaultSpec.model_validate(spec)
     t0 = float(spec["t_start"])
     if log is None:
-        return FaultResult(name, kind, controller, cable, t0, False, None, "", 0.0, float("inf"), False, 0)
+        number = fs.cable if isinstance(fs.cable, int) else None
+        return FaultResult(name, kind, controller, number, t0, False, None, "", 0.0, float("inf"), False, 0)
+    cable = fs.cable_index(log.cable_names)  # 0-based row, -1: none
+    number = None if cable < 0 else cable + 1
     want = DETECTING_EVENTS[kind][controller]
     hit = next(
         (e for e in log.events if e.kind in want and e.t >= t0 - 1e-9 and (cable < 0 or e.cable == cable)),
@@ -117,15 +132,20 @@ def score_fault_run(
     ok = np.all((f[:, keep] >= lo) & (f[:, keep] <= hi), axis=1)
     err = np.linalg.norm(log.true_pose[after, :3] - log.target_pose[after, :3], axis=1)
     max_err = float(err.max()) if err.size else 0.0
+    reaction = ", ".join(reactions)
+    if kind == "cable_loss" and redundancy is not None and redundancy - 1 <= 0:
+        left = f"{f.shape[1] - 1} cables left for n = {f.shape[1] - redundancy}"
+        what = "APC runs as STD" if redundancy - 1 == 0 else "the platform is not held by any controller"
+        reaction = f"no redundancy left ({left}): {what}" + (f"; {reaction}" if reaction else "")
     return FaultResult(
         name,
         kind,
         controller,
-        cable,
+        number,
         t0,
         hit is not None,
         None if hit is None else float(hit.t - t0),
-        ", ".join(reactions),
+        reaction,
         float(ok.mean()) if ok.size else 1.0,
         max_err,
         bool(max_err <= completion_tolerance),
@@ -160,10 +180,21 @@ def run_fault_study(
     -------
     list of FaultResult
     """
-    from cablerobot.errors import PoseError
+    import warnings
+
+    from cablerobot.control.controllers import apc_redundancy_message
+    from cablerobot.errors import ModelError, PoseError
+    from cablerobot.model.io import load_robot
 
     base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     faults = DEFAULT_FAULTS if faults is None else faults
+    model = robot if isinstance(robot, Robot) else load_robot(base.robot if robot is None else robot)
+    controllers = tuple(controllers)
+    if "apc" in controllers and model.redundancy <= 0:
+        if controllers == ("apc",):
+            raise ModelError(apc_redundancy_message(model))
+        warnings.warn(f"fault study without APC: {apc_redundancy_message(model)}", UserWarning, stacklevel=2)
+        controllers = tuple(c for c in controllers if c != "apc")
     out = []
     for name, spec in faults.items():
         sc = base.with_changes(faults=[spec])
@@ -171,10 +202,10 @@ def run_fault_study(
             if progress is not None:
                 progress(f"{name} {c}")
             try:
-                log = run_handling(robot, sc, c)  # type: ignore[arg-type]
+                log = run_handling(model, sc, c)
             except PoseError:
                 log = None
-            out.append(score_fault_run(name, spec, log, c))
+            out.append(score_fault_run(name, spec, log, c, redundancy=model.redundancy))
     return out
 
 
@@ -187,6 +218,7 @@ _COLUMNS = (
     ("max_pose_error", "max pose error mm"),
     ("completed", "task completed"),
     ("reaction", "reactions (events)"),
+    ("cable", "cable"),
 )
 
 
@@ -200,6 +232,8 @@ def _cell(key: str, r: FaultResult) -> str:
         return f"{100 * v:.1f} %"
     if key == "max_pose_error":
         return f"{1e3 * v:.1f}"
+    if key == "cable":
+        return "-" if v is None else f"cable {v}"
     return str(v)
 
 
@@ -210,9 +244,10 @@ def write_fault_report(results: list[FaultResult], out_dir: str | Path, *, scena
     p_csv, p_md, p_json = out / "faults.csv", out / "faults.md", out / "summary.json"
     with p_csv.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow([k for k, _ in _COLUMNS] + ["kind", "cable", "t_start"])
+        w.writerow([k for k, _ in _COLUMNS] + ["kind", "cable_number", "t_start"])
         for r in results:
-            w.writerow([_cell(k, r) for k, _ in _COLUMNS] + [r.kind, r.cable, r.t_start])
+            number = "" if r.cable is None else r.cable
+            w.writerow([_cell(k, r) for k, _ in _COLUMNS] + [r.kind, number, r.t_start])
     lines = [
         f"# Fault study ({scenario or 'handling task'})",
         "",

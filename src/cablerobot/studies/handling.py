@@ -318,10 +318,21 @@ def run_handling_study(
     Returns
     -------
     HandlingStudyResult
+
+    Raises
+    ------
+    ModelError
+        APC asked for on a robot without redundant cables (``m = n``): one line
+        naming the redundancy (STD alone runs on such robots).
     """
     from cablerobot.simulation import Scenario, load_scenario, run_handling
 
     names = check_controllers(controllers)
+    if "apc" in names and isinstance(robot, Robot) and robot.m <= robot.n:
+        from cablerobot.control.controllers import apc_redundancy_message
+        from cablerobot.errors import ModelError
+
+        raise ModelError(apc_redundancy_message(robot))  # before any run, not after STD's
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be a positive number of seconds, got {duration!r}")
     scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
