@@ -279,9 +279,14 @@ PLANAR = """<models><robot name="p" motionpattern="1R2T"><geometry>
 
 
 def test_planar_wirex_robot(tmp_path):
-    with pytest.warns(UserWarning, match=r"p.wcrfx: robot/geometry/chain\[1..4\]/base@radius missing: "
-                      r"WireX's default pulley radius 0.1 m used"):
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
         robot = robot_from_wirex_bytes(PLANAR.format(z=0).encode(), "p.wcrfx")
+    msgs = " | ".join(str(w.message) for w in rec)
+    assert ("p.wcrfx: robot/geometry/chain[1..4]/base@radius missing: WireX's default pulley radius 0.1 m "
+            "used") in msgs
+    # WireX's default radius with the file's identity pulley frames wraps the cable out of the plane: named
+    assert "swivel axis (its z axis) is not in the x-y plane" in msgs
     assert (robot.m, robot.n, robot.motion_pattern, robot.cable_names) == (4, 3, "1R2T", ("a", "b", "c", "d"))
     np.testing.assert_array_equal(robot.pulley_radii, WIREX_PULLEY_RADIUS)
     np.testing.assert_array_equal(robot.platform_cog, [0.01, 0, 0])
