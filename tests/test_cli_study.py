@@ -45,14 +45,15 @@ def test_summary_matches_csv(run_dir):
         assert len(computed) == r["poses_computed"]
         assert computed.count("1") == r["feasible_poses"]
         if r["first_infeasible"] is not None:
-            k = r["first_infeasible"]["index"]
+            k = r["first_infeasible"]["pose"]
+            assert int(rows[k]["pose (from 0)"]) == k
             assert flags[k] == "0" and "0" not in flags[:k]
             assert math.isclose(float(rows[k]["z"]), r["first_infeasible"]["z"], abs_tol=1e-12)
     # eta = 0.5 equals CF where CF is feasible, read back from the CSV (12 significant digits)
     worst = 0.0
     for row in rows:
         if row["cf_feasible"] == "1":
-            for i in range(8):
+            for i in range(1, 9):  # cables numbered from 1
                 worst = max(worst, abs(float(row[f"exact_eta0.5_f{i}"]) - float(row[f"cf_f{i}"])))
     assert worst < 1e-8
     assert summary["apc_vs_cf"]["max_abs_diff_N"] <= 1e-9
@@ -80,6 +81,7 @@ def test_refuses_non_empty_out(run_dir, capsys):
     (["--eta", "0.2", "-0.1"], "--eta"),
     (["--methods", "exact,simplex"], "simplex"),
     (["--to", "0", "0", "3"], "--to expects 6"),
+    (["--from", "0", "0", "nan", "0", "0", "0"], "--from"),
     (["--step", "-1"], "step"),
     (["--payload", "-1"], "payload"),
     (["--cobyla-every", "0"], "cobyla_every"),
@@ -93,7 +95,7 @@ def test_bad_options_exit_2(tmp_path, capsys, extra, match):
     assert not out.exists() or not any(out.iterdir())
 
 
-def test_degrees_and_planar_robot_needs_poses(tmp_path, capsys):
+def test_degrees(tmp_path):
     out = tmp_path / "deg"
     code = main(["study", "--from", "0", "0", "1", "0", "0", "0", "--to", "0", "0", "1", "0", "0", "10",
                  "--degrees", "--step", "0.05", "--methods", "exact,cf", "--eta", "0.5", "--no-progress",
@@ -103,6 +105,3 @@ def test_degrees_and_planar_robot_needs_poses(tmp_path, capsys):
         rows = list(csv.DictReader(fh))
     assert math.isclose(float(rows[-1]["gamma"]), math.radians(10.0), rel_tol=1e-10)
     assert len(rows) == math.ceil(math.radians(10.0) / 0.05) + 1
-    code = main(["study", "planar4", "--out", str(tmp_path / "p")])
-    assert code == 2
-    assert "--from is required" in capsys.readouterr().err

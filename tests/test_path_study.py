@@ -116,7 +116,7 @@ def test_feasibility_limit_exists_and_matches_lp_oracle(coarse, robot):
     last = int(np.flatnonzero(feas)[-1])
     assert last < coarse.n_poses - 1
     assert math.isclose(summary["feasibility_limits"][-1], coarse.axis_values[last])
-    assert summary["series"][0]["first_infeasible"]["index"] == int(np.flatnonzero(~feas)[0])
+    assert summary["series"][0]["first_infeasible"]["pose"] == int(np.flatnonzero(~feas)[0])
 
 
 def test_exact_agrees_with_slsqp(coarse):
@@ -168,7 +168,10 @@ def test_summary_counts_consistent(coarse):
 
 def test_table_and_csv_round_trip(coarse, robot, tmp_path):
     header, rows = path_study_table(coarse)
-    assert header[:8] == ["index", "x", "y", "z", "alpha", "beta", "gamma", "kinematics_ok"]
+    assert header[:8] == ["pose (from 0)", "x", "y", "z", "alpha", "beta", "gamma", "status"]
+    assert header[-1] == "message"
+    # cables are numbered from 1 in the column names: f1 .. f8, no f0
+    assert "exact_eta0.5_f1" in header and "exact_eta0.5_f8" in header and "exact_eta0.5_f0" not in header
     assert len(rows) == coarse.n_poses
     path = write_csv(tmp_path / "p.csv", header, rows)
     with path.open() as fh:
@@ -178,17 +181,19 @@ def test_table_and_csv_round_trip(coarse, robot, tmp_path):
     sl = coarse.get("slsqp", 0.8)
     for k in (0, 13, 40, 60):
         assert float(table[k]["z"]) == pytest.approx(coarse.poses[k, 2], abs=1e-12)
+        assert int(table[k]["pose (from 0)"]) == k and table[k]["status"] == "ok"
         for i in range(robot.m):
-            assert float(table[k][f"exact_eta0.5_f{i}"]) == pytest.approx(ex.forces[k, i], rel=1e-11)
+            assert float(table[k][f"exact_eta0.5_f{i + 1}"]) == pytest.approx(ex.forces[k, i], rel=1e-11)
         assert table[k]["exact_eta0.5_feasible"] == ("1" if ex.feasible[k] else "0")
         # SLSQP ran on every 4th pose only: the other cells are empty
         if k % 4:
-            assert table[k]["slsqp_eta0.8_f0"] == "" and table[k]["slsqp_eta0.8_feasible"] == ""
+            assert table[k]["slsqp_eta0.8_f1"] == "" and table[k]["slsqp_eta0.8_feasible"] == ""
         else:
-            assert float(table[k]["slsqp_eta0.8_f3"]) == pytest.approx(sl.forces[k // 4, 3], rel=1e-11)
+            assert float(table[k]["slsqp_eta0.8_f4"]) == pytest.approx(sl.forces[k // 4, 3], rel=1e-11)
     write_json(tmp_path / "s.json", summarize_path_study(coarse))
 
 
+@pytest.mark.filterwarnings("ignore:path of robot 'copacabana' leaves its frame box")
 def test_pulley_undefined_poses_get_a_status(robot):
     # a path through the centre of cable 0's pulley: the platform anchor is inside the pulley there
     a0, b0 = robot.frame_anchors[0], robot.platform_anchors[0]
@@ -208,10 +213,13 @@ def test_pulley_undefined_poses_get_a_status(robot):
         assert len(s.indices) == res.n_poses - len(bad)
     summary = summarize_path_study(res)
     assert summary["kinematics"]["invalid_poses"] == len(bad)
-    assert summary["kinematics"]["first_invalid"]["index"] == int(bad[0])
+    assert summary["kinematics"]["first_invalid"]["pose"] == int(bad[0])
+    assert summary["unsolved"]["kinematics"]["count"] == len(bad)
+    assert summary["unsolved"]["kinematics"]["first_poses"] == bad[:10].tolist()
     header, rows = path_study_table(res)
-    assert rows[bad[0]][header.index("kinematics_ok")] is False
-    assert rows[bad[0]][header.index("exact_eta0.5_f0")] is None
+    assert rows[bad[0]][header.index("status")] == "kinematics"
+    assert "cable 1:" in rows[bad[0]][header.index("message")]
+    assert rows[bad[0]][header.index("exact_eta0.5_f1")] is None
     assert "pulley kinematics undefined" in format_path_summary(summary)
 
 

@@ -1,10 +1,13 @@
 """``cablerobot study``: the paper's path study (Fig. 3) on a straight path.
 
-Default: the bundled copacabana, vertical path x = y = 0 without rotation from
-z = 0 to z = 3 m in 1 mm steps (3001 poses), limits [50, 700] N (the robot's),
-eta 0.2 / 0.5 / 0.8, all methods; COBYLA on every 100th pose. Writes
-``path_study.csv``, ``path_study.png`` and ``summary.json`` into ``--out`` and
-prints a markdown summary.
+Default: the bundled copacabana and its paper path, vertical x = y = 0 without
+rotation from z = 0 to z = 3 m in 1 mm steps (3001 poses), limits [50, 700] N
+(the robot's), eta 0.2 / 0.5 / 0.8, all methods; COBYLA on every 100th pose.
+Other robots get a default path from their frame box
+(:func:`cablerobot.studies.path_study.default_path`). Writes ``path_study.csv``,
+``path_study.png`` and ``summary.json`` into ``--out`` and prints a markdown
+summary. Poses that cannot be solved (singular ``A^T``, pulley kinematics
+undefined) are marked, not fatal; poses are numbered from 0 along the path.
 """
 
 from __future__ import annotations
@@ -27,16 +30,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "study",
         help="path study: force distributions along a straight path (paper Fig. 3)",
         description="Force distributions of adaptive preload control (exact, SLSQP, COBYLA) and the "
-                    "closed-form baselines along a straight path. Default: the paper's vertical path "
-                    "z = 0..3 m on copacabana.",
+                    "closed-form baselines along a straight path. Default path: on copacabana the paper's "
+                    "vertical path x = y = 0, z = 0..3 m; on another spatial robot (3R3T, 3T) a vertical "
+                    "line through the centre of the frame box (the frame anchors' bounding box) from 10 % "
+                    "above its bottom to 10 % below its top (a suspended robot, whose box is flat, from "
+                    "below its anchors); on a planar robot (1R2T, 2T) a line across the box through its "
+                    "centre, perpendicular to gravity; no rotation. Poses that cannot be solved (singular "
+                    "A^T, pulley kinematics undefined) are marked in the CSV (status), the figure and the "
+                    "summary; poses are numbered from 0 along the path (pose k = CSV row k), cables from 1.",
     )
     add_robot_argument(p)
     p.add_argument("--from", dest="start", type=float, nargs="+", metavar="X",
-                   help="start pose (robot's convention; default 0 0 0 0 0 0 for spatial robots)")
+                   help="start pose in the robot's convention: x y z alpha beta gamma (3R3T), x y phi "
+                        "(1R2T), x y z (3T), x y (2T); give --from and --to together (default: the "
+                        "robot's default path, see above; copacabana 0 0 0 0 0 0)")
     p.add_argument("--to", dest="end", type=float, nargs="+", metavar="X",
-                   help="end pose (default 0 0 3 0 0 0 for spatial robots)")
-    p.add_argument("--step", type=float, default=0.001,
-                   help="largest change of a pose component between poses, m or rad (default 0.001)")
+                   help="end pose (default: the robot's default path; copacabana 0 0 3 0 0 0)")
+    p.add_argument("--step", type=float, default=None,
+                   help="largest change of a pose component between poses, m or rad (default 0.001, "
+                        "coarser on paths over 3 m: at most 3001 poses)")
     p.add_argument("--eta", type=float, nargs="+", default=[0.2, 0.5, 0.8],
                    help="preload parameters in [0, 1] (default 0.2 0.5 0.8)")
     p.add_argument("--limits", type=float, nargs=2, metavar=("F_MIN", "F_MAX"), default=None,
@@ -55,31 +67,41 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _pose(values: list[float] | None, default: list[float] | None, robot, degrees: bool, opt: str):
-    if values is None:
-        if default is None:
-            raise ValueError(f"{opt} is required for robot {robot.name!r} (pose size {robot.pose_size})")
-        return list(default)
-    if len(values) != robot.pose_size:
-        raise ValueError(f"{opt} expects {robot.pose_size} numbers for robot {robot.name!r}, "
-                         f"got {len(values)}")
-    out = list(values)
-    if degrees:
-        for k, full in enumerate(robot.pose_indices):
-            if full >= 3:  # rotational component
-                out[k] = math.radians(out[k])
-    return out
+def _path(args: argparse.Namespace, robot) -> tuple[list[float] | None, list[float] | None, float]:
+    """Start and end pose and step: the user's (``--from``/``--to``) or ``None, None`` for the
+    robot's default path (:func:`~cablerobot.studies.path_study.default_path`, which
+    :func:`~cablerobot.studies.path_study.run_path_study` then describes in its summary).
+
+    End poses outside the frame box or angles over 2 pi without ``--degrees`` warn (one line each,
+    :func:`cablerobot.cli._common.parse_pose`); the path is checked here, before anything is computed.
+    """
+    from cablerobot.cli._common import parse_pose
+    from cablerobot.studies.path_study import default_path, default_step, path_poses
+
+    if (args.start is None) != (args.end is None):
+        given, missing = ("--from", "--to") if args.end is None else ("--to", "--from")
+        raise ValueError(f"{given} needs {missing} too (give both, or neither for the robot's default path)")
+    if args.start is None:
+        dp = default_path(robot)
+        start, end = dp.start.tolist(), dp.end.tolist()
+    else:
+        start = parse_pose(args.start, args.degrees, robot, "--from")
+        end = parse_pose(args.end, args.degrees, robot, "--to")
+    step = default_step(start, end) if args.step is None else args.step
+    if not (math.isfinite(step) and step > 0.0):
+        raise ValueError(f"--step must be a positive number (m or rad), got {step:g}")
+    path_poses(robot, start, end, step)  # its errors (empty path, too many poses) before any output
+    if args.start is None:
+        return None, None, step
+    return start, end, step
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the study; returns 0."""
-    from cablerobot import load_robot
-    from cablerobot.cli._common import prepare_out_dir, progress
+    from cablerobot.cli._common import load_cli_robot, prepare_out_dir, progress
 
-    robot = load_robot(args.robot)
-    spatial = robot.pose_size == 6
-    start = _pose(args.start, [0.0] * 6 if spatial else None, robot, args.degrees, "--from")
-    end = _pose(args.end, [0.0, 0.0, 3.0, 0.0, 0.0, 0.0] if spatial else None, robot, args.degrees, "--to")
+    robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
+    start, end, step = _path(args, robot)
     f_min, f_max = (None, None) if args.limits is None else args.limits
     if args.limits is not None and not (math.isfinite(f_min) and math.isfinite(f_max) and 0 <= f_min < f_max):
         raise ValueError(f"--limits must satisfy 0 <= F_MIN < F_MAX, got {f_min:g} {f_max:g}")
@@ -97,9 +119,11 @@ def run(args: argparse.Namespace) -> int:
     def bar(items, total, desc):
         return progress(items, total=total, desc=desc, enabled=not args.no_progress)
 
-    res = run_path_study(robot, start, end, step=args.step, etas=args.eta, f_min=f_min, f_max=f_max,
+    # the end poses were checked against the frame box by parse_pose (a straight path leaves the box
+    # only if an end does); the default path of a suspended robot runs below its flat box on purpose
+    res = run_path_study(robot, start, end, step=step, etas=args.eta, f_min=f_min, f_max=f_max,
                          payload_mass=args.payload, methods=methods, cobyla_every=args.cobyla_every,
-                         slsqp_every=args.slsqp_every, progress=bar)
+                         slsqp_every=args.slsqp_every, progress=bar, check_frame_box=False)
     from cablerobot.studies.path_plots import plot_path_study
     from cablerobot.studies.path_summary import format_path_summary, path_study_table, summarize_path_study
     from cablerobot.studies.report_utils import write_csv, write_json

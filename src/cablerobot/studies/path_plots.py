@@ -2,11 +2,14 @@
 
 One panel per ``eta`` (exact adaptive preload, with SLSQP/COBYLA results as markers
 where computed) and one for the closed form (and the improved closed form): the cable
-forces along the path (cable ``i`` as ``f_i``, 0-based like the CSV columns and
-:meth:`Robot.cable_label`), the limits dashed, the reference force ``f_ref`` dotted,
-poses without a feasible distribution shaded, and the feasibility limit of the
-exact solver marked with a vertical black line. matplotlib is imported lazily
-with the Agg backend.
+forces along the path (legend: :meth:`Robot.cable_label`, "cable 1" ... "cable m",
+numbered from 1 like the CSV columns ``..._f1`` ... ``..._f<m>``), the limits
+dashed, the reference force ``f_ref`` dotted, poses without a feasible
+distribution shaded grey, poses that were not solved (singular ``A^T``, pulley
+kinematics undefined) marked red with their count and first pose in the title,
+and the feasibility limit of the exact solver marked with a vertical black line.
+On a robot without redundancy the title says that eta has no effect.
+matplotlib is imported lazily with the Agg backend.
 """
 
 from __future__ import annotations
@@ -22,6 +25,29 @@ from cablerobot.studies.path_summary import summarize_path_study
 __all__ = ["plot_path_study"]
 
 _MARKERS = {"slsqp": "o", "cobyla": "x"}
+_UNSOLVED = {"singular": ("tab:red", "singular pose (A^T rank deficient)"),
+             "kinematics": ("tab:purple", "pulley kinematics undefined")}
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """``[(first, last), ...]`` of the runs of True in ``mask``."""
+    k = np.flatnonzero(mask)
+    if not len(k):
+        return []
+    cut = np.flatnonzero(np.diff(k) > 1)
+    firsts = np.concatenate([[k[0]], k[cut + 1]])
+    lasts = np.concatenate([k[cut], [k[-1]]])
+    return list(zip(firsts.tolist(), lasts.tolist(), strict=True))
+
+
+def _mark_unsolved(ax, res: PathStudyResult) -> None:
+    """Red (singular) / purple (kinematics) bands with a line in the middle, visible even for one pose."""
+    half = 0.5 * res.step if res.axis_name != "s" else 0.5 / max(res.n_poses - 1, 1)
+    for status, (color, _label) in _UNSOLVED.items():
+        for a, b in _runs(res.pose_status == status)[:200]:
+            xa, xb = res.axis_values[a], res.axis_values[b]
+            ax.axvspan(min(xa, xb) - half, max(xa, xb) + half, color=color, alpha=0.25, lw=0, zorder=0.5)
+            ax.axvline(0.5 * (xa + xb), color=color, lw=0.9, ls="-", alpha=0.8)
 
 
 def _shade_infeasible(ax, res: PathStudyResult, s: PathSeries) -> None:
@@ -72,7 +98,8 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
             continue
         seen.add(s.eta)
         extra = [o for o in res.series if o.eta == s.eta and o is not s and o.method != s.method]
-        panels.append((f"APC {s.method}, $\\eta$ = {100 * s.eta:g} %", s, extra))
+        same = "" if res.eta_has_effect else " (no effect: unique distribution)"
+        panels.append((f"APC {s.method}, $\\eta$ = {100 * s.eta:g} %{same}", s, extra))
     for meth, title in (("cf", "closed form (CF)"), ("icf", "improved closed form")):
         if res.has(meth):
             panels.append((title, res.get(meth), []))
@@ -80,15 +107,20 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
     nrows = int(np.ceil(len(panels) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(7.5 * ncols, 2.6 * nrows + 0.8), sharex=True,
                              sharey=True, squeeze=False)
-    colors = plt.get_cmap("tab10")(np.arange(res.m) % 10)
+    colors = plt.get_cmap("tab10" if res.m <= 10 else "tab20")(np.arange(res.m) % (10 if res.m <= 10 else 20))
+    labels_c = list(res.cable_labels) or [f"cable {i + 1}" for i in range(res.m)]
     xlabel = f"{res.axis_name} in m" if res.axis_name in ("x", "y", "z") else (
         "path fraction" if res.axis_name == "s" else f"{res.axis_name} in rad")
     for a, (title, s, extra) in zip(axes.flat, panels, strict=False):
         _shade_infeasible(a, res, s)
+        _mark_unsolved(a, res)
         x = res.axis_values[s.indices]
+        # a gap in the series (an unsolved pose) breaks the line
+        gap = np.concatenate([[False], np.diff(s.indices) != s.every])
         for i in range(res.m):
             y = np.where(s.feasible, s.forces[:, i], np.nan)  # plot feasible poses only
-            a.plot(x, y, color=colors[i], lw=1.2, label=f"$f_{{{i + 1}}}$")
+            xs, ys = np.insert(x, np.flatnonzero(gap), np.nan), np.insert(y, np.flatnonzero(gap), np.nan)
+            a.plot(xs, ys, color=colors[i], lw=1.2, label=labels_c[i])
         for o in extra:
             # at most ~max_markers markers per line, so that a 1 mm path stays readable
             thin = max(1, int(np.ceil(len(o.indices) / max_markers)))
@@ -102,7 +134,7 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
                    label=f"{o.method}, every {o.every * thin}. pose shown")
         for f in (res.f_min, res.f_max):
             a.axhline(f, color="0.35", ls="--", lw=0.9)
-        if s.eta is not None:
+        if s.eta is not None and res.eta_has_effect:  # f_ref means nothing when eta has no effect
             a.axhline(s.eta * res.f_max + (1 - s.eta) * res.f_min, color="0.35", ls=":", lw=0.9)
         for v in limits:
             a.axvline(v, color="k", lw=1.6)
@@ -132,17 +164,31 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
                     plt.Line2D([], [], color="k", lw=1.6),
                     plt.Rectangle((0, 0), 1, 1, color="0.88")])
     labels.extend(["limits", "$f_{ref}$", "feasibility limit", "no feasible distribution"])
+    for status, (color, label) in _UNSOLVED.items():
+        if np.any(res.pose_status == status):
+            handles.append(plt.Rectangle((0, 0), 1, 1, color=color, alpha=0.5))
+            labels.append(f"{label}, not solved")
     lim_txt = ", ".join(f"{res.axis_name} = {v:.3f}" for v in limits) or "none on the path"
-    fig.suptitle(f"{res.robot_name}: cable forces along the path, limits [{res.f_min:g}, {res.f_max:g}] N, "
-                 f"payload {res.payload_mass:g} kg; feasibility limit: {lim_txt}", fontsize=10)
+    title = (f"{res.robot_name}: cable forces along the path, limits [{res.f_min:g}, {res.f_max:g}] N, "
+             f"payload {res.payload_mass:g} kg; feasibility limit: {lim_txt}")
+    notes = []
+    for status, (_color, label) in _UNSOLVED.items():
+        k = np.flatnonzero(res.pose_status == status)
+        if len(k):
+            notes.append(f"{label} at {len(k)} poses, first pose {k[0]} (from 0)")
+    if not res.eta_has_effect:
+        notes.append(f"m = n = {res.m}: eta has no effect, every panel shows the unique distribution")
+    if notes:
+        title += "\n" + "; ".join(notes)
+    fig.suptitle(title, fontsize=10)
     if spare:
         spare[0].legend(handles, labels, loc="center", ncol=3, fontsize=9, frameon=False)
-        fig.tight_layout(rect=(0, 0, 1, 0.96))
+        fig.tight_layout(rect=(0, 0, 1, 0.96 if not notes else 0.93))
     else:
         ncol = min(len(labels), 8)
         fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
         rows = int(np.ceil(len(labels) / ncol))
-        fig.tight_layout(rect=(0, 0.035 * rows + 0.02, 1, 0.96))
+        fig.tight_layout(rect=(0, 0.035 * rows + 0.02, 1, 0.96 if not notes else 0.93))
     if path is not None:
         fig.savefig(path, dpi=dpi)
     return fig

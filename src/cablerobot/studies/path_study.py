@@ -13,11 +13,20 @@ agreement of the solvers, time per pose) and tabulates it.
 Path discretisation: ``k = ceil(max_j |end_j - start_j| / step)`` intervals, so
 that no pose component (m or rad) changes by more than ``step`` between
 neighbouring poses; the paper's vertical path z = 0..3 m with ``step = 0.001``
-gives 3001 poses.
+gives 3001 poses. Poses are numbered from 0 along the path ("pose k" is
+``poses[k]``, row k of the CSV table); every index a user reads is such a path
+index, whatever chunks the solvers ran in.
 
-Poses where the pulley kinematics is undefined (a platform anchor inside a
-pulley or on its swivel axis) are not solved; they carry the status
-``"kinematics"`` and the kinematics' message instead of crashing the study.
+Poses that cannot be solved do not stop the study; each carries a status
+(:data:`POSE_STATUSES`) and a message: ``"kinematics"`` where the pulley
+kinematics is undefined (a platform anchor inside a pulley or on its swivel
+axis), ``"singular"`` where ``A^T`` is rank deficient (``sigma_min <= RANK_TOL
+sigma_max``: the cables cannot balance every wrench). No series is computed
+there.
+
+Robots without redundancy (``m = n``): the force distribution ``A^{-T} w_c`` is
+unique, so every method and every ``eta`` give the same forces; the study runs
+and warns once that ``eta`` cannot change the forces.
 
 The pulley kinematics (``A^T``) and the wrench are computed once per pose and shared
 by all methods; the times per pose in the summary are those of the force
@@ -31,28 +40,45 @@ on every ``slsqp_every``-th / ``cobyla_every``-th pose only (path indices
 ``0, every, 2 every, ...``; default: COBYLA on every 100th pose, 31 poses of the
 paper's path per eta, SLSQP on every pose); every other series is computed at
 every pose.
+
+Default path (:func:`default_path`), derived from the frame box (the frame
+anchors' bounding box, :func:`cablerobot.model.plausibility.frame_box`): the
+bundled copacabana keeps the paper's path (x = y = 0, z = 0..3 m); another
+spatial robot (``3R3T``, ``3T``) a vertical line through the box centre from 10 %
+above the bottom of the box to 10 % below its top (a suspended robot, whose box
+is flat in z, from below its anchors, see :func:`default_path`); a planar robot
+(``1R2T``, ``2T``) a line across the box through its centre, perpendicular to
+gravity, 10 % inside the box at both ends. Default step (:func:`default_step`):
+1 mm, coarser on paths longer than 3 m so that a path has at most 3001 poses.
 """
 
 from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
 import numpy as np
 
-from cablerobot.errors import PoseError
+from cablerobot.errors import ModelError, PoseError
 from cablerobot.kinematics import cable_geometry, structure_matrix
 from cablerobot.model.robot import Robot
 
 __all__ = [
+    "DEFAULT_MAX_POSES",
+    "DEFAULT_STEP",
     "MAX_PATH_POSES",
     "PATH_METHODS",
+    "POSE_STATUSES",
+    "DefaultPath",
     "PathMethod",
     "PathSeries",
     "PathStudyResult",
+    "default_path",
+    "default_step",
     "path_poses",
     "run_path_study",
 ]
@@ -64,6 +90,16 @@ PATH_METHODS: tuple[str, ...] = get_args(PathMethod)
 ETA_METHODS: tuple[str, ...] = ("exact", "slsqp", "cobyla")
 #: largest number of poses a study accepts (guards against a mistyped ``step``)
 MAX_PATH_POSES = 1_000_000
+#: default step (m or rad) of a path, as in the paper
+DEFAULT_STEP = 0.001
+#: the default step grows on long paths so that a path has at most this many poses
+DEFAULT_MAX_POSES = 3001
+#: status of a pose: solved; pulley kinematics undefined; rank-deficient ``A^T``
+POSE_STATUSES: tuple[str, ...] = ("ok", "kinematics", "singular")
+#: inset of the default path from the ends of the frame box (fraction of the path's range)
+DEFAULT_PATH_INSET = 0.1
+#: a spatial robot whose frame box is lower than this fraction of its (smaller) width is suspended
+SUSPENDED_RATIO = 0.25
 
 _FULL_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
 
@@ -127,6 +163,8 @@ class PathSeries:
 class PathStudyResult:
     """Result of :func:`run_path_study`.
 
+    Poses are numbered from 0 along the path: "pose k" is ``poses[k]``.
+
     Attributes
     ----------
     robot_name : str
@@ -141,14 +179,24 @@ class PathStudyResult:
         That component (or the path fraction) at every pose.
     step : float
         Actual step: largest change of a pose component between neighbours (m or rad).
-    kinematics_ok : (P,) ndarray of bool
-        Whether the pulley kinematics is defined at the pose.
-    kinematics_messages : tuple of str, length P
-        Why not (empty where defined).
+    pose_status : (P,) ndarray of str
+        Per pose one of :data:`POSE_STATUSES`: ``"ok"`` (solved), ``"kinematics"``
+        (pulley kinematics undefined) or ``"singular"`` (``A^T`` rank deficient).
+        The series hold the ``"ok"`` poses only.
+    pose_messages : tuple of str, length P
+        Why a pose was not solved (empty for ``"ok"``).
     f_min, f_max : float, N
     etas : tuple of float
     payload_mass : float, kg
     series : tuple of PathSeries
+    cable_labels : tuple of str, length m
+        :meth:`Robot.cable_label` of every cable (``"cable 1"``, ...): 1-based.
+    eta_has_effect : bool
+        False for a robot without redundancy (``m = n``): every eta gives the same forces.
+    outside_frame_box : (P,) ndarray of bool
+        Poses whose position lies outside the frame box
+        (:func:`cablerobot.model.plausibility.poses_outside_frame_box`).
+    options : dict
     """
 
     robot_name: str
@@ -157,19 +205,38 @@ class PathStudyResult:
     axis_name: str
     axis_values: np.ndarray
     step: float
-    kinematics_ok: np.ndarray
-    kinematics_messages: tuple[str, ...]
+    pose_status: np.ndarray
+    pose_messages: tuple[str, ...]
     f_min: float
     f_max: float
     etas: tuple[float, ...]
     payload_mass: float
     series: tuple[PathSeries, ...]
+    cable_labels: tuple[str, ...] = ()
+    eta_has_effect: bool = True
+    outside_frame_box: np.ndarray | None = None
     options: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_poses(self) -> int:
         """Number of poses on the path."""
         return int(self.poses.shape[0])
+
+    @property
+    def solved(self) -> np.ndarray:
+        """``(P,)`` bool: the pose was solved (status ``"ok"``)."""
+        return self.pose_status == "ok"
+
+    @property
+    def kinematics_ok(self) -> np.ndarray:
+        """``(P,)`` bool: the pulley kinematics is defined at the pose (status not ``"kinematics"``)."""
+        return self.pose_status != "kinematics"
+
+    @property
+    def kinematics_messages(self) -> tuple[str, ...]:
+        """Per pose: why the pulley kinematics is undefined (empty where it is defined)."""
+        return tuple(m if st == "kinematics" else "" for m, st in zip(self.pose_messages, self.pose_status,
+                                                                     strict=True))
 
     def get(self, method: str, eta: float | None = None) -> PathSeries:
         """The series of ``method`` (and ``eta``, for the adaptive methods).
@@ -192,6 +259,146 @@ class PathStudyResult:
         except KeyError:
             return False
         return True
+
+
+@dataclass(frozen=True)
+class DefaultPath:
+    """The default path of a robot (:func:`default_path`).
+
+    Attributes
+    ----------
+    start, end : (pose_size,) ndarray
+        End poses, robot's convention (m, rad).
+    description : str
+        One line: what the path is and how it was derived.
+    suspended : bool
+        The robot counts as suspended (flat frame box): the path runs below the box.
+    """
+
+    start: np.ndarray
+    end: np.ndarray
+    description: str
+    suspended: bool = False
+
+
+def _is_bundled_copacabana(robot: Robot) -> bool:
+    from cablerobot.model.io import load_robot
+
+    return robot.name == "copacabana" and robot == load_robot("copacabana")
+
+
+def default_path(robot: Robot) -> DefaultPath:
+    """The default path of the path study, derived from the robot's frame box.
+
+    * The bundled ``copacabana``: the paper's path, x = y = 0, z = 0..3 m, no rotation
+      (the reproduce report relies on it).
+    * Other spatial robots (``3R3T``, ``3T``): a vertical line through the centre
+      of the frame box (:func:`cablerobot.model.plausibility.frame_box`), zero
+      rotation, from 10 % above the bottom of the box to 10 % below its top. A
+      suspended robot, whose box is lower than :data:`SUSPENDED_RATIO` times its
+      smaller width (all anchors at about one height), hangs below its anchors:
+      the line then spans the width below the top of the box (not below z = 0
+      when the anchors are above z = 0), again 10 % inside both ends.
+    * Planar robots (``1R2T``, ``2T``): a line across the box through its centre,
+      perpendicular to gravity (along x unless gravity points along x), zero
+      rotation, 10 % inside the box at both ends.
+
+    Positions are rounded to 1 mm.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    DefaultPath
+
+    Raises
+    ------
+    ModelError
+        If the frame anchors span no width along the path's axis (all on one point or line).
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> p = default_path(load_robot("copacabana"))
+    >>> p.start.tolist(), p.end.tolist()
+    ([0.0, 0.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 3.0, 0.0, 0.0, 0.0])
+    >>> p = default_path(load_robot("planar4"))
+    >>> p.start.tolist(), p.end.tolist()
+    ([-0.8, 0.0, 0.0], [0.8, 0.0, 0.0])
+    """
+    from cablerobot.model.plausibility import frame_box
+
+    if _is_bundled_copacabana(robot):
+        return DefaultPath(np.zeros(6), np.array([0.0, 0.0, 3.0, 0.0, 0.0, 0.0]),
+                           "the paper's path on copacabana: x = y = 0, z = 0..3 m, no rotation")
+    lo, hi = frame_box(robot)
+    centre, ext = 0.5 * (lo + hi), hi - lo
+    spatial = 2 in robot.pose_indices
+    note = ""
+    if spatial:
+        axis = 2
+        widths = [w for w in ext[:2] if w > 0.0]
+        width = min(widths) if widths else 0.0
+        a, b = float(lo[2]), float(hi[2])
+        if ext[2] < SUSPENDED_RATIO * width:
+            a = float(hi[2]) - width
+            if lo[2] >= 0.0 > a:
+                a = 0.0
+            note = (f"; a suspended robot (frame box z = {lo[2]:.4g}..{hi[2]:.4g} m, flat against its "
+                    f"width {width:.4g} m): the line runs below the anchors, z = {a:.4g}..{b:.4g} m "
+                    "before the inset")
+        kind = "vertical line through the frame box centre"
+    else:
+        g = np.abs(np.asarray(robot.gravity, dtype=float)[:2])
+        axis = 1 if g[0] > g[1] else 0
+        a, b = float(lo[axis]), float(hi[axis])
+        kind = "line across the frame box through its centre, perpendicular to gravity"
+    if not b > a:
+        raise ModelError(f"robot {robot.name!r}: the frame anchors span no width along "
+                         f"{_FULL_NAMES[axis]} ({a:g}..{b:g} m), so no default path can be derived; "
+                         "give --from and --to")
+    inset = DEFAULT_PATH_INSET * (b - a)
+    full_start = np.zeros(6)
+    full_start[:3] = centre
+    full_end = full_start.copy()
+    full_start[axis], full_end[axis] = a + inset, b - inset
+    idx = list(robot.pose_indices)
+    start, end = np.round(full_start[idx], 3) + 0.0, np.round(full_end[idx], 3) + 0.0  # mm; no -0.0
+    fixed = ", ".join(f"{_FULL_NAMES[k]} = {full_start[k]:.4g}" for k in range(3)
+                      if k in idx and k != axis)
+    text = (f"{kind} ({fixed} m), {_FULL_NAMES[axis]} = {start[idx.index(axis)]:.4g}.."
+            f"{end[idx.index(axis)]:.4g} m ({100 * DEFAULT_PATH_INSET:g} % inside the box at both ends), "
+            f"no rotation{note}")
+    return DefaultPath(start, end, text, suspended=bool(note))
+
+
+def default_step(start: Sequence[float], end: Sequence[float], max_poses: int = DEFAULT_MAX_POSES) -> float:
+    """Default step of a path: :data:`DEFAULT_STEP` (1 mm), coarser if the path would get more poses.
+
+    Parameters
+    ----------
+    start, end : (pose_size,) array_like
+        End poses (m, rad).
+    max_poses : int
+        Largest number of poses the default step gives.
+
+    Returns
+    -------
+    float
+        ``max(DEFAULT_STEP, span / (max_poses - 1))``, ``span`` the largest change of a pose component.
+
+    Examples
+    --------
+    >>> default_step([0, 0, 0], [0, 0, 3.0]), default_step([0, 0, 0], [0, 0, 6.0])
+    (0.001, 0.002)
+    """
+    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    if a.shape != b.shape or a.size == 0:  # path_poses names the problem
+        return DEFAULT_STEP
+    span = float(np.max(np.abs(b - a)))
+    return max(DEFAULT_STEP, span / (max_poses - 1)) if math.isfinite(span) else DEFAULT_STEP
 
 
 def _pose_names(robot: Robot) -> tuple[str, ...]:
@@ -250,14 +457,14 @@ def path_poses(robot: Robot, start: Sequence[float], end: Sequence[float], step:
     return a + t[:, None] * (b - a)
 
 
-def _kinematics_status(robot: Robot, poses: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
-    """Per pose: is the pulley kinematics defined, and if not, why."""
+def _kinematics_status(robot: Robot, poses: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Per pose: is the pulley kinematics defined, and if not, why (messages without batch indices)."""
     try:
         cable_geometry(robot, poses)
     except PoseError:
         pass
     else:
-        return np.ones(len(poses), dtype=bool), ("",) * len(poses)
+        return np.ones(len(poses), dtype=bool), [""] * len(poses)
     ok = np.ones(len(poses), dtype=bool)
     msgs = [""] * len(poses)
     for k, pose in enumerate(poses):
@@ -266,7 +473,26 @@ def _kinematics_status(robot: Robot, poses: np.ndarray) -> tuple[np.ndarray, tup
         except PoseError as exc:
             ok[k] = False
             msgs[k] = str(exc)
-    return ok, tuple(msgs)
+    return ok, msgs
+
+
+def _rank_ratio(AT: np.ndarray) -> np.ndarray:
+    """``sigma_min / sigma_max`` of every ``A^T`` ``(..., n, m)`` (0 for a zero matrix)."""
+    s = np.linalg.svd(AT, compute_uv=False)
+    smax = s[..., 0]
+    return np.where(smax > 0.0, s[..., -1] / np.where(smax > 0.0, smax, 1.0), 0.0)
+
+
+def _singular_message(ratio: float, rank_tol: float) -> str:
+    return (f"structure matrix A^T is rank deficient: sigma_min / sigma_max = {ratio:.3g} <= rank_tol = "
+            f"{rank_tol:g} (singular pose: the cables cannot balance every wrench)")
+
+
+def _strip_batch_index(msg: str) -> str:
+    """A statics message without its ``at batch index (...)`` (an index into a chunk, not the path)."""
+    import re
+
+    return re.sub(r"\s*at batch index \([0-9, ]*\)", "", msg)
 
 
 def _check_options(
@@ -311,11 +537,34 @@ def _chunk_size(method: str) -> int:
     return {"slsqp": 50, "cobyla": 5}.get(method, 1000)
 
 
+def _eta_has_effect(robot: Robot) -> bool:
+    try:  # the statics' own test, where it exists
+        from cablerobot.statics.preload import eta_has_effect
+    except ImportError:  # pragma: no cover - older statics
+        return robot.redundancy > 0
+    return bool(eta_has_effect(robot))
+
+
+def _warn_outside(robot: Robot, poses: np.ndarray, outside: np.ndarray) -> None:
+    from cablerobot.model.plausibility import frame_box
+
+    k = np.flatnonzero(outside)
+    lo, hi = frame_box(robot)
+    box = " x ".join(f"[{a:.4g}, {b:.4g}]" for j, (a, b) in enumerate(zip(lo, hi, strict=True))
+                     if j in robot.pose_indices)
+    warnings.warn(
+        f"path of robot {robot.name!r} leaves its frame box {box} m (frame anchors' bounding box): "
+        f"{len(k)} of {len(poses)} poses outside, pose {k[0]} to pose {k[-1]} (poses numbered from 0 along "
+        "the path); check the units and the end poses",
+        UserWarning, stacklevel=3,
+    )
+
+
 def run_path_study(
     robot: Robot,
-    start: Sequence[float],
-    end: Sequence[float],
-    step: float = 0.001,
+    start: Sequence[float] | None = None,
+    end: Sequence[float] | None = None,
+    step: float | None = None,
     etas: Sequence[float] = (0.2, 0.5, 0.8),
     f_min: float | None = None,
     f_max: float | None = None,
@@ -324,16 +573,20 @@ def run_path_study(
     cobyla_every: int = 100,
     slsqp_every: int = 1,
     progress: ProgressFn | None = None,
+    *,
+    check_frame_box: bool = True,
 ) -> PathStudyResult:
     """Force distributions of every method along a straight path.
 
     Parameters
     ----------
     robot : Robot
-    start, end : (pose_size,) array_like
+    start, end : (pose_size,) array_like, optional
         End poses of the path (m, rad); the paper: ``[0, 0, 0, 0, 0, 0]`` to ``[0, 0, 3, 0, 0, 0]``.
-    step : float
-        Largest change of a pose component between neighbouring poses (m or rad); default 1 mm.
+        Default (both omitted): :func:`default_path`.
+    step : float, optional
+        Largest change of a pose component between neighbouring poses (m or rad); default
+        :func:`default_step` (1 mm, coarser on paths over 3 m).
     etas : sequence of float
         Preload parameters in [0, 1] for the adaptive methods.
     f_min, f_max : float, optional
@@ -345,16 +598,27 @@ def run_path_study(
         Solve COBYLA / SLSQP only at path indices ``0, every, 2 every, ...``.
     progress : callable, optional
         ``progress(items, total, desc)`` wrapping an iterable (e.g. a tqdm bar), called once.
+    check_frame_box : bool
+        Warn (one :class:`UserWarning`) if the path leaves the frame box; the count is in
+        ``outside_frame_box`` either way.
 
     Returns
     -------
     PathStudyResult
+        Poses that cannot be solved (pulley kinematics undefined, rank-deficient ``A^T``)
+        carry a status instead of stopping the study.
+
+    Warns
+    -----
+    UserWarning
+        One line each: the path leaves the frame box; the robot has no redundancy (``m = n``),
+        so an eta cannot change the forces on it.
 
     Raises
     ------
     ValueError
         On invalid options (see :func:`path_poses`; etas outside [0, 1], bad limits,
-        unknown methods, negative payload, ``*_every < 1``).
+        unknown methods, negative payload, ``*_every < 1``, only one of ``start``/``end``).
 
     Examples
     --------
@@ -364,14 +628,35 @@ def run_path_study(
     >>> res.n_poses, [s.label for s in res.series]
     (3, ['exact eta=0.2', 'exact eta=0.5', 'exact eta=0.8', 'cf'])
     """
-    from cablerobot.statics import closed_form_forces, gravity_wrench, preload_forces
+    from cablerobot.model.plausibility import poses_outside_frame_box
+    from cablerobot.statics import RANK_TOL, closed_form_forces, gravity_wrench, preload_forces
 
     etas_t, lo, hi, meths = _check_options(
         robot, etas, f_min, f_max, payload_mass, methods, cobyla_every, slsqp_every
     )
+    path_note, suspended = "", False
+    if start is None and end is None:
+        dp = default_path(robot)
+        start, end, path_note, suspended = dp.start, dp.end, dp.description, dp.suspended
+    elif start is None or end is None:
+        raise ValueError("give both start and end poses, or neither (the robot's default path)")
+    if step is None:
+        step = default_step(start, end)
     poses = path_poses(robot, start, end, step)
     n_poses = len(poses)
-    ok, msgs = _kinematics_status(robot, poses)
+    outside = np.asarray(poses_outside_frame_box(robot, poses), dtype=bool)
+    if check_frame_box and outside.any():
+        _warn_outside(robot, poses, outside)
+    has_effect = _eta_has_effect(robot)
+    if not has_effect and any(m in ETA_METHODS for m in meths):
+        warnings.warn(
+            f"robot {robot.name!r} has no redundancy (m = n = {robot.m}): an eta cannot change the forces on "
+            f"this robot; every eta ({', '.join(f'{e:g}' for e in etas_t)}) and every method gives the "
+            "unique distribution A^-T w_c",
+            UserWarning, stacklevel=2,
+        )
+    kin_ok, msgs = _kinematics_status(robot, poses)
+    status = np.where(kin_ok, "ok", "kinematics").astype("<U10")
     varying = np.flatnonzero(np.abs(poses[-1] - poses[0]) > 0.0)
     if len(varying) == 1:
         axis_name = _pose_names(robot)[int(varying[0])]
@@ -382,14 +667,20 @@ def run_path_study(
         axis_values = np.linspace(0.0, 1.0, n_poses)
     actual_step = round(float(np.max(np.abs(poses[-1] - poses[0]))) / max(n_poses - 1, 1), 15)
 
-    valid_idx = np.flatnonzero(ok)
     w_all = np.zeros((n_poses, robot.n))
     AT_all = np.zeros((n_poses, robot.n, robot.m))
     t0 = time.perf_counter()
-    if len(valid_idx):
-        AT_all[valid_idx] = structure_matrix(robot, poses[valid_idx])
-        w_all[valid_idx] = gravity_wrench(robot, poses[valid_idx], payload_mass=payload_mass)
+    kin_idx = np.flatnonzero(kin_ok)
+    if len(kin_idx):
+        AT_all[kin_idx] = structure_matrix(robot, poses[kin_idx])
+        w_all[kin_idx] = gravity_wrench(robot, poses[kin_idx], payload_mass=payload_mass)
+        # singular poses, by the SVD criterion the statics use (the strictest of their rank tests)
+        ratio = _rank_ratio(AT_all[kin_idx])
+        for k, r in zip(kin_idx[ratio <= RANK_TOL], ratio[ratio <= RANK_TOL], strict=True):
+            status[k] = "singular"
+            msgs[k] = _singular_message(float(r), RANK_TOL)
     kin_seconds = time.perf_counter() - t0
+    valid_idx = np.flatnonzero(status == "ok")
 
     every = {"cobyla": int(cobyla_every), "slsqp": int(slsqp_every)}
     plan: list[tuple[str, float | None, int]] = []
@@ -400,10 +691,8 @@ def run_path_study(
             plan.append((meth, None, 1))
 
     tasks: list[tuple[int, np.ndarray]] = []
-    series_idx: list[np.ndarray] = []
     for j, (meth, _eta, ev) in enumerate(plan):
         idx = valid_idx[valid_idx % ev == 0]
-        series_idx.append(idx)
         size = _chunk_size(meth)
         tasks.extend((j, idx[a : a + size]) for a in range(0, len(idx), size))
     it: Iterable[tuple[int, np.ndarray]] = tasks
@@ -417,40 +706,59 @@ def run_path_study(
         return closed_form_forces(robot, None, w_all[chunk], f_min=lo, f_max=hi,
                                   improved=(meth == "icf"), AT=AT_all[chunk])
 
+    late_bad: dict[int, str] = {}  # poses a solver still found singular: path index -> message
+
+    def solve_safe(meth: str, eta: float | None, chunk: np.ndarray) -> list[tuple[np.ndarray, Any]]:
+        """Solve a chunk; if a pose in it is singular after all, pose by pose (it is left out)."""
+        try:
+            return [(chunk, solve(meth, eta, chunk))]
+        except PoseError:
+            out = []
+            for k in chunk:
+                try:
+                    out.append((np.array([k]), solve(meth, eta, np.array([k]))))
+                except PoseError as exc:
+                    late_bad.setdefault(int(k), _strip_batch_index(str(exc)))
+            return out
+
     # one untimed solve per method first, so that JIT compilation is not counted as solve time
     if len(valid_idx):
         for meth in meths:
-            solve(meth, etas_t[0] if meth in ETA_METHODS else None, valid_idx[:2])
+            solve_safe(meth, etas_t[0] if meth in ETA_METHODS else None, valid_idx[:2])
 
-    parts: list[list[Any]] = [[] for _ in plan]
+    parts: list[list[tuple[np.ndarray, Any]]] = [[] for _ in plan]
     seconds = [0.0] * len(plan)
     for j, chunk in it:
         meth, eta, _ev = plan[j]
         t0 = time.perf_counter()
-        res = solve(meth, eta, chunk)
+        parts[j].extend(solve_safe(meth, eta, chunk))
         seconds[j] += time.perf_counter() - t0
-        parts[j].append((res, len(chunk)))
+    for k, msg in late_bad.items():
+        status[k], msgs[k] = "singular", msg
+    drop = np.array(sorted(late_bad), dtype=int)
 
     series = []
     for j, (meth, eta, ev) in enumerate(plan):
-        idx = series_idx[j]
-        k = len(idx)
         if parts[j]:
-            forces = np.concatenate([np.asarray(r.forces, dtype=float).reshape(n, robot.m)
-                                     for r, n in parts[j]])
-            feas = np.concatenate([_per_pose(r.feasible, n, bool) for r, n in parts[j]])
-            status = np.concatenate([_per_pose(np.asarray(r.status).astype(str), n, None)
-                                     for r, n in parts[j]])
-            viol = np.concatenate([_per_pose(r.violation, n, float) for r, n in parts[j]])
+            idx = np.concatenate([c for c, _ in parts[j]])
+            forces = np.concatenate([np.asarray(r.forces, dtype=float).reshape(len(c), robot.m)
+                                     for c, r in parts[j]])
+            feas = np.concatenate([_per_pose(r.feasible, len(c), bool) for c, r in parts[j]])
+            stat = np.concatenate([_per_pose(np.asarray(r.status).astype(str), len(c), None)
+                                   for c, r in parts[j]])
+            viol = np.concatenate([_per_pose(r.violation, len(c), float) for c, r in parts[j]])
+            keep = ~np.isin(idx, drop)
+            idx, forces, feas, stat, viol = idx[keep], forces[keep], feas[keep], stat[keep], viol[keep]
         else:
+            idx = np.zeros(0, dtype=int)
             forces = np.zeros((0, robot.m))
             feas = np.zeros(0, dtype=bool)
-            status = np.zeros(0, dtype=str)
+            stat = np.zeros(0, dtype=str)
             viol = np.zeros(0)
-        if forces.shape != (k, robot.m) or not np.all(np.isfinite(forces)):
+        if forces.shape != (len(idx), robot.m) or not np.all(np.isfinite(forces)):
             raise RuntimeError(f"{meth} returned forces of shape {forces.shape} or non-finite values "
-                               f"for {k} poses")
-        series.append(PathSeries(meth, eta, idx, forces, feas.copy(), status.copy(), viol.copy(),
+                               f"for {len(idx)} poses")
+        series.append(PathSeries(meth, eta, idx.astype(int), forces, feas.copy(), stat.copy(), viol.copy(),
                                  seconds[j], ev))
     return PathStudyResult(
         robot_name=robot.name,
@@ -459,16 +767,21 @@ def run_path_study(
         axis_name=axis_name,
         axis_values=axis_values,
         step=actual_step,
-        kinematics_ok=ok,
-        kinematics_messages=msgs,
+        pose_status=status,
+        pose_messages=tuple(msgs),
         f_min=lo,
         f_max=hi,
         etas=etas_t,
         payload_mass=float(payload_mass),
         series=tuple(series),
+        cable_labels=tuple(robot.cable_label(i) for i in range(robot.m)),
+        eta_has_effect=has_effect,
+        outside_frame_box=outside,
         options={"methods": list(meths), "cobyla_every": int(cobyla_every), "slsqp_every": int(slsqp_every),
-                 "pose_names": list(_pose_names(robot)),
-                 "kinematics_seconds_per_pose": kin_seconds / max(len(valid_idx), 1)},
+                 "pose_names": list(_pose_names(robot)), "motion_pattern": robot.motion_pattern,
+                 "n": robot.n, "path": path_note or "given start and end poses",
+                 "default_path": bool(path_note), "suspended_default_path": suspended,
+                 "kinematics_seconds_per_pose": kin_seconds / max(len(kin_idx), 1)},
     )
 
 

@@ -6,6 +6,11 @@ series, feasible ranges, eta = 0.5 against CF, largest force jump between
 neighbouring poses, agreement of the solvers, time per pose);
 :func:`path_study_table` lays the study out one row per pose (for a CSV file) and
 :func:`format_path_summary` writes the summary as markdown.
+
+Numbering, in everything a user reads: poses are numbered from 0 along the path
+("pose k" is row k of the table, column ``pose (from 0)``); cables from 1, as
+:meth:`cablerobot.Robot.cable_label` names them (columns ``<series>_f1`` ...
+``<series>_f<m>`` hold the force of cable 1 ... m).
 """
 
 from __future__ import annotations
@@ -18,26 +23,57 @@ import numpy as np
 from cablerobot.studies.path_study import PathSeries, PathStudyResult
 
 __all__ = [
+    "FIRST_LISTED",
+    "POSE_COLUMN",
+    "POSE_NUMBERING",
     "format_path_summary",
     "path_study_table",
     "summarize_path_study",
 ]
 
 
+#: name of the table's first column: the pose's index along the path, from 0
+POSE_COLUMN = "pose (from 0)"
+#: how poses are numbered, stated in the summary
+POSE_NUMBERING = "poses are numbered from 0 along the path: pose k is row k of path_study.csv"
+#: how many pose indices the summary lists per kind of unsolved pose
+FIRST_LISTED = 10
+
 # --------------------------------------------------------------------------- summary
 
 
-def _feasible_ranges(axis: np.ndarray, idx: np.ndarray, feas: np.ndarray) -> list[list[float]]:
-    """Runs of feasible computed poses as ``[[first, last], ...]`` in axis units."""
+def _feasible_ranges(
+    axis: np.ndarray, idx: np.ndarray, feas: np.ndarray, every: int = 1
+) -> list[list[float]]:
+    """Runs of feasible computed poses as ``[[first, last], ...]`` in axis units.
+
+    A run also ends where the series skips a pose it should have computed (an
+    unsolved pose: pulley kinematics undefined or ``A^T`` singular).
+    """
     out: list[list[float]] = []
     start = None
     for k in range(len(idx)):
         if feas[k] and start is None:
             start = k
-        if start is not None and (k == len(idx) - 1 or not feas[k + 1]):
+        if start is not None and (k == len(idx) - 1 or not feas[k + 1] or idx[k + 1] - idx[k] != every):
             if feas[k]:
                 out.append([float(axis[idx[start]]), float(axis[idx[k]])])
                 start = None
+    return out
+
+
+def _unsolved(res: PathStudyResult) -> dict[str, Any]:
+    """Count, first pose indices and first message of the poses that were not solved, per status."""
+    ax = res.axis_values
+    out: dict[str, Any] = {"count": int(np.sum(~res.solved))}
+    for status in ("kinematics", "singular"):
+        k = np.flatnonzero(res.pose_status == status)
+        out[status] = {
+            "count": len(k),
+            "first_poses": [int(i) for i in k[:FIRST_LISTED]],
+            "first": None if not len(k) else {"pose": int(k[0]), res.axis_name: float(ax[k[0]]),
+                                               "message": res.pose_messages[k[0]]},
+        }
     return out
 
 
@@ -70,11 +106,14 @@ def _compare(a: PathSeries, b: PathSeries) -> dict[str, Any]:
 def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
     """Condense a path study into a JSON-ready dictionary.
 
-    Keys: ``robot``, ``n_poses``, ``axis``, ``step``, ``start``, ``end``, ``limits_N``, ``etas``,
-    ``payload_kg``, ``kinematics`` (invalid poses), ``series`` (per method and eta: poses
-    computed, feasible poses, first infeasible pose, feasible ranges, largest jump between
-    neighbouring feasible poses, seconds per pose), ``feasibility_limits`` (the ends of the
-    feasible ranges of the reference series: exact if computed), ``apc_vs_cf`` (max
+    Keys: ``robot``, ``n_poses``, ``pose_numbering``, ``axis``, ``step``, ``start``, ``end``,
+    ``path`` (how the path was chosen), ``limits_N``, ``etas``, ``payload_kg``, ``cables``
+    (1-based labels), ``redundancy``, ``eta_has_effect``, ``frame_box`` (poses outside it),
+    ``kinematics`` (poses where the pulley kinematics is undefined), ``unsolved`` (per status
+    ``kinematics``/``singular``: count, first pose indices, first message), ``series`` (per
+    method and eta: poses computed, feasible poses, first infeasible pose, feasible ranges,
+    largest jump between neighbouring feasible poses, seconds per pose), ``feasibility_limits``
+    (the ends of the feasible ranges of the reference series: exact if computed), ``apc_vs_cf`` (max
     |exact(eta=0.5) - cf| where CF is feasible) and ``solver_agreement`` (exact against
     SLSQP/COBYLA where both are feasible).
     """
@@ -84,17 +123,21 @@ def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
         "valid_poses": int(res.kinematics_ok.sum()),
         "invalid_poses": len(bad),
         "first_invalid": None if not len(bad) else {
-            "index": int(bad[0]), res.axis_name: float(ax[bad[0]]),
+            "pose": int(bad[0]), res.axis_name: float(ax[bad[0]]),
             "message": res.kinematics_messages[bad[0]],
         },
     }
+    out_box = np.flatnonzero(res.outside_frame_box) if res.outside_frame_box is not None else np.zeros(0, int)
+    box = {"poses_outside": len(out_box),
+           "first_pose": int(out_box[0]) if len(out_box) else None,
+           "last_pose": int(out_box[-1]) if len(out_box) else None}
     rows = []
     for s in res.series:
         inf = np.flatnonzero(~s.feasible)
         first = None
         if len(inf):
             i = int(s.indices[inf[0]])
-            first = {"index": i, res.axis_name: float(ax[i]), "status": str(s.status[inf[0]]),
+            first = {"pose": i, res.axis_name: float(ax[i]), "status": str(s.status[inf[0]]),
                      "violation_N": float(s.violation[inf[0]])}
         rows.append({
             "label": s.label,
@@ -104,12 +147,12 @@ def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
             "poses_computed": len(s.indices),
             "feasible_poses": int(s.feasible.sum()),
             "first_infeasible": first,
-            "feasible_ranges": _feasible_ranges(ax, s.indices, s.feasible),
+            "feasible_ranges": _feasible_ranges(ax, s.indices, s.feasible, s.every),
             **_max_jump(res, s),
             "seconds_per_pose": s.seconds_per_pose,
         })
     ref = next((s for s in res.series if s.method == "exact"), res.series[0])
-    limits = [v for r in _feasible_ranges(ax, ref.indices, ref.feasible) for v in r
+    limits = [v for r in _feasible_ranges(ax, ref.indices, ref.feasible, ref.every) for v in r
               if not (math.isclose(v, ax[0]) or math.isclose(v, ax[-1]))]
     apc_cf: dict[str, Any] = {"eta": 0.5}
     if res.has("exact", 0.5) and res.has("cf"):
@@ -128,18 +171,26 @@ def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
     for s in res.series:
         if s.method in ("slsqp", "cobyla") and res.has("exact", s.eta):
             agree.append({"method": s.method, "eta": s.eta, **_compare(res.get("exact", s.eta), s)})
+    n = res.options.get("n")
     return {
         "robot": res.robot_name,
         "n_poses": res.n_poses,
+        "pose_numbering": POSE_NUMBERING,
         "axis": res.axis_name,
         "step": res.step,
         "start": res.poses[0],
         "end": res.poses[-1],
+        "path": res.options.get("path", ""),
         "limits_N": [res.f_min, res.f_max],
         "etas": list(res.etas),
         "payload_kg": res.payload_mass,
+        "cables": list(res.cable_labels) or [f"cable {i + 1}" for i in range(res.m)],
+        "redundancy": None if n is None else res.m - int(n),
+        "eta_has_effect": bool(res.eta_has_effect),
         "options": res.options,
+        "frame_box": box,
         "kinematics": kin,
+        "unsolved": _unsolved(res),
         "feasibility_reference": ref.label,
         "feasibility_limits": limits,
         "series": rows,
@@ -154,9 +205,14 @@ def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
 def path_study_table(res: PathStudyResult) -> tuple[list[str], list[list[Any]]]:
     """The study as a table, one row per pose (for a CSV file).
 
-    Columns: ``index``, the pose components, ``kinematics_ok``, then per series
-    ``<key>_f0 ... <key>_f{m-1}`` (N) and ``<key>_feasible``, where ``key`` is e.g.
-    ``exact_eta0.5`` or ``cf``. Cells of poses a series did not compute are ``None``.
+    Columns: :data:`POSE_COLUMN` (``pose (from 0)``: the pose's index along the path,
+    counted from 0), the pose components, ``status`` (``ok``, ``kinematics``: pulley
+    kinematics undefined, ``singular``: ``A^T`` rank deficient; see
+    :data:`cablerobot.studies.path_study.POSE_STATUSES`), then per series
+    ``<key>_f1 ... <key>_f<m>`` (force of cable 1 ... m, N; cables numbered from 1) and
+    ``<key>_feasible``, where ``key`` is e.g. ``exact_eta0.5`` or ``cf``, and last
+    ``message`` (why a pose was not solved). Cells of poses a series did not compute
+    are ``None``.
 
     Returns
     -------
@@ -164,9 +220,10 @@ def path_study_table(res: PathStudyResult) -> tuple[list[str], list[list[Any]]]:
     rows : list of lists, length ``n_poses``
     """
     names = [f"{n}" for n in _pose_names_from_size(res.poses.shape[1], res)]
-    header = ["index", *names, "kinematics_ok"]
+    header = [POSE_COLUMN, *names, "status"]
     for s in res.series:
-        header += [f"{s.key}_f{i}" for i in range(res.m)] + [f"{s.key}_feasible"]
+        header += [f"{s.key}_f{i + 1}" for i in range(res.m)] + [f"{s.key}_feasible"]
+    header.append("message")
     blocks = []
     for s in res.series:
         block: list[list[Any]] = [[None] * (res.m + 1) for _ in range(res.n_poses)]
@@ -175,9 +232,10 @@ def path_study_table(res: PathStudyResult) -> tuple[list[str], list[list[Any]]]:
         blocks.append(block)
     rows = []
     for i in range(res.n_poses):
-        row: list[Any] = [i, *res.poses[i].tolist(), bool(res.kinematics_ok[i])]
+        row: list[Any] = [i, *res.poses[i].tolist(), str(res.pose_status[i])]
         for block in blocks:
             row.extend(block[i])
+        row.append(res.pose_messages[i] or None)
         rows.append(row)
     return header, rows
 
@@ -189,8 +247,19 @@ def _pose_names_from_size(size: int, res: PathStudyResult) -> tuple[str, ...]:
     return tuple(f"pose{j}" for j in range(size))
 
 
+def _first_infeasible_cell(r: dict[str, Any], ax: str) -> str | None:
+    fi = r["first_infeasible"]
+    if fi is None:
+        return None
+    return f"{fi[ax]:.4g} (pose {fi['pose']})"
+
+
+def _count(k: int, noun: str) -> str:
+    return f"{k} {noun}" + ("" if k == 1 else "s")
+
+
 def format_path_summary(summary: dict[str, Any]) -> str:
-    """The summary of :func:`summarize_path_study` as markdown (two tables and key lines)."""
+    """The summary of :func:`summarize_path_study` as markdown (key lines and two tables)."""
     from cablerobot.studies.report_utils import format_number, markdown_table
 
     ax = summary["axis"]
@@ -200,13 +269,36 @@ def format_path_summary(summary: dict[str, Any]) -> str:
         f"payload {summary['payload_kg']:g} kg",
         "",
     ]
-    kin = summary["kinematics"]
-    if kin["invalid_poses"]:
-        fi = kin["first_invalid"]
-        lines.append(f"- pulley kinematics undefined at {kin['invalid_poses']} poses, first at "
-                     f"{ax} = {fi[ax]:.4f}: {fi['message']}")
-    else:
-        lines.append("- pulley kinematics defined at every pose")
+    if summary.get("path"):
+        lines.append(f"- path: {summary['path']}")
+    lines.append(f"- numbering: {summary.get('pose_numbering', POSE_NUMBERING)}; cables are numbered from 1")
+    box = summary.get("frame_box") or {}
+    if box.get("poses_outside"):
+        why = (": the default path of a suspended robot runs below its anchors"
+               if summary.get("options", {}).get("suspended_default_path") else "")
+        lines.append(f"- {_count(box['poses_outside'], 'pose')} outside the frame box (pose "
+                     f"{box['first_pose']} to pose {box['last_pose']}){why}")
+    if not summary.get("eta_has_effect", True):
+        lines.append("- eta has no effect on this robot: no redundancy (m = n), the force distribution "
+                     "A^-T w_c is unique, so every eta and method (exact = CF) gives the same forces")
+    uns = summary.get("unsolved")
+    if uns is None:  # a summary written before pose statuses existed
+        kin = summary["kinematics"]
+        uns = {"count": kin["invalid_poses"], "singular": {"count": 0},
+               "kinematics": {"count": kin["invalid_poses"], "first_poses": [], "first": None}}
+    if not uns["count"]:
+        lines.append("- every pose solved (pulley kinematics defined, A^T of full rank)")
+    for status, what in (("kinematics", "pulley kinematics undefined"), ("singular", "singular pose (A^T "
+                                                                                     "rank deficient)")):
+        u = uns[status]
+        if not u["count"]:
+            continue
+        first = ", ".join(str(k) for k in u.get("first_poses", []))
+        more = ", ..." if u["count"] > len(u.get("first_poses", [])) else ""
+        fi = u.get("first")
+        why = f" at {ax} = {fi[ax]:.4f}: {fi['message']}" if fi else ""
+        lines.append(f"- {what} at {_count(u['count'], 'pose')}, not solved (status '{status}'): "
+                     f"pose {first}{more}; first{why}")
     lim = summary["feasibility_limits"]
     lines.append(f"- feasibility limit ({summary['feasibility_reference']}): "
                  + (", ".join(f"{ax} = {v:.4f}" for v in lim) if lim else "none inside the path"))
@@ -217,10 +309,9 @@ def format_path_summary(summary: dict[str, Any]) -> str:
     else:
         lines.append(f"- APC(eta=0.5) vs CF: {ac['note']}")
     lines += ["", markdown_table(
-        ["series", "every", "poses", "feasible", f"first infeasible {ax}", f"feasible {ax} ranges",
+        ["series", "every", "poses", "feasible", f"first infeasible {ax} (pose)", f"feasible {ax} ranges",
          "max jump N", f"at {ax}", "us per pose"],
-        [[r["label"], r["every"], r["poses_computed"], r["feasible_poses"],
-          None if r["first_infeasible"] is None else r["first_infeasible"][ax],
+        [[r["label"], r["every"], r["poses_computed"], r["feasible_poses"], _first_infeasible_cell(r, ax),
           "; ".join(f"{a:.3f}-{b:.3f}" for a, b in r["feasible_ranges"]) or "none",
           r["max_jump_N"], r["at"], None if r["seconds_per_pose"] is None else 1e6 * r["seconds_per_pose"]]
          for r in summary["series"]],
