@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,6 +16,8 @@ import pytest
 from cablerobot import load_robot
 from cablerobot.model.plausibility import robot_warnings
 from cablerobot.model.schema import robot_from_dict, robot_to_dict
+
+DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
 
 @pytest.fixture(scope="module")
@@ -142,3 +145,23 @@ def test_planar_pulley_whose_swivel_axis_leaves_the_plane():
     assert len(msgs) == 1 and "pulley_rotation" in msgs[0] and "not in the x-y plane" in msgs[0]
     # without pulleys the axis does not matter
     assert robot_warnings(tilted.replace(pulley_radii=np.zeros(planar.m))) == []
+
+
+def test_a_suspended_robots_box_reaches_below_its_anchors():
+    from cablerobot.model.plausibility import frame_box, pose_box, poses_outside_frame_box
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        crane = load_robot(DATA / "caspr" / "NIST_ROBOCRANE")
+    lo, hi = frame_box(crane)
+    width = float(np.max((hi - lo)[:2]))
+    assert hi[2] - lo[2] < 0.25 * width  # every anchor at about one height: suspended
+    centre = 0.5 * (lo + hi)
+    below = np.array([centre[0], centre[1], lo[2] - 0.5 * width, 0, 0, 0])
+    far_below = below - np.array([0, 0, 1.5 * width, 0, 0, 0])
+    assert poses_outside_frame_box(crane, [below, far_below]).tolist() == [False, True]
+    blo, bhi = pose_box(crane)
+    np.testing.assert_allclose([blo[2], bhi[2]], [lo[2] - width, hi[2]])
+    # a fully constrained frame keeps its box
+    copa_lo, copa_hi = pose_box(load_robot("copacabana"))
+    np.testing.assert_array_equal(np.stack([copa_lo, copa_hi]), np.stack(frame_box(load_robot("copacabana"))))

@@ -289,7 +289,7 @@ def parse_pose(values: Sequence[float], degrees: bool, robot: Robot, option: str
     import numpy as np
 
     from cablerobot.errors import PoseError
-    from cablerobot.model.plausibility import frame_box, poses_outside_frame_box
+    from cablerobot.model.plausibility import pose_box, poses_outside_frame_box
 
     size = robot.pose_size
     if len(values) != size:
@@ -314,14 +314,15 @@ def parse_pose(values: Sequence[float], degrees: bool, robot: Robot, option: str
                 UserWarning, stacklevel=2,
             )
     if bool(poses_outside_frame_box(robot, np.array(out))):
-        lo, hi = frame_box(robot)
+        lo, hi = pose_box(robot)
         box = " x ".join(f"[{a:g}, {b:g}]" for a, b, k in zip(lo, hi, range(3), strict=True)
                          if k in robot.pose_indices)
         pos = ", ".join(f"{n} = {v:g}" for n, v, k in zip(names, out, robot.pose_indices, strict=True)
                         if k < 3)
         warnings.warn(
             f"{option}: position {pos} m of robot {robot.name!r} lies outside its frame box {box} m "
-            "(frame anchors' bounding box); check the units and the pose order",
+            "(frame anchors' bounding box; below the anchors for a suspended robot); check the units and the "
+            "pose order",
             UserWarning, stacklevel=2,
         )
     return out

@@ -18,7 +18,9 @@ __all__ = [
     "MAX_GRAVITY",
     "MAX_MASS",
     "PLANAR_AXIS_TOL",
+    "SUSPENDED_RATIO",
     "frame_box",
+    "pose_box",
     "poses_outside_frame_box",
     "robot_warnings",
 ]
@@ -59,8 +61,54 @@ def frame_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     return a.min(axis=0), a.max(axis=0)
 
 
+#: a frame whose anchors span less than this fraction of its width along gravity is "suspended"
+SUSPENDED_RATIO = 0.25
+
+
+def pose_box(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Where the platform's reference point plausibly is: the frame box, extended for suspended robots.
+
+    A suspended robot (every frame anchor at about one height, as CoGiRo, FAST or a crane: the
+    anchors' extent along gravity below :data:`SUSPENDED_RATIO` times the frame's width) holds its
+    platform below the anchors, so its box reaches down along gravity by the frame's width.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    lo, hi : (3,) ndarray, m
+        World coordinates.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> lo, hi = pose_box(load_robot("copacabana"))
+    >>> bool(np.all(lo == frame_box(load_robot("copacabana"))[0]))
+    True
+    """
+    lo, hi = frame_box(robot)
+    g = np.asarray(robot.gravity, dtype=float)
+    gn = float(np.linalg.norm(g))
+    if gn == 0.0:
+        return lo, hi
+    k = int(np.argmax(np.abs(g)))
+    if abs(g[k]) < 0.99 * gn:  # gravity not along a world axis: keep the box
+        return lo, hi
+    span = hi - lo
+    width = float(np.max(np.delete(span, k)[: 2 if robot.motion_pattern in ("3R3T", "3T") else 1]))
+    if width > 0.0 and span[k] < SUSPENDED_RATIO * width:
+        lo, hi = lo.copy(), hi.copy()
+        if g[k] < 0.0:
+            lo[k] -= width
+        else:
+            hi[k] += width
+    return lo, hi
+
+
 def poses_outside_frame_box(robot: Robot, poses: np.ndarray, margin: float = FRAME_BOX_MARGIN) -> np.ndarray:
-    """Which poses put the platform's reference point outside the frame box.
+    """Which poses put the platform's reference point outside the frame box (:func:`pose_box`).
 
     Parameters
     ----------
@@ -74,7 +122,8 @@ def poses_outside_frame_box(robot: Robot, poses: np.ndarray, margin: float = FRA
     -------
     (...,) ndarray of bool
         True where the position leaves the box by more than ``margin`` times its diagonal.
-        Axes along which the box is flat (a planar robot's z) are not checked.
+        Axes along which the box is flat (a planar robot's z) are not checked; a suspended robot's
+        box reaches below its anchors (:func:`pose_box`).
 
     Examples
     --------
@@ -84,7 +133,7 @@ def poses_outside_frame_box(robot: Robot, poses: np.ndarray, margin: float = FRA
     [False, True]
     """
     poses = np.asarray(poses, dtype=float)
-    lo, hi = frame_box(robot)
+    lo, hi = pose_box(robot)
     tol = margin * float(np.linalg.norm(hi - lo))
     idx = [i for i in robot.pose_indices if i < 3]
     pos = poses[..., : len(idx)]

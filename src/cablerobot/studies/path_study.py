@@ -546,14 +546,15 @@ def _eta_has_effect(robot: Robot) -> bool:
 
 
 def _warn_outside(robot: Robot, poses: np.ndarray, outside: np.ndarray) -> None:
-    from cablerobot.model.plausibility import frame_box
+    from cablerobot.model.plausibility import pose_box
 
     k = np.flatnonzero(outside)
-    lo, hi = frame_box(robot)
+    lo, hi = pose_box(robot)
     box = " x ".join(f"[{a:.4g}, {b:.4g}]" for j, (a, b) in enumerate(zip(lo, hi, strict=True))
                      if j in robot.pose_indices)
     warnings.warn(
-        f"path of robot {robot.name!r} leaves its frame box {box} m (frame anchors' bounding box): "
+        f"path of robot {robot.name!r} leaves its frame box {box} m (frame anchors' bounding box; below the "
+        "anchors for a suspended robot): "
         f"{len(k)} of {len(poses)} poses outside, pose {k[0]} to pose {k[-1]} (poses numbered from 0 along "
         "the path); check the units and the end poses",
         UserWarning, stacklevel=3,
