@@ -165,3 +165,13 @@ def test_a_suspended_robots_box_reaches_below_its_anchors():
     # a fully constrained frame keeps its box
     copa_lo, copa_hi = pose_box(load_robot("copacabana"))
     np.testing.assert_array_equal(np.stack([copa_lo, copa_hi]), np.stack(frame_box(load_robot("copacabana"))))
+
+
+def test_centre_of_gravity_far_off_the_platform(copa):
+    copa = copy.deepcopy(copa)
+    assert not [m for m in _messages(copa) if "center_of_gravity" in m]
+    copa["platform"]["center_of_gravity"] = [0.0, 1.0, 0.2]  # WireX's placeholder on a 0.9 m platform: fine
+    assert not [m for m in _messages(copa) if "center_of_gravity" in m]
+    copa["platform"]["center_of_gravity"] = [0.0, 3.0, 0.2]  # far beyond the platform
+    msgs = [m for m in _messages(copa) if "center_of_gravity" in m]
+    assert len(msgs) == 1 and "[0, 3, 0.2] m lies" in msgs[0]

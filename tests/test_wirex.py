@@ -432,3 +432,13 @@ def test_a_file_without_a_robot_name_is_named_after_the_file(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         assert load_robot(path).name == "my_lab_robot"
+
+
+def test_wirex_placeholder_centre_of_gravity_is_named(wirex_dir):
+    path = wirex_dir / "CoGiRo.wcrfx"
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        robot = load_robot(path)
+    msgs = [str(w.message) for w in rec if "centerofgravity" in str(w.message)]
+    assert len(msgs) == 1 and "(0, 1, 0.2) used as given" in msgs[0]
+    np.testing.assert_array_equal(robot.platform_cog, [0.0, 1.0, 0.2])  # used as WireX uses it

@@ -12,6 +12,7 @@ import numpy as np
 from cablerobot.model.robot import Robot
 
 __all__ = [
+    "COG_RANGE_FACTOR",
     "FRAME_BOX_MARGIN",
     "LENGTH_RANGE",
     "MAX_FORCE",
@@ -156,6 +157,13 @@ def _g(x: float) -> str:
     return f"{x:.4g}"
 
 
+def _g_vec(v: np.ndarray) -> str:
+    return "[" + ", ".join(_g(float(x)) for x in v) + "]"
+
+
+#: a centre of gravity farther from the platform anchors' centre than this times the platform size is suspect
+COG_RANGE_FACTOR = 2.0
+
 #: largest |z component| of a planar robot's pulley swivel axis accepted as "in the plane"
 PLANAR_AXIS_TOL = 1e-6
 
@@ -169,6 +177,8 @@ def robot_warnings(robot: Robot) -> list[str]:
       non-zero pulley radii and drum radii outside :data:`LENGTH_RANGE` (1 cm .. 1 km: millimetres
       instead of metres, or the reverse);
     - a pulley radius over half the frame size (pulley radius in mm while anchors are in m);
+    - a centre of gravity farther from the platform anchors' centre than :data:`COG_RANGE_FACTOR`
+      times the platform's size (at least 1 cm): a placeholder or a value in another frame;
     - a platform mass over :data:`MAX_MASS` (10 t: grams instead of kilograms);
     - a force limit ``f_max`` over :data:`MAX_FORCE` (1 MN: mN or a wrong factor);
     - cables that together cannot hold the platform's weight (``sum f_max < m_p |g|``: limits in kN
@@ -253,6 +263,15 @@ def robot_warnings(robot: Robot) -> list[str]:
             "radius in mm instead of m (or the diameter)?"
         )
 
+    cog = np.asarray(robot.platform_cog, dtype=float)
+    off = float(np.linalg.norm(cog - b.mean(axis=0))) if b.size else float(np.linalg.norm(cog))
+    if off > max(COG_RANGE_FACTOR * plat, lo_ok):
+        out.append(
+            f"{src}: platform.center_of_gravity: {_g_vec(cog)} m lies {_g(off)} m from the centre of the "
+            f"platform anchors, more than {COG_RANGE_FACTOR:g} times the platform's size ({_g(plat)} m): a "
+            "placeholder value (WireX's default platform has (0, 1, 0.2)) or another frame? It makes the "
+            "weight a large torque"
+        )
     mass = float(robot.platform_mass)
     if mass > MAX_MASS:
         out.append(

@@ -95,6 +95,10 @@ _UNITS = {
 }
 
 
+#: centre of gravity (m) that WireX writes for its default platform (most shipped files carry it)
+WIREX_PLACEHOLDER_COG = (0.0, 1.0, 0.2)
+
+
 def _stem(source: str) -> str:
     """The file name without folder and suffix: the robot's name when the file gives none."""
     name = source.replace("\\", "/").rsplit("/", 1)[-1]
@@ -569,6 +573,11 @@ def robot_from_wirex_bytes(
             rd.deviations.append(
                 f"{cpath}@z = {cog[2]:g} dropped: a planar ({pattern}) robot's centre of gravity lies in "
                 f"its x-y plane; used [{cog[0]:g}, {cog[1]:g}]"
+            )
+        if cog == list(WIREX_PLACEHOLDER_COG):
+            rd.deviations.append(
+                f"{cpath}@x,y,z = (0, 1, 0.2) used as given: it is the value WireX writes for its default "
+                "platform, likely a placeholder; its weight torque limits the feasible poses: check it"
             )
         plat["center_of_gravity"] = cog[:dim]
         rd.origin["platform.center_of_gravity"] = f"{cpath}@x,y,z"
