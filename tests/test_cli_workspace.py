@@ -24,7 +24,8 @@ def test_writes_results_figures_and_summary(tmp_path, capsys):
     rc, text, _ = _run(capsys, *GRID, "--eta", "0.2", "0.8", "--orientations", "0,0,0", "0,0,10",
                        "--degrees", "--payload", "1.5", "--verify", "--out", str(out))
     assert rc == 0
-    names = ("workspace.npz", "workspace.parquet", "summary.json", "slices_eta0.20.png", "slices_eta0.80.png")
+    names = ("workspace.npz", "workspace.parquet", "summary.json", "slices_eta0.20.png", "slices_eta0.80.png",
+             "orientations_eta0.20.png", "orientations_eta0.80.png")
     for name in names:
         assert (out / name).is_file(), name
     summary = json.loads((out / "summary.json").read_text())
@@ -33,6 +34,8 @@ def test_writes_results_figures_and_summary(tmp_path, capsys):
     assert summary["payload_mass"] == 1.5
     assert summary["oracle_disagreements"] == 0
     assert "| eta" in text and "LP oracle disagreements: 0" in text
+    assert "total orientation workspace (feasible at all 2 orientations)" in text
+    assert text.count("| 0.2 |") == 3  # orientation 1, orientation 2, total
     data = np.load(out / "workspace.npz")
     assert data["feasible"].shape == (2, 2, 3, 3, 3)
     np.testing.assert_allclose(data["orientations"][1], [0.0, 0.0, np.radians(10.0)])
@@ -42,8 +45,9 @@ def test_writes_results_figures_and_summary(tmp_path, capsys):
 
     table = pq.read_table(out / "workspace.parquet")
     assert table.num_rows == 2 * 2 * 27
-    assert {"eta", "x", "y", "z", "alpha", "feasible", "margin", "stiffness", "power", "f7"} <= set(
-        table.column_names)
+    assert {"eta", "orientation", "x", "y", "z", "alpha", "feasible", "margin", "stiffness", "power",
+            "f1", "f8"} <= set(table.column_names)
+    assert "f0" not in table.column_names  # cables numbered from 1
 
 
 def test_refuses_non_empty_out_without_force(tmp_path, capsys):
@@ -66,7 +70,8 @@ def test_refuses_non_empty_out_without_force(tmp_path, capsys):
         ([*GRID, "--orientations", "0,0"], "expected 3"),
         ([*GRID, "--eta", "2"], r"\[0, 1\]"),
         ([*GRID, "--chunk", "0"], "--chunk"),
-        (["pointmass4"], "--grid is required"),
+        ([*GRID, "--max-memory", "0"], "--max-memory"),
+        ([*GRID, "--max-memory", "1e-7"], "more than --max-memory .* --force-large"),
         ([*GRID, "--scheduler", "tcp://127.0.0.1:9", "--timeout", "0.5"], "cannot reach the Dask scheduler"),
     ],
 )

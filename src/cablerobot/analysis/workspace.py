@@ -23,6 +23,24 @@ Where a pose is infeasible, ``stiffness``, ``power`` and ``forces`` are NaN
 have ``valid == False``, are infeasible and have NaN margin. NaN appears in
 no other place.
 
+Orientations: ``feasible`` is per orientation of the grid (axis 1); the
+*total orientation workspace* (:attr:`WorkspaceResult.total_orientation_feasible`)
+holds the positions feasible at every orientation of the grid.
+
+Robots without redundancy (``m = n``): the force distribution is unique, so
+feasibility means that it lies inside the limits and ``eta`` has no effect;
+:func:`compute_workspace` warns once and evaluates a single eta (the first),
+which stands for all (``info["eta_has_effect"] is False``).
+
+Memory: :func:`evaluate_poses` works in float64 on one chunk; the grid-sized
+arrays kept by :func:`compute_workspace` are compact (``bool`` flags,
+:data:`RESULT_DTYPE` = float32 values, about 7 significant digits), written
+chunk by chunk into preallocated arrays, and the poses are generated per chunk
+(:meth:`~cablerobot.analysis.workspace_grid.WorkspaceGrid.flat_poses`), so the
+peak memory is the result arrays (:func:`result_bytes_per_pose` times the poses)
+plus a bounded number of chunks in flight. :func:`estimate_workspace` predicts
+time and peak memory from a probe chunk; ``max_memory`` (bytes) refuses larger runs.
+
 Scale-out: the poses are cut into chunks of ``chunk`` poses, each evaluated by
 the pure function :func:`evaluate_poses`. By default the chunks run on Dask's
 local threaded scheduler (no set-up); with ``client`` (a
@@ -33,6 +51,9 @@ identical.
 
 from __future__ import annotations
 
+import os
+import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -43,25 +64,37 @@ from cablerobot.analysis.energy import copper_losses
 from cablerobot.analysis.stiffness import stiffness_matrix_from_geometry
 from cablerobot.analysis.stiffness_figures import translational_stiffness
 from cablerobot.analysis.workspace_grid import WorkspaceGrid
-from cablerobot.errors import CableRobotError, PoseError
+from cablerobot.errors import CableRobotError, PoseError, ScenarioError
 from cablerobot.kinematics import cable_geometry, structure_matrix_from_geometry
 from cablerobot.kinematics.poses import check_poses
 from cablerobot.model.robot import Robot
 
 __all__ = [
     "DEFAULT_CHUNK",
+    "DEFAULT_MAX_MEMORY",
+    "RESULT_DTYPE",
     "LocalScheduler",
     "SchedulerError",
+    "WorkspaceEstimate",
     "WorkspaceResult",
     "compute_workspace",
     "connect_scheduler",
+    "estimate_workspace",
     "evaluate_poses",
+    "format_bytes",
+    "result_bytes_per_pose",
 ]
 
 #: poses per Dask task (large enough to amortise Python overhead, small enough for a progress bar)
 DEFAULT_CHUNK = 4096
 #: seconds to wait for a scheduler given by address
 DEFAULT_CONNECT_TIMEOUT = 10.0
+#: default memory budget of the ``workspace`` command (bytes): larger runs need an explicit go-ahead
+DEFAULT_MAX_MEMORY = 2e9
+#: dtype of the grid-sized value arrays kept (margin, stiffness, power, forces)
+RESULT_DTYPE = np.float32
+#: chunks submitted at a time per worker (bounds the results in flight)
+CHUNKS_IN_FLIGHT_PER_WORKER = 4
 
 LocalScheduler = Literal["threads", "sync"]
 _LOCAL = ("threads", "sync")
@@ -75,12 +108,14 @@ class SchedulerError(CableRobotError, ConnectionError):
 
 @dataclass(frozen=True, eq=False)
 class WorkspaceResult:
-    """Workspace evaluation on a grid (``E`` etas, grid shape ``G = grid.shape``).
+    """Workspace evaluation on a grid (``E`` etas, grid shape ``G = grid.shape = (O, *P)``:
+    ``O`` orientations times the positions ``P``).
 
     Attributes
     ----------
     grid : WorkspaceGrid
     etas : (E,) ndarray
+        The etas evaluated (one only for a robot without redundancy, see ``info``).
     payload_mass : float, kg
     payload_cog : (3,) ndarray, m (platform coordinates)
     f_min, f_max : (m,) ndarray, N
@@ -88,16 +123,20 @@ class WorkspaceResult:
     valid : (*G,) ndarray of bool
         Pulley kinematics defined at the pose.
     feasible : (E, *G) ndarray of bool
-    margin : (E, *G) ndarray, N
-    stiffness : (E, *G) ndarray, N/m (NaN where infeasible)
-    power : (E, *G) ndarray, W (NaN where infeasible)
-    forces : (E, *G, m) ndarray, N (NaN where infeasible)
+        Per eta and per orientation.
+    margin : (E, *G) ndarray of float32, N
+    stiffness : (E, *G) ndarray of float32, N/m (NaN where infeasible)
+    power : (E, *G) ndarray of float32, W (NaN where infeasible)
+    forces : (E, *G, m) ndarray of float32, N (NaN where infeasible), or None if not kept
     oracle : (*G,) ndarray of bool or None
         LP oracle (``force_distribution_exists``) if computed (``verify=True``).
-    oracle_margin : (*G,) ndarray, N, or None
+    oracle_margin : (*G,) ndarray of float32, N, or None
         The LP's capacity margin (largest achievable smallest distance of the
         forces to their limits; negative: smallest achievable violation), NaN
         where the kinematics is invalid.
+    info : dict
+        ``chunks``, ``chunk``, ``scheduler``, ``eta_has_effect`` (False for
+        ``m = n``), ``etas_requested``.
     """
 
     grid: WorkspaceGrid
@@ -111,10 +150,20 @@ class WorkspaceResult:
     margin: np.ndarray
     stiffness: np.ndarray
     power: np.ndarray
-    forces: np.ndarray
+    forces: np.ndarray | None
     oracle: np.ndarray | None = None
     oracle_margin: np.ndarray | None = None
     info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def total_orientation_feasible(self) -> np.ndarray:
+        """(E, *P) bool: the total orientation workspace, positions feasible at every orientation."""
+        return np.all(self.feasible, axis=1)
+
+    @property
+    def eta_has_effect(self) -> bool:
+        """False for a robot without redundancy (the force distribution is unique)."""
+        return bool(self.info.get("eta_has_effect", True))
 
     @property
     def oracle_disagreements(self) -> int | None:
@@ -178,6 +227,7 @@ def evaluate_poses(
     f_min: np.ndarray | None = None,
     f_max: np.ndarray | None = None,
     verify: bool = False,
+    keep_forces: bool = True,
 ) -> dict[str, np.ndarray]:
     """Evaluate a flat batch of poses for every eta (the unit of work of one Dask task).
 
@@ -194,13 +244,15 @@ def evaluate_poses(
         Force limits (default the robot's).
     verify : bool
         Also run the LP oracle ``force_distribution_exists`` per pose (slow).
+    keep_forces : bool
+        Return the cable forces (they are computed either way).
 
     Returns
     -------
     dict
         ``valid (N,)``, ``feasible, margin, stiffness, power (E, N)``,
-        ``forces (E, N, m)`` and, with ``verify``, ``oracle, oracle_margin (N,)``; see the
-        module docstring for the NaN convention.
+        ``forces (E, N, m)`` (with ``keep_forces``) and, with ``verify``,
+        ``oracle, oracle_margin (N,)``; see the module docstring for the NaN convention.
     """
     from cablerobot.statics import force_distribution_exists, gravity_wrench, preload_forces
 
@@ -225,6 +277,8 @@ def evaluate_poses(
         out["oracle_margin"] = np.full(N, np.nan)
     vi = np.flatnonzero(valid)
     if vi.size == 0:
+        if not keep_forces:
+            del out["forces"]
         return out
     geo = cable_geometry(robot, poses[vi])
     AT = structure_matrix_from_geometry(robot, geo)
@@ -246,6 +300,8 @@ def evaluate_poses(
         valid[vi[~ok]] = False
         vi = vi[ok]
         if vi.size == 0:
+            if not keep_forces:
+                del out["forces"]
             return out
         geo, AT, w_c = _geometry_subset(geo, np.flatnonzero(ok)), AT[ok], w_c[ok]
         res = solve(AT, w_c, etas[:, None])
@@ -270,7 +326,15 @@ def evaluate_poses(
         exists, lp_margin = force_distribution_exists(AT, w_c, lo, hi)
         out["oracle"][vi] = np.asarray(exists, dtype=bool)
         out["oracle_margin"][vi] = np.asarray(lp_margin, dtype=float)
+    if not keep_forces:
+        del out["forces"]
     return out
+
+
+def _evaluate_range(robot: Robot, grid: WorkspaceGrid, start: int, stop: int, etas: np.ndarray,
+                    **kwargs: Any) -> dict[str, np.ndarray]:
+    """:func:`evaluate_poses` on the flat poses ``start .. stop - 1`` of ``grid`` (one task)."""
+    return evaluate_poses(robot, grid.flat_poses(start, stop), etas, **kwargs)
 
 
 def _geometry_subset(geo: Any, idx: np.ndarray) -> Any:
@@ -314,6 +378,238 @@ def connect_scheduler(address: str, timeout: float = DEFAULT_CONNECT_TIMEOUT) ->
         ) from exc
 
 
+
+def result_bytes_per_pose(robot: Robot, n_etas: int, keep_forces: bool = True, verify: bool = False) -> int:
+    """Bytes of the grid-sized result arrays per pose (the floor of the memory a run needs).
+
+    ``valid`` (bool) plus per eta ``feasible`` (bool) and ``margin``, ``stiffness``,
+    ``power`` and, with ``keep_forces``, ``m`` forces in :data:`RESULT_DTYPE`
+    (float32), plus ``oracle`` (bool) and ``oracle_margin`` with ``verify``.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> result_bytes_per_pose(load_robot("copacabana"), 3)  # 1 + 3 * (1 + 4 * (3 + 8))
+    136
+    """
+    item = np.dtype(RESULT_DTYPE).itemsize
+    per_eta = 1 + item * (3 + (robot.m if keep_forces else 0))
+    return 1 + int(n_etas) * per_eta + ((1 + item) if verify else 0)
+
+
+def format_bytes(n: float) -> str:
+    """``"1.5 GB"``-style text (powers of 1000)."""
+    for unit, scale in (("GB", 1e9), ("MB", 1e6), ("kB", 1e3)):
+        if n >= scale:
+            return f"{n / scale:.3g} {unit}"
+    return f"{int(n)} B"
+
+
+def _format_seconds(s: float) -> str:
+    if s < 60:
+        return f"{s:.2g} s" if s < 10 else f"{s:.0f} s"
+    if s < 3600:
+        return f"{s / 60:.1f} min"
+    return f"{s / 3600:.1f} h"
+
+
+@dataclass(frozen=True)
+class WorkspaceEstimate:
+    """Up-front estimate of a workspace run (from a timed probe chunk).
+
+    Attributes
+    ----------
+    poses, chunks, chunk : int
+        Grid poses, number of chunks and poses per chunk.
+    etas : int
+        Etas evaluated (1 for a robot without redundancy).
+    workers : int
+        Parallel workers.
+    speedup : float
+        Parallel speed-up assumed for the time (measured for local threads).
+    seconds : float, s
+        Expected wall time of the evaluation (probe rate times poses over workers).
+    result_bytes : int
+        Grid-sized arrays kept (:func:`result_bytes_per_pose` times poses).
+    working_bytes : int
+        Memory of the chunks in flight: the probe's working memory (:mod:`tracemalloc`)
+        scaled to a chunk, times the workers, plus the float64 results of the finished
+        chunks not yet copied.
+    base_bytes : int
+        Peak resident memory of the process before the run (interpreter, libraries).
+    output_bytes : int
+        Buffers of writing the result files (0 unless the caller sets it).
+    probe_poses : int
+        Poses of the probe.
+    keep_forces : bool
+    """
+
+    poses: int
+    chunks: int
+    chunk: int
+    etas: int
+    workers: int
+    seconds: float
+    result_bytes: int
+    working_bytes: int
+    probe_poses: int
+    keep_forces: bool
+    speedup: float = 1.0
+    base_bytes: int = 0
+    output_bytes: int = 0
+
+    @property
+    def peak_bytes(self) -> int:
+        """Expected peak memory of the process: what it holds already (``base_bytes``, its peak
+        resident memory so far), the results, and the larger of the chunks in flight and the
+        buffers of writing the files (``output_bytes``, set by the caller that writes them)."""
+        return self.base_bytes + self.result_bytes + max(self.working_bytes, self.output_bytes)
+
+    def describe(self) -> str:
+        """One line for the user."""
+        kept = "bool flags, float32 values" + ("" if self.keep_forces else ", no forces")
+        return (f"estimate: {self.poses:,} poses x {self.etas} eta in {self.chunks:,} chunks of "
+                f"{self.chunk}, about {_format_seconds(self.seconds)} on {self.workers} worker(s) "
+                f"(speed-up {self.speedup:.1f}x), "
+                f"peak memory about {format_bytes(self.peak_bytes)} (results "
+                f"{format_bytes(self.result_bytes)}: {kept}; chunks in flight "
+                f"{format_bytes(self.working_bytes)}; writing files {format_bytes(self.output_bytes)}; "
+                f"process so far {format_bytes(self.base_bytes)})")
+
+
+def _effective_etas(robot: Robot, etas: np.ndarray, warn: bool) -> np.ndarray:
+    """A robot without redundancy: eta cannot change the forces; one eta stands for all."""
+    if robot.redundancy > 0 or etas.size == 1:
+        return etas
+    if warn:
+        warnings.warn(
+            f"robot {robot.name!r} has no redundancy (m = n = {robot.n}): the force distribution is "
+            f"unique and eta has no effect; one result stands for every eta "
+            f"({', '.join(f'{e:g}' for e in etas)})", UserWarning, stacklevel=3)
+    return etas[:1]
+
+
+def _default_workers(num_workers: int | None) -> int:
+    return max(1, int(num_workers) if num_workers is not None else (os.cpu_count() or 1))
+
+
+def estimate_workspace(
+    robot: Robot,
+    grid: WorkspaceGrid,
+    etas: Any,
+    *,
+    chunk: int = DEFAULT_CHUNK,
+    workers: int | None = None,
+    keep_forces: bool = True,
+    verify: bool = False,
+    payload_mass: float = 0.0,
+    payload_cog: Any = None,
+    f_min: Any = None,
+    f_max: Any = None,
+    probe_poses: int = 1024,
+    parallel: Literal["threads", "processes", "sync"] = "threads",
+) -> WorkspaceEstimate:
+    """Estimate time and peak memory of :func:`compute_workspace` from a timed probe.
+
+    The probe evaluates up to ``probe_poses`` poses spread evenly over the grid
+    (once to warm up, once timed, once under :mod:`tracemalloc` for the working
+    memory of a chunk).
+
+    Parameters
+    ----------
+    robot, grid, etas, chunk, keep_forces, verify, payload_mass, payload_cog, f_min, f_max
+        As for :func:`compute_workspace`.
+    workers : int, optional
+        Parallel workers (default: the number of cores).
+    probe_poses : int
+        Size of the probe.
+    parallel : {"threads", "processes", "sync"}
+        How the workers run: local threads (the speed-up is measured by running
+        the probe in ``workers`` threads at once: compiled code that holds the GIL
+        does not scale), separate processes (a Dask cluster: assumed to scale with
+        the workers) or one after the other.
+
+    Returns
+    -------
+    WorkspaceEstimate
+    """
+    import tracemalloc
+
+    etas = _effective_etas(robot, _etas(etas), warn=False)
+    chunk = _check_chunk(chunk)
+    w = _default_workers(workers)
+    total = grid.size
+    n_probe = max(1, min(int(probe_poses), total, chunk))
+    idx = np.unique(np.linspace(0, total - 1, n_probe).round().astype(np.int64))
+    probe = _poses_at(grid, idx)
+    kw = {"payload_mass": payload_mass, "payload_cog": payload_cog, "f_min": f_min, "f_max": f_max,
+          "verify": verify, "keep_forces": keep_forces}
+    evaluate_poses(robot, probe[:8], etas, **kw)  # warm-up: numba, imports
+    t0 = time.perf_counter()
+    evaluate_poses(robot, probe, etas, **kw)
+    t1 = time.perf_counter() - t0
+    per_pose = t1 / probe.shape[0]
+    speedup = 1.0
+    if parallel == "processes":
+        speedup = float(min(w, total // max(1, chunk) + 1))
+    elif parallel == "threads" and w > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(w) as pool:
+            t0 = time.perf_counter()
+            list(pool.map(lambda _: evaluate_poses(robot, probe, etas, **kw), range(w)))
+            t_par = time.perf_counter() - t0
+        speedup = float(np.clip(w * t1 / max(t_par, 1e-9), 1.0, w))
+    was_tracing = tracemalloc.is_tracing()
+    if not was_tracing:
+        tracemalloc.start()
+    try:
+        tracemalloc.reset_peak()
+        base = tracemalloc.get_traced_memory()[0]
+        evaluate_poses(robot, probe, etas, **kw)
+        peak = tracemalloc.get_traced_memory()[1] - base
+    finally:
+        if not was_tracing:
+            tracemalloc.stop()
+    chunks = -(-total // chunk)
+    size = min(chunk, total)
+    per_chunk = peak * size / probe.shape[0]  # working memory of one chunk being evaluated
+    # float64 results of one finished chunk waiting to be copied into the compact arrays
+    part = size * (1 + etas.size * (1 + 8 * (3 + (robot.m if keep_forces else 0))))
+    working = per_chunk * min(w, chunks) + part * min(chunks, CHUNKS_IN_FLIGHT_PER_WORKER * w)
+    return WorkspaceEstimate(
+        poses=total, chunks=chunks, chunk=chunk, etas=int(etas.size), workers=w,
+        seconds=per_pose * total / speedup, probe_poses=int(probe.shape[0]), speedup=speedup,
+        result_bytes=result_bytes_per_pose(robot, etas.size, keep_forces, verify) * total,
+        working_bytes=int(working), keep_forces=keep_forces, base_bytes=_process_peak_bytes())
+
+
+def _process_peak_bytes() -> int:
+    """Peak resident memory of this process so far (bytes; 0 where unknown)."""
+    try:
+        import resource
+        import sys
+
+        rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        return int(rss if sys.platform == "darwin" else rss * 1024)
+    except (ImportError, OSError, ValueError):  # pragma: no cover - platform dependent
+        return 0
+
+
+def _poses_at(grid: WorkspaceGrid, idx: np.ndarray) -> np.ndarray:
+    """Poses at the flat indices ``idx`` of ``grid``."""
+    sub = np.unravel_index(idx, grid.shape)
+    cols = [a[i] for a, i in zip(grid.axes, sub[1:], strict=True)]
+    pos = np.stack(cols, axis=-1) if cols else np.zeros((idx.size, 0))
+    return np.concatenate([pos, grid.orientations[sub[0]]], axis=-1)
+
+
+def _check_chunk(chunk: Any) -> int:
+    if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1:
+        raise ValueError(f"chunk must be a positive integer number of poses, got {chunk!r}")
+    return int(chunk)
+
+
 def compute_workspace(
     robot: Robot,
     grid: WorkspaceGrid,
@@ -330,6 +626,8 @@ def compute_workspace(
     verify: bool = False,
     progress: ProgressFn | None = None,
     connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
+    keep_forces: bool = True,
+    max_memory: float | None = None,
 ) -> WorkspaceResult:
     """Evaluate the workspace on a grid for each eta, chunked through Dask.
 
@@ -338,7 +636,8 @@ def compute_workspace(
     robot : Robot
     grid : WorkspaceGrid
     etas : float or sequence of float
-        Preload parameters in ``[0, 1]``.
+        Preload parameters in ``[0, 1]``. A robot without redundancy (``m = n``)
+        evaluates only the first (eta has no effect there) and warns once.
     payload_mass : float, kg
         Payload carried by the platform (default none).
     payload_cog : (3,) array_like, m, optional
@@ -360,6 +659,12 @@ def compute_workspace(
         Called with the number of chunks just finished (for a progress bar).
     connect_timeout : float, s
         How long to wait for a scheduler given by address.
+    keep_forces : bool
+        Keep the cable forces per pose (``m`` float32 values per pose and eta;
+        ``result.forces`` is None without them).
+    max_memory : float, optional
+        Budget in bytes for the result arrays (:func:`result_bytes_per_pose`);
+        a larger grid raises :class:`~cablerobot.errors.ScenarioError` before any work.
 
     Returns
     -------
@@ -369,88 +674,146 @@ def compute_workspace(
     ------
     ValueError
         For bad etas, limits, payload, chunk or scheduler names.
+    ScenarioError
+        If the result arrays would exceed ``max_memory``.
     SchedulerError
         If ``client`` is an address that cannot be reached.
     """
     if scheduler not in _LOCAL:
         raise ValueError(f"scheduler must be one of {_LOCAL}, got {scheduler!r}")
-    if isinstance(chunk, bool) or int(chunk) != chunk or chunk < 1:
-        raise ValueError(f"chunk must be a positive integer number of poses, got {chunk!r}")
-    chunk = int(chunk)
-    etas = _etas(etas)
+    chunk = _check_chunk(chunk)
+    requested = _etas(etas)
+    etas = _effective_etas(robot, requested, warn=True)
     pm, pc = _payload(payload_mass, payload_cog)
     lo, hi = _limits(robot, f_min, f_max)
-    poses = grid.poses().reshape(-1, robot.pose_size)
-    pieces = [poses[i:i + chunk] for i in range(0, poses.shape[0], chunk)]
-    kwargs = {"payload_mass": pm, "payload_cog": pc, "f_min": lo, "f_max": hi, "verify": verify}
-    info: dict[str, Any] = {"chunks": len(pieces), "chunk": chunk}
+    total = grid.size
+    need = result_bytes_per_pose(robot, etas.size, keep_forces, verify) * total
+    if max_memory is not None and need > max_memory:
+        raise ScenarioError(
+            f"workspace grid of {total:,} poses x {etas.size} eta needs {format_bytes(need)} for its "
+            f"results, more than the budget {format_bytes(max_memory)}")
+    ranges = [(s, min(s + chunk, total)) for s in range(0, total, chunk)]
+    kwargs = {"payload_mass": pm, "payload_cog": pc, "f_min": lo, "f_max": hi, "verify": verify,
+              "keep_forces": keep_forces}
+    store = _Store(robot, grid, etas.size, keep_forces, verify)
+    info: dict[str, Any] = {"chunks": len(ranges), "chunk": chunk,
+                            "eta_has_effect": bool(robot.redundancy > 0),
+                            "etas_requested": requested.tolist(), "result_dtype": np.dtype(RESULT_DTYPE).name}
     if client is None:
-        parts = _run_local(robot, pieces, etas, kwargs, scheduler, num_workers, progress)
+        _run_local(robot, grid, ranges, etas, kwargs, scheduler, num_workers, progress, store)
         info["scheduler"] = scheduler
     else:
         own = isinstance(client, str)
         cl = connect_scheduler(client, connect_timeout) if own else client
         try:
-            parts = _run_distributed(cl, robot, pieces, etas, kwargs, progress)
+            _run_distributed(cl, robot, grid, ranges, etas, kwargs, progress, store)
             info["scheduler"] = str(cl.scheduler.address) if getattr(cl, "scheduler", None) else "distributed"
             info["workers"] = len(cl.scheduler_info().get("workers", {}))
         finally:
             if own:
                 cl.close()
-    return _assemble(robot, grid, etas, pm, pc, lo, hi, parts, verify, info)
+    return store.result(etas, pm, pc, lo, hi, info)
 
 
-def _run_local(robot, pieces, etas, kwargs, scheduler, num_workers, progress):
+class _Store:
+    """Preallocated compact result arrays, filled chunk by chunk (flat pose axis)."""
+
+    def __init__(self, robot: Robot, grid: WorkspaceGrid, E: int, keep_forces: bool, verify: bool) -> None:
+        P, m = grid.size, robot.m
+        self.grid = grid
+        self.valid = np.zeros(P, dtype=bool)
+        self.feasible = np.zeros((E, P), dtype=bool)
+        self.values = {name: np.empty((E, P), dtype=RESULT_DTYPE)
+                       for name in ("margin", "stiffness", "power")}
+        self.forces = np.empty((E, P, m), dtype=RESULT_DTYPE) if keep_forces else None
+        self.oracle = np.zeros(P, dtype=bool) if verify else None
+        self.oracle_margin = np.empty(P, dtype=RESULT_DTYPE) if verify else None
+
+    def put(self, start: int, stop: int, part: dict[str, np.ndarray]) -> None:
+        sl = slice(start, stop)
+        self.valid[sl] = part["valid"]
+        self.feasible[:, sl] = part["feasible"]
+        for name, arr in self.values.items():
+            arr[:, sl] = part[name]
+        if self.forces is not None:
+            self.forces[:, sl] = part["forces"]
+        if self.oracle is not None:
+            self.oracle[sl] = part["oracle"]
+            self.oracle_margin[sl] = part["oracle_margin"]
+
+    def result(self, etas, pm, pc, lo, hi, info) -> WorkspaceResult:
+        G, E = self.grid.shape, etas.size
+        v = {k: a.reshape(E, *G) for k, a in self.values.items()}
+        forces = None if self.forces is None else self.forces.reshape(E, *G, -1)
+        oracle = None if self.oracle is None else self.oracle.reshape(G)
+        om = None if self.oracle_margin is None else self.oracle_margin.reshape(G)
+        return WorkspaceResult(self.grid, etas, pm, pc, lo, hi, self.valid.reshape(G),
+                               self.feasible.reshape(E, *G), v["margin"], v["stiffness"], v["power"], forces,
+                               oracle, om, info)
+
+
+def _run_local(robot, grid, ranges, etas, kwargs, scheduler, num_workers, progress, store) -> None:
     import dask
     from dask.callbacks import Callback
 
-    if scheduler == "threads" and pieces:
+    if scheduler == "threads" and ranges:
         # compile the solver's numba kernels once here, not concurrently in every thread
-        evaluate_poses(robot, pieces[0][:1], etas[:1], **{**kwargs, "verify": False})
-    tasks = [dask.delayed(evaluate_poses, pure=False)(robot, p, etas, **kwargs) for p in pieces]
+        evaluate_poses(robot, grid.flat_poses(0, 1), etas[:1], **{**kwargs, "verify": False})
 
     class _Count(Callback):
         def _posttask(self, key, result, dsk, state, worker_id):  # dask's signature
             name = key[0] if isinstance(key, tuple) else key
-            if progress is not None and str(name).startswith("evaluate_poses"):
+            if progress is not None and str(name).startswith("_evaluate_range"):
                 progress(1)
 
     opts: dict[str, Any] = {"scheduler": scheduler}
     if scheduler == "threads" and num_workers is not None:
         opts["num_workers"] = int(num_workers)
+    # waves of a bounded number of chunks: results are copied into the store as each wave ends
+    threads = _default_workers(num_workers) if scheduler == "threads" else 1
+    wave = max(1, CHUNKS_IN_FLIGHT_PER_WORKER * threads)
     with _Count():
-        return list(dask.compute(*tasks, **opts))
+        for w0 in range(0, len(ranges), wave):
+            part_ranges = ranges[w0:w0 + wave]
+            tasks = [dask.delayed(_evaluate_range, pure=False)(robot, grid, a, b, etas, **kwargs)
+                     for a, b in part_ranges]
+            for (a, b), part in zip(part_ranges, dask.compute(*tasks, **opts), strict=True):
+                store.put(a, b, part)
 
 
-def _run_distributed(client, robot, pieces, etas, kwargs, progress):
+def _run_distributed(client, robot, grid, ranges, etas, kwargs, progress, store) -> None:
     import distributed
 
     [robot_f] = client.scatter([robot], broadcast=True, hash=False)  # own key: no clash with a release
-    futures = [client.submit(evaluate_poses, robot_f, p, etas, **kwargs, pure=False) for p in pieces]
+    [grid_f] = client.scatter([grid], broadcast=True, hash=False)
+    nthreads = sum(client.nthreads().values()) if hasattr(client, "nthreads") else 1
+    limit = max(2, CHUNKS_IN_FLIGHT_PER_WORKER * max(1, nthreads))
+    todo = iter(ranges)
+    where: dict[Any, tuple[int, int]] = {}
+
+    def submit() -> Any:
+        r = next(todo, None)
+        if r is None:
+            return None
+        fut = client.submit(_evaluate_range, robot_f, grid_f, r[0], r[1], etas, **kwargs, pure=False)
+        where[fut.key] = r
+        return fut
+
+    first = [f for f in (submit() for _ in range(limit)) if f is not None]
+    live = list(first)
     try:
-        for _ in distributed.as_completed(futures, loop=client.loop):
+        queue = distributed.as_completed(first, loop=client.loop)
+        for fut in queue:
+            a, b = where.pop(fut.key)
+            store.put(a, b, fut.result())
+            fut.release()
+            live.remove(fut)
             if progress is not None:
                 progress(1)
-        return client.gather(futures)
+            nxt = submit()
+            if nxt is not None:
+                live.append(nxt)
+                queue.add(nxt)
     finally:
-        for fut in futures:
+        for fut in live:
             fut.release()
-
-
-def _assemble(robot, grid, etas, pm, pc, lo, hi, parts, verify, info) -> WorkspaceResult:
-    G = grid.shape
-    E = etas.size
-
-    def cat(name: str, axis: int) -> np.ndarray:
-        return np.concatenate([p[name] for p in parts], axis=axis)
-
-    valid = cat("valid", 0).reshape(G)
-    feasible = cat("feasible", 1).reshape(E, *G)
-    margin = cat("margin", 1).reshape(E, *G)
-    stiffness = cat("stiffness", 1).reshape(E, *G)
-    power = cat("power", 1).reshape(E, *G)
-    forces = cat("forces", 1).reshape(E, *G, robot.m)
-    oracle = cat("oracle", 0).reshape(G) if verify else None
-    oracle_margin = cat("oracle_margin", 0).reshape(G) if verify else None
-    return WorkspaceResult(grid, etas, pm, pc, lo, hi, valid, feasible, margin, stiffness, power, forces,
-                           oracle, oracle_margin, info)

@@ -1,9 +1,13 @@
 """The grid of a workspace evaluation: positions times orientations, validated.
 
 A grid has one axis per position coordinate of the robot (x, y, z for spatial
-and point-mass robots; x, y for planar ones) and a list of orientations
-(spatial: ``[alpha, beta, gamma]`` rows, rad; planar: ``[phi]`` rows; point
-mass: none). Its poses are ordered ``(orientation, x, y[, z])``.
+and point-mass robots; x, y for planar robots and planar point masses) and a
+list of orientations (spatial: ``[alpha, beta, gamma]`` rows, rad; planar:
+``[phi]`` rows; point mass: none). Its poses are ordered ``(orientation, x, y[, z])``.
+
+:func:`default_bounds` derives a modest grid (about :data:`DEFAULT_GRID_POINTS`
+positions) from the frame's bounding box
+(:func:`cablerobot.model.plausibility.frame_box`) for every motion pattern.
 """
 
 from __future__ import annotations
@@ -15,7 +19,8 @@ import numpy as np
 
 from cablerobot.model.robot import Robot
 
-__all__ = ["MAX_GRID_POSES", "WorkspaceGrid"]
+__all__ = ["DEFAULT_GRID_POINTS", "FLAT_BOX_RATIO", "MAX_GRID_POSES", "WorkspaceGrid", "default_bounds",
+           "suspended_frame"]
 
 #: largest number of poses a grid accepts (guards against a mistyped count)
 MAX_GRID_POSES = 50_000_000
@@ -23,12 +28,99 @@ MAX_GRID_POSES = 50_000_000
 _AXIS_NAMES = ("x", "y", "z")
 
 
+#: positions of the default grid per number of position axes (about 20^3 spatial, 40^2 planar)
+DEFAULT_GRID_POINTS = {3: 8000, 2: 1600}
+#: fewest and most points per axis of the default grid
+DEFAULT_GRID_COUNT_RANGE = (3, 60)
+
+
 def _rotation_size(robot: Robot) -> int:
-    return {"3R3T": 3, "1R2T": 1, "3T": 0}[robot.motion_pattern]
+    """Number of orientation entries of a pose (3 spatial, 1 planar, 0 point mass)."""
+    return sum(1 for i in robot.pose_indices if i >= 3)
 
 
 def _position_size(robot: Robot) -> int:
-    return 2 if robot.motion_pattern == "1R2T" else 3
+    """Number of position entries of a pose (3, or 2 for motion in the x-y plane)."""
+    return sum(1 for i in robot.pose_indices if i < 3)
+
+
+#: a frame box whose z extent is below this fraction of its smaller horizontal extent is "flat"
+FLAT_BOX_RATIO = 0.25
+
+
+def suspended_frame(robot: Robot) -> bool:
+    """True for a spatial or point-mass robot whose frame anchors are all at about one height.
+
+    The frame box's z extent is below :data:`FLAT_BOX_RATIO` times its smaller
+    horizontal extent (a suspended robot such as CoGiRo); :func:`default_bounds`
+    then reaches below the anchors.
+    """
+    from cablerobot.model.plausibility import frame_box
+
+    if _position_size(robot) < 3:
+        return False
+    lo, hi = frame_box(robot)
+    ext = hi - lo
+    horizontal = float(min(ext[0], ext[1]))
+    return horizontal > 0 and float(ext[2]) < FLAT_BOX_RATIO * horizontal
+
+
+def default_bounds(robot: Robot, points: int | None = None) -> list[tuple[float, float, int]]:
+    """A default grid from the frame's bounding box: cell-centred, roughly cubic cells.
+
+    Each position axis spans the frame box (:func:`~cablerobot.model.plausibility.frame_box`);
+    the grid points are the centres of ``count`` equal cells, so no point lies on the
+    box faces (where the anchors are). A robot whose frame anchors are all at about one
+    height (a suspended robot: the box's z extent below :data:`FLAT_BOX_RATIO` times
+    its smaller horizontal extent) gets a z axis reaching that horizontal extent below
+    the highest anchor, where its platform hangs; another flat axis spans the
+    largest extent around the anchors.
+
+    Parameters
+    ----------
+    robot : Robot
+    points : int, optional
+        About how many positions (default :data:`DEFAULT_GRID_POINTS`: 8000 with
+        three position axes, 1600 with two).
+
+    Returns
+    -------
+    list of (min, max, count)
+        One triple per position axis, m, for :meth:`WorkspaceGrid.from_bounds`.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> [(round(lo, 3), round(hi, 3), k) for lo, hi, k in default_bounds(load_robot("planar4"))]
+    [(-0.975, 0.975, 40), (-0.975, 0.975, 40)]
+    """
+    from cablerobot.model.plausibility import frame_box
+
+    k = _position_size(robot)
+    target = DEFAULT_GRID_POINTS[k] if points is None else int(points)
+    if target < 1:
+        raise ValueError(f"points must be >= 1, got {points}")
+    lo3, hi3 = frame_box(robot)
+    lo, hi = lo3[:k].astype(float), hi3[:k].astype(float)
+    ext = hi - lo
+    flat = ~(ext > 0.0)
+    if np.all(flat):
+        raise ValueError(f"robot {robot.name!r}: all frame anchors coincide; give --grid explicitly")
+    side = float(ext[~flat].max())
+    if suspended_frame(robot):  # anchors all at about one height: the platform hangs below them
+        lo[2] = min(lo[2], hi[2] - float(min(ext[0], ext[1])))
+        flat[2] = False
+    for j in np.flatnonzero(flat):
+        lo[j], hi[j] = lo[j] - side / 2, hi[j] + side / 2
+    ext = hi - lo
+    step = (float(np.prod(ext)) / target) ** (1.0 / k)
+    c_lo, c_hi = DEFAULT_GRID_COUNT_RANGE
+    out = []
+    for j in range(k):
+        count = int(np.clip(round(ext[j] / step), c_lo, c_hi))
+        d = ext[j] / count
+        out.append((float(lo[j] + d / 2), float(hi[j] - d / 2), count))
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,6 +141,12 @@ class WorkspaceGrid:
     orientations: np.ndarray
 
     @classmethod
+    def default(cls, robot: Robot, orientations: np.ndarray | Sequence[Sequence[float]] | None = None,
+                points: int | None = None) -> WorkspaceGrid:
+        """The grid of :func:`default_bounds` times ``orientations`` (default: no rotation)."""
+        return cls.from_bounds(robot, default_bounds(robot, points), orientations)
+
+    @classmethod
     def from_bounds(
         cls,
         robot: Robot,
@@ -61,8 +159,8 @@ class WorkspaceGrid:
         ----------
         robot : Robot
         bounds : sequence of (min, max, count)
-            One triple per position coordinate (3 spatial/point mass, 2 planar),
-            m. ``count >= 1``; ``count == 1`` needs ``min == max``, ``count > 1``
+            One triple per position coordinate (3 spatial/point mass, 2 for motion
+            in the x-y plane), m. ``count >= 1``; ``count == 1`` needs ``min == max``, ``count > 1``
             needs ``min < max``.
         orientations : (o, r) array_like, rad, optional
             Orientations (default: the zero orientation only).
@@ -153,6 +251,18 @@ class WorkspaceGrid:
         """Measure of one grid cell and its dimension: product of the non-zero steps (m^d)."""
         steps = [s for s in self.spacing if s > 0.0]
         return float(np.prod(steps)) if steps else 1.0, len(steps)
+
+    def flat_poses(self, start: int, stop: int) -> np.ndarray:
+        """Poses ``start .. stop - 1`` of the flattened grid, ``(stop - start, pose_size)``.
+
+        Equal to ``poses().reshape(-1, pose_size)[start:stop]`` without building the
+        whole grid (memory proportional to ``stop - start``).
+        """
+        start, stop = max(0, int(start)), min(self.size, int(stop))
+        idx = np.unravel_index(np.arange(start, max(start, stop)), self.shape)
+        cols = [a[i] for a, i in zip(self.axes, idx[1:], strict=True)]
+        pos = np.stack(cols, axis=-1) if cols else np.zeros((idx[0].size, 0))
+        return np.concatenate([pos, self.orientations[idx[0]]], axis=-1)
 
     def poses(self) -> np.ndarray:
         """All poses, ``(*shape, pose_size)`` in the robot's convention."""

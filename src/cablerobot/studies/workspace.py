@@ -1,8 +1,9 @@
 """Workspace study and "what preload buys and what it costs".
 
 - :func:`summarize_workspace` condenses a :class:`~cablerobot.analysis.WorkspaceResult`
-  (feasible points and volume per eta, margin, stiffness and power ranges, LP
-  oracle agreement); :func:`format_workspace_table` prints it;
+  (per eta: feasible positions and volume per orientation and for the total
+  orientation workspace, the positions feasible at every orientation; margin,
+  stiffness and power ranges; LP oracle agreement); :func:`format_workspace_table` prints it;
   :func:`save_workspace_results` writes the grid results (``workspace.npz``,
   plus ``workspace.parquet`` when pyarrow is installed) and ``summary.json``.
 - :func:`preload_tradeoff` evaluates stiffness, slack reserve and holding power per eta along
@@ -41,9 +42,12 @@ __all__ = [
     "DEFAULT_PATH_SPEED",
     "PreloadTradeoff",
     "format_workspace_table",
+    "orientation_label",
+    "output_memory_bytes",
     "preload_tradeoff",
     "save_workspace_results",
     "summarize_workspace",
+    "total_orientation_label",
     "vertical_path_poses",
     "vertical_path_tradeoff",
 ]
@@ -52,45 +56,127 @@ __all__ = [
 DEFAULT_PATH_SPEED = 0.1
 
 
-def _range(values: np.ndarray) -> list[float] | None:
-    v = values[np.isfinite(values)]
-    return [float(v.min()), float(v.max())] if v.size else None
+def _range(values: np.ndarray, where: np.ndarray | None = None) -> list[float] | None:
+    """[min, max] of the finite ``values`` (where ``where``), None if there are none (no temporaries
+    of the grid's size beyond the finite mask)."""
+    ok = np.isfinite(values) if where is None else (where & np.isfinite(values))
+    if not ok.any():
+        return None
+    return [float(np.min(values, where=ok, initial=np.inf)), float(np.max(values, where=ok, initial=-np.inf))]
+
+
+def orientation_label(result_or_grid: Any, o: int) -> str:
+    """``"orientation 2 (alpha, beta, gamma = 0, 0, 10 deg)"``; 1-based, angles in degrees.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> from cablerobot.analysis import WorkspaceGrid
+    >>> g = WorkspaceGrid.from_bounds(load_robot("planar4"), [(0, 0, 1), (0, 0, 1)], [[0.0], [0.5]])
+    >>> orientation_label(g, 1)
+    'orientation 2 (phi = 28.6 deg)'
+    """
+    grid = getattr(result_or_grid, "grid", result_or_grid)
+    row = grid.orientations[o]
+    if row.size == 0:
+        return "no rotation (point mass)"
+    names = {3: "alpha, beta, gamma", 1: "phi"}.get(row.size, "angles")
+    deg = ", ".join(f"{v:.3g}" for v in np.degrees(row) + 0.0)
+    return f"orientation {o + 1} ({names} = {deg} deg)"
+
+
+def total_orientation_label(result_or_grid: Any) -> str:
+    """``"total orientation workspace (feasible at all 3 orientations)"``."""
+    grid = getattr(result_or_grid, "grid", result_or_grid)
+    return f"total orientation workspace (feasible at all {grid.orientations.shape[0]} orientations)"
 
 
 def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
     """Summary of a workspace evaluation (JSON-ready; no NaN).
 
-    The feasible volume is the number of feasible grid points times the cell
-    measure (product of the grid steps of the axes with more than one value,
-    in ``m^d``); "all orientations" counts a position only if every
-    orientation of the grid is feasible there.
+    Per eta, per orientation of the grid (``per_orientation``) and for the
+    *total orientation workspace* (``total_orientation``: positions feasible at
+    every orientation of the grid): feasible positions, their fraction and
+    volume (feasible grid points times the cell measure, the product of the grid
+    steps of the axes with more than one value, in ``m^d``), and the ranges of
+    margin, stiffness and power there.
 
     Returns
     -------
     dict
-        ``robot``-independent keys ``grid``, ``payload_mass``, ``f_min``, ``f_max``,
-        ``per_eta`` (list of dicts), ``oracle_disagreements`` and ``info``.
+        ``grid``, ``etas``, ``eta_has_effect`` (False for a robot without
+        redundancy: one result stands for every eta), ``eta_note``,
+        ``payload_mass``, ``f_min``, ``f_max``, ``per_eta`` (list of dicts with
+        ``per_orientation`` (list), ``total_orientation`` and the ranges over every
+        feasible pose),
+        ``oracle_disagreements`` and ``info``.
     """
     grid = result.grid
     cell, dim = grid.cell_measure
+    O = grid.orientations.shape[0]
+    unit = f"m^{dim}"
+    positions = int(np.prod(grid.shape[1:]))
+
+    def ranges(e: int, o: Any, where: np.ndarray) -> dict[str, Any]:
+        st = result.stiffness[e][o]
+        st_range = _range(st, where)
+        disp = None
+        if st_range is not None and st_range[1] > 0:
+            pos = where & np.isfinite(st) & (st > 0)
+            r = _range(st, pos)
+            disp = None if r is None else [DEFAULT_TEST_FORCE / r[1], DEFAULT_TEST_FORCE / r[0]]
+        return {
+            "margin_range_N": _range(result.margin[e][o], where),
+            "stiffness_range_N_per_m": st_range,
+            "displacement_under_10N_range_m": disp,
+            "power_range_W": _range(result.power[e][o], where),
+        }
+
     per_eta = []
     for e, eta in enumerate(result.etas):
         feas = result.feasible[e]
-        all_ori = np.all(feas, axis=0)
+        per_o = []
+        for o in range(O):
+            k = int(feas[o].sum())
+            per_o.append({
+                "orientation_index": o + 1,
+                "orientation_rad": grid.orientations[o].tolist(),
+                "label": orientation_label(grid, o),
+                "feasible_positions": k,
+                "positions": positions,
+                "feasible_fraction": k / positions,
+                "feasible_volume": k * cell,
+                "volume_unit": unit,
+                **ranges(e, o, feas[o]),
+            })
+        total = np.all(feas, axis=0)
+        kt = int(total.sum())
+        tot = {
+            "label": total_orientation_label(grid),
+            "orientations": O,
+            "feasible_positions": kt,
+            "positions": positions,
+            "feasible_fraction": kt / positions,
+            "feasible_volume": kt * cell,
+            "volume_unit": unit,
+            **ranges(e, slice(None), np.broadcast_to(total, feas.shape)),
+        }
         per_eta.append({
             "eta": float(eta),
             "feasible_points": int(feas.sum()),
             "points": int(feas.size),
             "feasible_fraction": float(feas.mean()),
-            "feasible_positions_all_orientations": int(all_ori.sum()),
-            "feasible_volume": float(all_ori.sum() * cell),
-            "volume_unit": f"m^{dim}",
-            "margin_range_N": _range(np.where(feas, result.margin[e], np.nan)),
-            "stiffness_range_N_per_m": _range(result.stiffness[e]),
-            "displacement_under_10N_range_m": _range(DEFAULT_TEST_FORCE / result.stiffness[e][
-                np.isfinite(result.stiffness[e]) & (result.stiffness[e] > 0)]),
-            "power_range_W": _range(result.power[e]),
+            "per_orientation": per_o,
+            "total_orientation": tot,
+            "total_orientation_volume": kt * cell,
+            "volume_unit": unit,
+            **ranges(e, slice(None), feas),  # over every feasible pose of the grid
         })
+    note = None
+    if not result.eta_has_effect:
+        req = result.info.get("etas_requested", result.etas.tolist())
+        note = (f"no redundancy (m = n): the force distribution is unique and eta has no effect; "
+                f"one result stands for every eta ({', '.join(format_number(v) for v in req)})")
     return {
         "grid": {
             "axes": {name: [float(a[0]), float(a[-1]), int(a.size)] for name, a in
@@ -100,6 +186,8 @@ def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
             "poses": grid.size,
         },
         "etas": result.etas.tolist(),
+        "eta_has_effect": result.eta_has_effect,
+        "eta_note": note,
         "payload_mass": result.payload_mass,
         "payload_cog": result.payload_cog.tolist(),
         "f_min": result.f_min.tolist(),
@@ -112,26 +200,58 @@ def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
 
 
 def format_workspace_table(summary: dict[str, Any]) -> str:
-    """Markdown table of a :func:`summarize_workspace` summary (one row per eta)."""
-    head = ["eta", "feasible", "fraction", "volume", "margin N", "stiffness N/m", "power W"]
+    """Markdown table of a :func:`summarize_workspace` summary: one row per eta and
+    orientation, plus a "total orientation workspace" row per eta when the grid has
+    several orientations."""
+    head = ["eta", "workspace", "feasible positions", "fraction", "volume", "margin N", "stiffness N/m",
+            "power W"]
 
     def rng(r: list[float] | None) -> str:
         return "-" if r is None else f"{format_number(r[0])} .. {format_number(r[1])}"
 
+    def eta_text(v: float) -> str:
+        return format_number(v) if summary.get("eta_has_effect", True) else "any (m = n)"
+
     rows = []
     for s in summary["per_eta"]:
-        rows.append([
-            format_number(s["eta"]), f"{s['feasible_points']}/{s['points']}",
-            format_number(s["feasible_fraction"]),
-            f"{format_number(s['feasible_volume'])} {s['volume_unit']}", rng(s["margin_range_N"]),
-            rng(s["stiffness_range_N_per_m"]), rng(s["power_range_W"]),
-        ])
+        items = list(s["per_orientation"])
+        if len(items) > 1:
+            items.append(s["total_orientation"])
+        for it in items:
+            rows.append([
+                eta_text(s["eta"]), it["label"], f"{it['feasible_positions']}/{it['positions']}",
+                format_number(it["feasible_fraction"]),
+                f"{format_number(it['feasible_volume'])} {it['volume_unit']}", rng(it["margin_range_N"]),
+                rng(it["stiffness_range_N_per_m"]), rng(it["power_range_W"]),
+            ])
     return markdown_table(head, rows)
+
+
+#: rows per batch of ``workspace.parquet`` (bounds the memory of writing it)
+PARQUET_BATCH_ROWS = 1 << 17
+
+
+def output_memory_bytes(result_or_grid: Any, m: int) -> int:
+    """Rough peak of the buffers :func:`save_workspace_results` needs (bytes): one parquet batch
+    of up to :data:`PARQUET_BATCH_ROWS` rows (pose, flags, values, ``m`` forces) held about four
+    times (numpy columns, the arrow table, encoding and compression)."""
+    grid = getattr(result_or_grid, "grid", result_or_grid)
+    rows = min(grid.size, PARQUET_BATCH_ROWS)
+    cols = len(grid.axes) + grid.orientations.shape[1] + 7 + m
+    return 4 * 8 * rows * cols
 
 
 def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Path]:
     """Write ``workspace.npz`` (grid-shaped arrays), ``workspace.parquet`` (one row per
     eta, orientation and position; only if pyarrow is installed) and ``summary.json``.
+
+    ``workspace.npz`` holds ``feasible`` (per eta and orientation, ``(E, O, *P)``),
+    ``total_orientation_feasible`` (``(E, *P)``: positions feasible at every
+    orientation), ``margin``, ``stiffness``, ``power``, ``forces`` (float32;
+    ``forces[..., i]`` is cable ``i + 1``), the axes, ``orientations``, ``etas`` and
+    the limits. The parquet file has the forces as columns ``f1 .. fm`` (cable 1 .. m)
+    and ``orientation`` (1-based); it is written in batches of
+    :data:`PARQUET_BATCH_ROWS` rows.
 
     Returns
     -------
@@ -142,10 +262,14 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Pat
     grid = result.grid
     arrays: dict[str, np.ndarray] = {
         "etas": result.etas, "orientations": grid.orientations, "valid": result.valid,
-        "feasible": result.feasible, "margin": result.margin, "stiffness": result.stiffness,
-        "power": result.power, "forces": result.forces, "f_min": result.f_min, "f_max": result.f_max,
+        "feasible": result.feasible, "total_orientation_feasible": result.total_orientation_feasible,
+        "margin": result.margin, "stiffness": result.stiffness, "power": result.power,
+        "f_min": result.f_min, "f_max": result.f_max,
         "payload_mass": np.array(result.payload_mass), "payload_cog": result.payload_cog,
+        "eta_has_effect": np.array(result.eta_has_effect),
     }
+    if result.forces is not None:
+        arrays["forces"] = result.forces
     for name, axis in zip(grid.axis_names, grid.axes, strict=True):
         arrays[name] = axis
     if result.oracle is not None:
@@ -159,24 +283,45 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Pat
     except ImportError:
         pass
     else:
-        poses = grid.poses().reshape(-1, grid.poses().shape[-1])
-        E, P = result.etas.size, poses.shape[0]
-        cols: dict[str, Any] = {"eta": np.repeat(result.etas, P)}
-        names = [*grid.axis_names, *(["alpha", "beta", "gamma"][: grid.orientations.shape[1]]
-                                     if grid.orientations.shape[1] != 1 else ["phi"])]
-        for j, name in enumerate(names):
-            cols[name] = np.tile(poses[:, j], E)
-        cols["valid"] = np.tile(result.valid.reshape(-1), E)
-        for name in ("feasible", "margin", "stiffness", "power"):
-            cols[name] = getattr(result, name).reshape(-1)
-        f = result.forces.reshape(E * P, -1)
-        for i in range(f.shape[1]):
-            cols[f"f{i}"] = f[:, i]
         files.append(out / "workspace.parquet")
-        pq.write_table(pa.table(cols), files[-1])
+        _write_parquet(result, files[-1], pa, pq)
     files.append(out / "summary.json")
     write_json(files[-1], summarize_workspace(result))
     return files
+
+
+def _write_parquet(result: WorkspaceResult, path: Path, pa: Any, pq: Any) -> None:
+    grid = result.grid
+    P = grid.size
+    r = grid.orientations.shape[1]
+    names = [*grid.axis_names, *({3: ["alpha", "beta", "gamma"], 1: ["phi"]}.get(r, []))]
+    flat = {name: getattr(result, name).reshape(result.etas.size, P)
+            for name in ("feasible", "margin", "stiffness", "power")}
+    forces = None if result.forces is None else result.forces.reshape(result.etas.size, P, -1)
+    valid = result.valid.reshape(P)
+    writer = None
+    try:
+        for e, eta in enumerate(result.etas):
+            for a in range(0, P, PARQUET_BATCH_ROWS):
+                b = min(P, a + PARQUET_BATCH_ROWS)
+                poses = grid.flat_poses(a, b)
+                cols: dict[str, Any] = {"eta": np.full(b - a, eta)}
+                cols["orientation"] = (np.arange(a, b) // (P // grid.shape[0]) + 1).astype(np.int32)
+                for j, name in enumerate(names):
+                    cols[name] = poses[:, j]
+                cols["valid"] = valid[a:b]
+                for name, arr in flat.items():
+                    cols[name] = arr[e, a:b]
+                if forces is not None:
+                    for i in range(forces.shape[-1]):
+                        cols[f"f{i + 1}"] = forces[e, a:b, i]
+                table = pa.table(cols)
+                if writer is None:
+                    writer = pq.ParquetWriter(path, table.schema)
+                writer.write_table(table)
+    finally:
+        if writer is not None:
+            writer.close()
 
 
 @dataclass(frozen=True)
@@ -374,7 +519,7 @@ def vertical_path_poses(
     >>> vertical_path_poses(load_robot("copacabana"), count=3)[:, 2].tolist()
     [0.3, 1.15, 2.0]
     """
-    if robot.motion_pattern == "1R2T":
+    if robot.motion_pattern in ("1R2T", "2T"):
         raise ValueError("a vertical path in z needs a spatial or point-mass robot "
                          "(planar robots move in x-y)")
     if not (np.isfinite(z_min) and np.isfinite(z_max) and z_min < z_max):

@@ -1,9 +1,12 @@
 """Figures of the workspace study and of the preload trade-off (matplotlib, imported lazily).
 
 - :func:`plot_workspace_slices`: per eta, x-y slices of the feasible region at a
-  few heights, coloured by margin, stiffness and holding power (rows);
-  positions that are infeasible for some orientation of the grid are left
-  blank, the colour is the worst value over the orientations.
+  few heights, coloured by margin, stiffness and holding power (rows), for one
+  orientation or for the *total orientation workspace* (positions feasible at
+  every orientation of the grid, colour the worst value over them); the title
+  says which, with the feasible count and volume.
+- :func:`plot_orientation_feasibility`: with several orientations, the margin
+  per orientation (one row each) and for the total orientation workspace.
 - :func:`plot_preload_tradeoff`: "what preload buys and what it costs":
   stiffness, slack reserve (force and payload) and holding power along each
   path per eta, and their means against eta.
@@ -23,7 +26,13 @@ import numpy as np
 from cablerobot.analysis import WorkspaceResult
 from cablerobot.studies.workspace import PreloadTradeoff
 
-__all__ = ["QUANTITIES", "plot_preload_tradeoff", "plot_workspace_slices", "save_workspace_figures"]
+__all__ = [
+    "QUANTITIES",
+    "plot_orientation_feasibility",
+    "plot_preload_tradeoff",
+    "plot_workspace_slices",
+    "save_workspace_figures",
+]
 
 Quantity = Literal["margin", "stiffness", "power"]
 #: quantity -> (label, reduction over orientations: worst value)
@@ -46,21 +55,70 @@ def _figure(**kw: Any) -> Any:
     return Figure(**kw)
 
 
-def _worst(result: WorkspaceResult, quantity: str, e: int) -> np.ndarray:
-    """(*positions) array of the worst value over orientations, NaN where some orientation is infeasible."""
-    values = getattr(result, quantity)[e]
+def _pick(result: WorkspaceResult, name: str, e: int, zs: list[int | None]) -> np.ndarray:
+    """``result.<name>[e]`` restricted to the z slices shown: (O, kx, ky, len(zs)) or (O, kx, ky)."""
+    arr = getattr(result, name)[e]
+    if zs == [None]:
+        return arr
+    return arr[..., zs]
+
+
+def _worst(result: WorkspaceResult, quantity: str, e: int, zs: list[int | None],
+           orientation: int | None) -> np.ndarray:
+    """Positions of the slices shown: the value at ``orientation``, or (None) the worst value over
+    orientations where every orientation is feasible (total orientation workspace); NaN elsewhere."""
+    values = _pick(result, quantity, e, zs).astype(float)
     if quantity == "margin":  # forces on a limit give margins of +-1e-13 N: show them as 0
         values = np.where(np.abs(values) < MARGIN_DISPLAY_TOL, 0.0, values)
-    feas = np.all(result.feasible[e], axis=0)
+    feasible = _pick(result, "feasible", e, zs)
+    if orientation is not None:
+        return np.where(feasible[orientation], values[orientation], np.nan)
+    feas = np.all(feasible, axis=0)
     red = np.min if QUANTITIES[quantity][1] == "min" else np.max
-    out = red(np.where(result.feasible[e], values, np.inf if red is np.min else -np.inf), axis=0)
+    out = red(np.where(feasible, values, np.inf if red is np.min else -np.inf), axis=0)
     return np.where(feas, out, np.nan)
 
 
-def _slice_indices(k: int, count: int) -> list[int]:
-    if k <= count:
-        return list(range(k))
-    return sorted({round(v) for v in np.linspace(0, k - 1, count)})
+def _slice_indices(k: int, count: int, occupied: np.ndarray | None = None) -> list[int]:
+    """Up to ``count`` evenly spread indices of ``k``; with ``occupied`` ((k,) bool), spread over
+    the span from the first to the last occupied index (all of them if none is occupied)."""
+    first, last = 0, k - 1
+    if occupied is not None and occupied.any():
+        idx = np.flatnonzero(occupied)
+        first, last = int(idx[0]), int(idx[-1])
+    if last - first + 1 <= count:
+        return list(range(first, last + 1))
+    return sorted({round(v) for v in np.linspace(first, last, count)})
+
+
+def _z_slices(result: WorkspaceResult, feasible: np.ndarray, max_slices: int) -> list[int | None]:
+    """z levels to draw: spread over the levels with a feasible position (``feasible``: (..., kz))."""
+    grid = result.grid
+    if len(grid.axes) != 3:
+        return [None]
+    occupied = feasible.reshape(-1, grid.axes[2].size).any(axis=0)
+    return list(_slice_indices(grid.axes[2].size, max_slices, occupied))
+
+
+def _eta_title(result: WorkspaceResult, e: int) -> str:
+    if result.eta_has_effect:
+        return f"eta = {result.etas[e]:.3g}"
+    return "eta: any (no redundancy, m = n: eta has no effect)"
+
+
+def _draw(ax: Any, x: np.ndarray, y: np.ndarray, sl: np.ndarray, vmin: float, vmax: float,
+          cmap: str = "viridis") -> Any:
+    if x.size > 1 and y.size > 1:
+        return ax.pcolormesh(x, y, np.ma.masked_invalid(sl).T, shading="nearest", vmin=vmin, vmax=vmax,
+                             cmap=cmap)
+    xx, yy = np.meshgrid(x, y, indexing="ij")  # a line of points: draw them as a scatter
+    return ax.scatter(xx.ravel(), yy.ravel(), c=np.ma.masked_invalid(sl).ravel(), vmin=vmin, vmax=vmax,
+                      cmap=cmap, s=12)
+
+
+def _empty_note(ax: Any, text: str) -> None:
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=7, wrap=True,
+            bbox={"facecolor": "white", "alpha": 0.85, "lw": 0})
 
 
 def plot_workspace_slices(
@@ -68,6 +126,7 @@ def plot_workspace_slices(
     eta_index: int = 0,
     quantities: Sequence[Quantity] = ("margin", "stiffness", "power"),
     max_slices: int = 4,
+    orientation: int | None = None,
 ) -> Any:
     """x-y slices of the workspace for one eta, one row per quantity.
 
@@ -78,25 +137,50 @@ def plot_workspace_slices(
         Which eta of ``result.etas``.
     quantities : sequence of {"margin", "stiffness", "power"}
     max_slices : int
-        Most z levels shown (evenly picked; planar robots have one slice).
+        Most z levels shown (evenly picked between the lowest and the highest level with a
+        feasible position; planar robots have one slice).
+    orientation : int, optional
+        0-based orientation of the grid to show. Default: the total
+        orientation workspace (positions feasible at every orientation, the
+        colour the worst value over them); with one orientation that is the
+        workspace at that orientation. The title names which.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
+    from cablerobot.studies.workspace import orientation_label, total_orientation_label
+
     for q in quantities:
         if q not in QUANTITIES:
             raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {q!r}")
     if not 0 <= eta_index < result.etas.size:
         raise ValueError(f"eta_index {eta_index} out of range for {result.etas.size} etas")
     grid = result.grid
+    O = grid.orientations.shape[0]
+    if orientation is not None and not 0 <= orientation < O:
+        raise ValueError(f"orientation {orientation} out of range for {O} orientations")
+    if orientation is None and O == 1:
+        orientation = 0
     x, y = grid.axes[0], grid.axes[1]
-    zs = _slice_indices(grid.axes[2].size, max_slices) if len(grid.axes) == 3 else [None]
+    shown = result.feasible[eta_index] if orientation is None else result.feasible[eta_index, orientation]
+    zs = _z_slices(result, np.all(shown, axis=0) if orientation is None else shown, max_slices)
     nr, nc = len(quantities), len(zs)
-    fig = _figure(figsize=(3.2 * nc + 1.0, 2.9 * nr), layout="constrained")
+    fig = _figure(figsize=(max(3.2 * nc + 1.0, 6.0), 2.9 * nr + 0.3), layout="constrained")
     axes = np.asarray(fig.subplots(nr, nc, squeeze=False, sharex=True, sharey=True))
+    if orientation is None:
+        which = total_orientation_label(grid)
+        feas_all = np.all(result.feasible[eta_index], axis=0)
+        empty = "no position is feasible at every orientation\n(see the per-orientation figure)"
+    else:
+        has_rotation = grid.orientations.shape[1] > 0
+        which = f"workspace at {orientation_label(grid, orientation)}" if has_rotation else "workspace"
+        feas_all = result.feasible[eta_index, orientation]
+        empty = "no feasible position"
+    cell, dim = grid.cell_measure
+    count = int(feas_all.sum())
     for r, q in enumerate(quantities):
-        data = _worst(result, q, eta_index)
+        data = _worst(result, q, eta_index, zs, orientation)
         finite = data[np.isfinite(data)]
         vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
         if vmin == vmax:
@@ -104,14 +188,10 @@ def plot_workspace_slices(
         mesh = None
         for c, k in enumerate(zs):
             ax = axes[r, c]
-            sl = data if k is None else data[..., k]
-            if x.size > 1 and y.size > 1:
-                mesh = ax.pcolormesh(x, y, np.ma.masked_invalid(sl).T, shading="nearest", vmin=vmin,
-                                     vmax=vmax, cmap="viridis")
-            else:  # a line of points: draw them as a scatter
-                xx, yy = np.meshgrid(x, y, indexing="ij")
-                mesh = ax.scatter(xx.ravel(), yy.ravel(), c=np.ma.masked_invalid(sl).ravel(), vmin=vmin,
-                                  vmax=vmax, cmap="viridis", s=12)
+            sl = data if k is None else data[..., c]
+            mesh = _draw(ax, x, y, sl, vmin, vmax)
+            if not np.isfinite(sl).any():
+                _empty_note(ax, empty)
             title = QUANTITIES[q][0].split(" (")[0] if k is None else f"z = {grid.axes[2][k]:.3g} m"
             ax.set_title(title, fontsize=9)
             ax.set_aspect("equal")
@@ -121,20 +201,95 @@ def plot_workspace_slices(
                 ax.set_ylabel("y (m)")
         if mesh is not None:
             fig.colorbar(mesh, ax=list(axes[r]), label=QUANTITIES[q][0], shrink=0.9)
-    fig.suptitle(f"workspace, eta = {result.etas[eta_index]:.3g}, payload {result.payload_mass:g} kg "
-                 f"(blank: infeasible)", fontsize=10)
+    red = "; colour: worst over the orientations" if orientation is None else ""
+    fig.suptitle(f"{which}\n{_eta_title(result, eta_index)}, payload {result.payload_mass:g} kg: "
+                 f"{count} feasible positions, volume {count * cell:.3g} m^{dim} (blank: infeasible{red})",
+                 fontsize=10)
+    return fig
+
+
+#: most orientation rows drawn in the per-orientation figure (evenly picked beyond)
+MAX_ORIENTATION_ROWS = 8
+
+
+def plot_orientation_feasibility(result: WorkspaceResult, eta_index: int = 0, max_slices: int = 4) -> Any:
+    """Per orientation and for the total orientation workspace: x-y slices of the margin.
+
+    One row per orientation of the grid (at most :data:`MAX_ORIENTATION_ROWS`,
+    evenly picked) and a last row for the total orientation workspace (positions
+    feasible at every orientation, worst margin over them); blank: infeasible.
+    Row titles give the feasible positions and volume.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from cablerobot.studies.workspace import orientation_label, total_orientation_label
+
+    if not 0 <= eta_index < result.etas.size:
+        raise ValueError(f"eta_index {eta_index} out of range for {result.etas.size} etas")
+    grid = result.grid
+    O = grid.orientations.shape[0]
+    x, y = grid.axes[0], grid.axes[1]
+    zs = _z_slices(result, result.feasible[eta_index], max_slices)
+    rows: list[int | None] = [*_slice_indices(O, MAX_ORIENTATION_ROWS), None]
+    cell, dim = grid.cell_measure
+    data = {o: _worst(result, "margin", eta_index, zs, o) for o in rows}
+    finite = np.concatenate([d[np.isfinite(d)] for d in data.values()])
+    vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    if vmin == vmax:
+        vmin, vmax = vmin - 0.5, vmax + 0.5
+    nr, nc = len(rows), len(zs)
+    fig = _figure(figsize=(3.0 * nc + 1.2, 2.7 * nr + 0.4), layout="constrained")
+    axes = np.asarray(fig.subplots(nr, nc, squeeze=False, sharex=True, sharey=True))
+    mesh = None
+    for r, o in enumerate(rows):
+        if o is None:
+            feas = np.all(result.feasible[eta_index], axis=0)
+            label = total_orientation_label(grid)
+        else:
+            feas = result.feasible[eta_index, o]
+            label = orientation_label(grid, o)
+        k = int(feas.sum())
+        for c, z in enumerate(zs):
+            ax = axes[r, c]
+            sl = data[o] if z is None else data[o][..., c]
+            mesh = _draw(ax, x, y, sl, vmin, vmax)
+            if not np.isfinite(sl).any():
+                _empty_note(ax, "no feasible position here")
+            ztxt = "" if z is None else f"z = {grid.axes[2][z]:.3g} m"
+            ax.set_title(f"{label}: {k} feasible, {k * cell:.3g} m^{dim}\n{ztxt}" if c == 0 else ztxt,
+                         fontsize=8, loc="left" if c == 0 else "center")
+            ax.set_aspect("equal")
+            if r == nr - 1:
+                ax.set_xlabel("x (m)")
+            if c == 0:
+                ax.set_ylabel("y (m)")
+    if mesh is not None:
+        fig.colorbar(mesh, ax=axes.ravel().tolist(), label=QUANTITIES["margin"][0], shrink=0.6)
+    fig.suptitle(f"workspace per orientation and total orientation workspace, "
+                 f"{_eta_title(result, eta_index)}, payload {result.payload_mass:g} kg (blank: infeasible)",
+                 fontsize=10)
     return fig
 
 
 def save_workspace_figures(result: WorkspaceResult, out: str | Path, fmt: str = "png") -> list[Path]:
-    """One slice figure per eta (``slices_eta<eta>.<fmt>``); returns the files written."""
+    """Per eta: ``slices_eta<eta>.<fmt>`` (the total orientation workspace, or the workspace at the
+    grid's only orientation) and, with several orientations, ``orientations_eta<eta>.<fmt>``
+    (:func:`plot_orientation_feasibility`); returns the files written."""
     out = Path(out)
     files = []
+    several = result.grid.orientations.shape[0] > 1
     for e, eta in enumerate(result.etas):
         fig = plot_workspace_slices(result, e)
         path = out / f"slices_eta{eta:.2f}.{fmt}"
         fig.savefig(path, dpi=110)
         files.append(path)
+        if several:
+            fig = plot_orientation_feasibility(result, e)
+            path = out / f"orientations_eta{eta:.2f}.{fmt}"
+            fig.savefig(path, dpi=100)
+            files.append(path)
     return files
 
 
