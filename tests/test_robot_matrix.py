@@ -141,3 +141,36 @@ def test_forces_hold_the_platform_or_are_flagged(robot_and_pose):
     exists, margin = cr.force_distribution_exists(AT, w_c, robot.f_min, robot.f_max)
     if abs(margin) > 1e-6 * float(np.max(robot.f_max)):  # the LP and the solver may differ on the boundary
         assert bool(res.feasible) == bool(exists)
+
+
+#: robots whose default commands also draw their figures (the rest run with --no-figures where there is one)
+_FIGURES = {"copacabana", "planar4", "pointmass4", "CoGiRo", "2DIPAnema2", "Example_point_XZ", "NIST_ROBOCRANE"}
+
+
+@pytest.mark.parametrize("source", SOURCES, ids=IDS)
+def test_default_study_runs(source, tmp_path, capsys):
+    from cablerobot.cli.main import main
+
+    out = tmp_path / "study"
+    code = main(["study", source, "--step", "0.02", "--methods", "exact,cf,icf", "--no-progress",
+                 "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert {"path_study.csv", "summary.json", "path_study.png"} <= {p.name for p in out.iterdir()}
+    assert "Traceback" not in err and all(line.startswith("cablerobot: ") for line in err.splitlines() if line)
+
+
+@pytest.mark.parametrize("source", SOURCES, ids=IDS)
+def test_default_workspace_runs(source, tmp_path, capsys):
+    from cablerobot.cli.main import main
+
+    out = tmp_path / "ws"
+    label = Path(source).stem if "/" in source else source
+    figures = [] if label in _FIGURES else ["--no-figures"]
+    code = main(["workspace", source, "--eta", "0.5", "--no-progress", "--workers", "1", *figures,
+                 "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    names = {p.name for p in out.iterdir()}
+    assert "summary.json" in names and (bool(figures) or any(n.endswith(".png") for n in names))
+    assert "Traceback" not in err and all(line.startswith("cablerobot: ") for line in err.splitlines() if line)
