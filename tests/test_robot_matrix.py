@@ -143,7 +143,7 @@ def test_forces_hold_the_platform_or_are_flagged(robot_and_pose):
         assert bool(res.feasible) == bool(exists)
 
 
-#: robots whose default commands also draw their figures (the rest run with --no-figures where there is one)
+#: robots whose default commands also draw their figures (the rest: --no-figures where there is one)
 _FIGURES = {"copacabana", "planar4", "pointmass4", "CoGiRo", "2DIPAnema2", "Example_point_XZ", "NIST_ROBOCRANE"}
 
 
@@ -157,7 +157,8 @@ def test_default_study_runs(source, tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 0, err
     assert {"path_study.csv", "summary.json", "path_study.png"} <= {p.name for p in out.iterdir()}
-    assert "Traceback" not in err and all(line.startswith("cablerobot: ") for line in err.splitlines() if line)
+    assert "Traceback" not in err
+    assert all(line.startswith("cablerobot: ") for line in err.splitlines() if line)
 
 
 @pytest.mark.parametrize("source", SOURCES, ids=IDS)
@@ -173,4 +174,5 @@ def test_default_workspace_runs(source, tmp_path, capsys):
     assert code == 0, err
     names = {p.name for p in out.iterdir()}
     assert "summary.json" in names and (bool(figures) or any(n.endswith(".png") for n in names))
-    assert "Traceback" not in err and all(line.startswith("cablerobot: ") for line in err.splitlines() if line)
+    assert "Traceback" not in err
+    assert all(line.startswith("cablerobot: ") for line in err.splitlines() if line)
