@@ -144,7 +144,8 @@ def test_forces_hold_the_platform_or_are_flagged(robot_and_pose):
 
 
 #: robots whose default commands also draw their figures (the rest: --no-figures where there is one)
-_FIGURES = {"copacabana", "planar4", "pointmass4", "CoGiRo", "2DIPAnema2", "Example_point_XZ", "NIST_ROBOCRANE"}
+_FIGURES = {"copacabana", "planar4", "pointmass4", "CoGiRo", "2DIPAnema2", "Example_point_XZ",
+            "NIST_ROBOCRANE"}
 
 
 @pytest.mark.parametrize("source", SOURCES, ids=IDS)
