@@ -229,6 +229,13 @@ def test_flat_poses_equal_the_full_grid():
     full = grid.poses().reshape(-1, 6)
     for a, b in [(0, grid.size), (5, 17), (23, 24), (10, 10)]:
         np.testing.assert_array_equal(grid.flat_poses(a, b), full[a:b])
+    idx = np.array([23, 0, 7, 7, 12])  # any flat indices (the estimate's probe), in any order
+    np.testing.assert_array_equal(grid.poses_at(idx), full[idx])
+
+
+def test_estimate_is_public_api():
+    assert cr.estimate_workspace is estimate_workspace
+    assert {"estimate_workspace", "WorkspaceEstimate"} <= set(cr.__all__)
 
 
 def test_memory_budget_refuses_before_any_work():

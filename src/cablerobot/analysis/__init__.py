@@ -19,9 +19,11 @@ from cablerobot.analysis.stiffness_figures import (
 from cablerobot.analysis.workspace import (
     DEFAULT_CHUNK,
     SchedulerError,
+    WorkspaceEstimate,
     WorkspaceResult,
     compute_workspace,
     connect_scheduler,
+    estimate_workspace,
     evaluate_poses,
 )
 from cablerobot.analysis.workspace_grid import WorkspaceGrid
@@ -31,6 +33,7 @@ __all__ = [
     "DEFAULT_TEST_FORCE",
     "SchedulerError",
     "SlackReserve",
+    "WorkspaceEstimate",
     "WorkspaceGrid",
     "WorkspaceResult",
     "cable_stiffnesses",
@@ -39,6 +42,7 @@ __all__ = [
     "connect_scheduler",
     "copper_losses",
     "disturbance_force_map",
+    "estimate_workspace",
     "evaluate_poses",
     "mass_matrix",
     "motor_currents",

@@ -269,16 +269,14 @@ def evaluate_poses(
     stiffness = np.full((E, N), np.nan)
     power = np.full((E, N), np.nan)
     forces = np.full((E, N, m), np.nan)
-    out = {"valid": valid, "feasible": feasible, "margin": margin, "stiffness": stiffness,
-           "power": power, "forces": forces}
+    out = {"valid": valid, "feasible": feasible, "margin": margin, "stiffness": stiffness, "power": power}
+    if keep_forces:  # the same array the loop below fills
+        out["forces"] = forces
     if verify:
         out["oracle"] = np.zeros(N, dtype=bool)
-    if verify:
         out["oracle_margin"] = np.full(N, np.nan)
     vi = np.flatnonzero(valid)
     if vi.size == 0:
-        if not keep_forces:
-            del out["forces"]
         return out
     geo = cable_geometry(robot, poses[vi])
     AT = structure_matrix_from_geometry(robot, geo)
@@ -300,8 +298,6 @@ def evaluate_poses(
         valid[vi[~ok]] = False
         vi = vi[ok]
         if vi.size == 0:
-            if not keep_forces:
-                del out["forces"]
             return out
         geo, AT, w_c = _geometry_subset(geo, np.flatnonzero(ok)), AT[ok], w_c[ok]
         res = solve(AT, w_c, etas[:, None])
@@ -326,8 +322,6 @@ def evaluate_poses(
         exists, lp_margin = force_distribution_exists(AT, w_c, lo, hi)
         out["oracle"][vi] = np.asarray(exists, dtype=bool)
         out["oracle_margin"][vi] = np.asarray(lp_margin, dtype=float)
-    if not keep_forces:
-        del out["forces"]
     return out
 
 
@@ -541,7 +535,7 @@ def estimate_workspace(
     total = grid.size
     n_probe = max(1, min(int(probe_poses), total, chunk))
     idx = np.unique(np.linspace(0, total - 1, n_probe).round().astype(np.int64))
-    probe = _poses_at(grid, idx)
+    probe = grid.poses_at(idx)
     kw = {"payload_mass": payload_mass, "payload_cog": payload_cog, "f_min": f_min, "f_max": f_max,
           "verify": verify, "keep_forces": keep_forces}
     evaluate_poses(robot, probe[:8], etas, **kw)  # warm-up: numba, imports
@@ -594,14 +588,6 @@ def _process_peak_bytes() -> int:
         return int(rss if sys.platform == "darwin" else rss * 1024)
     except (ImportError, OSError, ValueError):  # pragma: no cover - platform dependent
         return 0
-
-
-def _poses_at(grid: WorkspaceGrid, idx: np.ndarray) -> np.ndarray:
-    """Poses at the flat indices ``idx`` of ``grid``."""
-    sub = np.unravel_index(idx, grid.shape)
-    cols = [a[i] for a, i in zip(grid.axes, sub[1:], strict=True)]
-    pos = np.stack(cols, axis=-1) if cols else np.zeros((idx.size, 0))
-    return np.concatenate([pos, grid.orientations[sub[0]]], axis=-1)
 
 
 def _check_chunk(chunk: Any) -> int:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cablerobot.model.plausibility import SUSPENDED_RATIO
 from cablerobot.model.robot import Robot
 
 __all__ = ["DEFAULT_GRID_POINTS", "FLAT_BOX_RATIO", "MAX_GRID_POSES", "WorkspaceGrid", "default_bounds",
@@ -45,7 +46,8 @@ def _position_size(robot: Robot) -> int:
 
 
 #: a frame box whose z extent is below this fraction of its smaller horizontal extent is "flat"
-FLAT_BOX_RATIO = 0.25
+#: (the ratio of :func:`cablerobot.model.plausibility.pose_box`, one value for both)
+FLAT_BOX_RATIO = SUSPENDED_RATIO
 
 
 def suspended_frame(robot: Robot) -> bool:
@@ -259,7 +261,11 @@ class WorkspaceGrid:
         whole grid (memory proportional to ``stop - start``).
         """
         start, stop = max(0, int(start)), min(self.size, int(stop))
-        idx = np.unravel_index(np.arange(start, max(start, stop)), self.shape)
+        return self.poses_at(np.arange(start, max(start, stop)))
+
+    def poses_at(self, flat_index: np.ndarray) -> np.ndarray:
+        """Poses at the flat indices ``flat_index`` of the grid, ``(len(flat_index), pose_size)``."""
+        idx = np.unravel_index(np.asarray(flat_index, dtype=np.int64), self.shape)
         cols = [a[i] for a, i in zip(self.axes, idx[1:], strict=True)]
         pos = np.stack(cols, axis=-1) if cols else np.zeros((idx[0].size, 0))
         return np.concatenate([pos, self.orientations[idx[0]]], axis=-1)

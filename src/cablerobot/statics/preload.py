@@ -181,24 +181,8 @@ gravity_wrench(robot, pose)))
     fref = e * prob.f_max + (1.0 - e) * prob.f_min
     scale = force_scale(prob.f_min, prob.f_max)
     labels = tuple(robot.cable_label(i) for i in range(m))
-    if rho == 0:  # the polytope is the single point f_p: no solver, for every method
+    if method == "exact" or rho == 0:  # rho = 0: the polytope is the point f_p, no solver for any method
         rtol = (FEAS_RTOL if method == "exact" else SCIPY_RTOL) if tol is None else float(tol)
-        sol = project_preload(Nb, fp, fref, prob.f_min, prob.f_max, rtol=rtol, backend=backend)
-        return make_result(
-            sol.forces,
-            sol.lam,
-            _EXACT_STATUS[sol.status],
-            sol.iterations,
-            prob.f_min,
-            prob.f_max,
-            method=method,
-            tol=rtol * scale,
-            labels=labels,
-            note=UNIQUE_NOTE,
-            basis=Nb,
-        )
-    if method == "exact":
-        rtol = FEAS_RTOL if tol is None else float(tol)
         sol = project_preload(Nb, fp, fref, prob.f_min, prob.f_max, rtol=rtol, backend=backend)
         status = _EXACT_STATUS[sol.status]
         status = np.where((sol.status == 2) & (sol.violation <= rtol * scale), "feasible", status)
@@ -209,9 +193,10 @@ gravity_wrench(robot, pose)))
             sol.iterations,
             prob.f_min,
             prob.f_max,
-            method="exact",
+            method=method,
             tol=rtol * scale,
             labels=labels,
+            note=UNIQUE_NOTE if rho == 0 else "",
             basis=Nb,
         )
     from cablerobot.statics.scipy_methods import solve_scipy

@@ -98,9 +98,6 @@ DEFAULT_MAX_POSES = 3001
 POSE_STATUSES: tuple[str, ...] = ("ok", "kinematics", "singular")
 #: inset of the default path from the ends of the frame box (fraction of the path's range)
 DEFAULT_PATH_INSET = 0.1
-#: a spatial robot whose frame box is lower than this fraction of its (smaller) width is suspended
-SUSPENDED_RATIO = 0.25
-
 _FULL_NAMES = ("x", "y", "z", "alpha", "beta", "gamma")
 
 ProgressFn = Callable[[Iterable[Any], int, str], Iterable[Any]]
@@ -295,9 +292,9 @@ def default_path(robot: Robot) -> DefaultPath:
     * Other spatial robots (``3R3T``, ``3T``): a vertical line through the centre
       of the frame box (:func:`cablerobot.model.plausibility.frame_box`), zero
       rotation, from 10 % above the bottom of the box to 10 % below its top. A
-      suspended robot, whose box is lower than :data:`SUSPENDED_RATIO` times its
-      smaller width (all anchors at about one height), hangs below its anchors:
-      the line then spans the width below the top of the box (not below z = 0
+      suspended robot (:func:`cablerobot.analysis.workspace_grid.suspended_frame`: its box
+      is lower than a quarter of its smaller width, all anchors at about one height) hangs
+      below its anchors: the line then spans the width below the top of the box (not below z = 0
       when the anchors are above z = 0), again 10 % inside both ends.
     * Planar robots (``1R2T``, ``2T``): a line across the box through its centre,
       perpendicular to gravity (along x unless gravity points along x), zero
@@ -328,6 +325,7 @@ def default_path(robot: Robot) -> DefaultPath:
     >>> p.start.tolist(), p.end.tolist()
     ([-0.8, 0.0, 0.0], [0.8, 0.0, 0.0])
     """
+    from cablerobot.analysis.workspace_grid import suspended_frame
     from cablerobot.model.plausibility import frame_box
 
     if _is_bundled_copacabana(robot):
@@ -339,10 +337,9 @@ def default_path(robot: Robot) -> DefaultPath:
     note = ""
     if spatial:
         axis = 2
-        widths = [w for w in ext[:2] if w > 0.0]
-        width = min(widths) if widths else 0.0
         a, b = float(lo[2]), float(hi[2])
-        if ext[2] < SUSPENDED_RATIO * width:
+        if suspended_frame(robot):  # the same test as the workspace's default grid
+            width = float(min(ext[0], ext[1]))
             a = float(hi[2]) - width
             if lo[2] >= 0.0 > a:
                 a = 0.0
@@ -537,14 +534,6 @@ def _chunk_size(method: str) -> int:
     return {"slsqp": 50, "cobyla": 5}.get(method, 1000)
 
 
-def _eta_has_effect(robot: Robot) -> bool:
-    try:  # the statics' own test, where it exists
-        from cablerobot.statics.preload import eta_has_effect
-    except ImportError:  # pragma: no cover - older statics
-        return robot.redundancy > 0
-    return bool(eta_has_effect(robot))
-
-
 def _warn_outside(robot: Robot, poses: np.ndarray, outside: np.ndarray) -> None:
     from cablerobot.model.plausibility import pose_box
 
@@ -630,7 +619,13 @@ def run_path_study(
     (3, ['exact eta=0.2', 'exact eta=0.5', 'exact eta=0.8', 'cf'])
     """
     from cablerobot.model.plausibility import poses_outside_frame_box
-    from cablerobot.statics import RANK_TOL, closed_form_forces, gravity_wrench, preload_forces
+    from cablerobot.statics import (
+        RANK_TOL,
+        closed_form_forces,
+        eta_has_effect,
+        gravity_wrench,
+        preload_forces,
+    )
 
     etas_t, lo, hi, meths = _check_options(
         robot, etas, f_min, f_max, payload_mass, methods, cobyla_every, slsqp_every
@@ -648,7 +643,7 @@ def run_path_study(
     outside = np.asarray(poses_outside_frame_box(robot, poses), dtype=bool)
     if check_frame_box and outside.any():
         _warn_outside(robot, poses, outside)
-    has_effect = _eta_has_effect(robot)
+    has_effect = eta_has_effect(robot)
     if not has_effect and any(m in ETA_METHODS for m in meths):
         warnings.warn(
             f"robot {robot.name!r} has no redundancy (m = n = {robot.m}): an eta cannot change the forces on "

@@ -116,6 +116,13 @@ def _draw(ax: Any, x: np.ndarray, y: np.ndarray, sl: np.ndarray, vmin: float, vm
                       cmap=cmap, s=12)
 
 
+def _colour_range(*arrays: np.ndarray) -> tuple[float, float]:
+    """``(vmin, vmax)`` of the finite values of ``arrays`` (``(0, 1)`` if none; widened if constant)."""
+    finite = np.concatenate([np.ravel(a)[np.isfinite(np.ravel(a))] for a in arrays])
+    vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    return (vmin - 0.5, vmax + 0.5) if vmin == vmax else (vmin, vmax)
+
+
 def _empty_note(ax: Any, text: str) -> None:
     ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=7, wrap=True,
             bbox={"facecolor": "white", "alpha": 0.85, "lw": 0})
@@ -181,10 +188,7 @@ def plot_workspace_slices(
     count = int(feas_all.sum())
     for r, q in enumerate(quantities):
         data = _worst(result, q, eta_index, zs, orientation)
-        finite = data[np.isfinite(data)]
-        vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-        if vmin == vmax:
-            vmin, vmax = vmin - 0.5, vmax + 0.5
+        vmin, vmax = _colour_range(data)
         mesh = None
         for c, k in enumerate(zs):
             ax = axes[r, c]
@@ -235,10 +239,7 @@ def plot_orientation_feasibility(result: WorkspaceResult, eta_index: int = 0, ma
     rows: list[int | None] = [*_slice_indices(O, MAX_ORIENTATION_ROWS), None]
     cell, dim = grid.cell_measure
     data = {o: _worst(result, "margin", eta_index, zs, o) for o in rows}
-    finite = np.concatenate([d[np.isfinite(d)] for d in data.values()])
-    vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
-    if vmin == vmax:
-        vmin, vmax = vmin - 0.5, vmax + 0.5
+    vmin, vmax = _colour_range(*data.values())
     nr, nc = len(rows), len(zs)
     fig = _figure(figsize=(3.0 * nc + 1.2, 2.7 * nr + 0.4), layout="constrained")
     axes = np.asarray(fig.subplots(nr, nc, squeeze=False, sharex=True, sharey=True))
