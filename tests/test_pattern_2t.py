@@ -318,6 +318,15 @@ def test_wrong_pose_sizes_name_the_expected_size(backend):
         cable_lengths(VSD_PULLEY, [0.0, 0.3])  # on the frame edge x = 0: cable 1's swivel axis line
 
 
+def test_pose_errors_show_the_pose_as_given():
+    """The pose in the message is the user's [x, y] (as in fast_kinematics), not the internal 6-vector."""
+    expected = r" at pose \[0.47 0.75\] at batch index \(1,\)$"
+    with pytest.raises(PoseError, match="cable 3: platform anchor coincides with frame anchor" + expected):
+        cable_lengths(VSD, [[0.2, 0.2], [0.47, 0.75]])
+    with pytest.raises(PoseError, match=r"swivel axis at pose \[0.  0.3\]$"):
+        structure_matrix(VSD_PULLEY, [0.0, 0.3])
+
+
 # ---- statics --------------------------------------------------------------------------------------
 def test_vsd_forces_balance_gravity_within_limits():
     """CASPR 2_DoF_VSD-like robot at an interior pose (q_initial = [0.235, 0.375]): A^T f = w_c."""

@@ -387,6 +387,35 @@ def test_planar_point_mass_is_read_as_2t():
     np.testing.assert_array_equal(robot.platform_anchors, np.zeros((3, 3)))
 
 
+CRANE = """<models><robot name="crane" motionpattern="3R3T"><geometry>
+  <chain id="1"><base x="-2" y="-2" z="3" radius="0"/><platform x="0" y="0" z="0"/></chain>
+  <chain id="2"><base x="2" y="-2" z="3" radius="0"/><platform x="0" y="0" z="0"/></chain>
+  <chain id="3"><base x="2" y="2" z="3" radius="0"/><platform x="{x}" y="0" z="0"/></chain>
+  <chain id="4"><base x="-2" y="2" z="3" radius="0"/><platform x="0" y="0" z="0"/></chain>
+</geometry><platform mass="1.5"/></robot></models>"""
+
+
+def test_frame_anchors_above_a_flat_platform_are_not_planar():
+    """Frame anchors all at z = 3, platform anchors all at z = 0: the cables leave every plane z = const.
+
+    Such a robot was read as planar ('2T' / '1R2T') with the 3 m height dropped (silently wrong lengths).
+    """
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        robot = robot_from_wirex_bytes(CRANE.format(x=0).encode(), "crane.wcrfx")
+    assert (robot.motion_pattern, robot.n) == ("3T", 3)
+    assert any("read as '3T'" in str(w.message) for w in rec)
+    np.testing.assert_allclose(cable_lengths(robot, [0.0, 0.0, 0.0]), np.sqrt(4 + 4 + 9))
+    with pytest.raises(ModelError, match=r"crane.wcrfx: robot@motionpattern: .* fits no other motion"):
+        robot_from_wirex_bytes(CRANE.format(x=0.1).encode(), "crane.wcrfx")
+    with pytest.raises(
+        ModelError,
+        match=r"crane.wcrfx: robot/geometry/chain\[1\]/platform@z: a planar \(1R2T\) robot's cables lie in "
+        r"its x-y plane, but the frame anchors lie in z = 3 and the platform anchors in z = 0",
+    ):
+        robot_from_wirex_bytes(CRANE.format(x=0.1).encode(), "crane.wcrfx", motion_pattern="1R2T")
+
+
 def test_shared_platform_points_are_legal(wirex_dir):
     """IPAnema: cables 1 and 5 (2 and 6, ...) end in one platform point, as WireX allows."""
     robot = _load_quiet(wirex_dir / "IPAnema.wcrfx")

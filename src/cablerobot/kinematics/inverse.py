@@ -32,7 +32,7 @@ from typing import Literal
 import numpy as np
 
 from cablerobot.errors import PoseError
-from cablerobot.kinematics.poses import full_poses, rotation_matrix
+from cablerobot.kinematics.poses import full_poses, reduce_poses, rotation_matrix
 from cablerobot.model.robot import Robot
 
 __all__ = [
@@ -98,7 +98,7 @@ def _check_model(model: str) -> None:
 def _raise_pose(robot: Robot, poses6: np.ndarray, mask: np.ndarray, why: str) -> None:
     idx = np.argwhere(mask)[0]
     batch, cable = tuple(int(i) for i in idx[:-1]), int(idx[-1])
-    pose = poses6[batch] if batch else poses6
+    pose = reduce_poses(robot, poses6[batch] if batch else poses6)  # as the user gave it
     where = f" at batch index {batch}" if batch else ""
     raise PoseError(
         f"{robot.cable_label(cable)}: {why} at pose {np.array2string(pose, precision=6)}{where}"

@@ -86,7 +86,14 @@ from scipy.spatial.transform import Rotation
 from cablerobot.errors import ModelError, PoseError
 from cablerobot.model._xml import parse_xml
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
-from cablerobot.model.schema import BUILTIN_DEFAULTS, FORMAT, MAX_MAGNITUDE, robot_from_dict
+from cablerobot.model.schema import (
+    BUILTIN_DEFAULTS,
+    FORMAT,
+    MAX_MAGNITUDE,
+    defaults_text,
+    relocate_error,
+    robot_from_dict,
+)
 
 __all__ = [
     "CASPR_GRAVITY",
@@ -194,15 +201,16 @@ _CABLE_KINDS = (
     "cable_vsd_flexure_linear",
     "cable_vsd_polynomial",
 )
-_UNITS = {
-    "damping": " N s/m",
-    "drum_radius": " m",
-    "gear_ratio": "",
-    "motor_inertia": " kg m^2",
-    "motor_torque_max": " N m",
-    "motor_speed_max": " rad/s",
-    "length_offset": " m",
-}
+#: what CASPR does not describe: the documented defaults are used (one warning)
+_DRIVE_FIELDS = (
+    "damping",
+    "drum_radius",
+    "gear_ratio",
+    "motor_inertia",
+    "motor_torque_max",
+    "motor_speed_max",
+    "length_offset",
+)
 _INERTIA_TAGS = {"Ixx": (0, 0), "Iyy": (1, 1), "Izz": (2, 2), "Ixy": (0, 1), "Ixz": (0, 2), "Iyz": (1, 2)}
 
 
@@ -564,18 +572,7 @@ class _Import:
 
     def translate(self, exc: ModelError) -> ModelError:
         """Re-phrase a schema error (``cables[2].EA: ...``) with the XML file and element."""
-        field_path = getattr(exc, "field_path", None)
-        detail = getattr(exc, "detail", None)
-        if field_path is None or detail is None:
-            return exc
-        best = ""
-        for key in self.origin:
-            if (field_path == key or field_path.startswith((key + ".", key + "["))) and len(key) > len(best):
-                best = key
-        if not best:
-            return ModelError(f"{self.doc.name}: cable set {self.set_id!r}: {field_path}: {detail}")
-        rest = field_path[len(best) :]
-        return ModelError(f"{self.origin[best]}{f' ({best}{rest})' if rest else ''}: {detail}")
+        return relocate_error(exc, self.origin, f"{self.doc.name}: cable set {self.set_id!r}")
 
 
 def _unique_names(imp: _Import, cables: list[dict[str, Any]]) -> None:
@@ -794,10 +791,9 @@ def robot_from_caspr(
             f"joint parent location {body.parent_location.tolist()} m: frame anchors are stored relative to "
             "it, so that poses equal CASPR's q"
         )
-    defaulted = [k for k in _UNITS]
     notes.append(
         "CASPR has no drive data; documented defaults used (docs/robot-format.md): "
-        + ", ".join(f"{k} = {BUILTIN_DEFAULTS[k]:g}{_UNITS[k]}" for k in defaulted)
+        + defaults_text(_DRIVE_FIELDS)
     )
     warnings.warn(f"{head}: " + "; ".join(notes), UserWarning, stacklevel=2)
     return robot

@@ -7,7 +7,9 @@ The format (``format = "cablerobot-robot/1"``) is documented in
 
 from __future__ import annotations
 
+import re
 import warnings
+from collections.abc import Iterable, Mapping
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -19,12 +21,14 @@ from cablerobot.model.plausibility import robot_warnings
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
 
 __all__ = [
-    "FILE_PATTERNS",
+    "DEFAULT_UNITS",
     "FORMAT",
     "ORTHONORMAL_TOL",
     "CableEntry",
     "RobotFile",
     "default_gravity",
+    "defaults_text",
+    "relocate_error",
     "robot_from_dict",
     "robot_to_dict",
     "vector_dim",
@@ -36,8 +40,6 @@ ORTHONORMAL_TOL = 1e-6
 #: two cables whose frame anchors and platform anchors are both closer than this (m) are the same cable
 DUPLICATE_TOL = 1e-9
 
-#: motion patterns a robot file may state (the ``motion_pattern`` field)
-FILE_PATTERNS = ("3R3T", "1R2T", "3T", "2T")
 #: motion patterns whose file vectors (anchors, centre of gravity) have 2 entries: the world x-y plane
 _PLANAR = ("1R2T", "2T")
 #: motion patterns of a point-mass platform: platform anchors optional (default zero)
@@ -145,6 +147,31 @@ BUILTIN_DEFAULTS: dict[str, float] = {
     "motor_speed_max": 628.0,
     "length_offset": 0.0,
 }
+#: unit of each field of :data:`BUILTIN_DEFAULTS` (with its leading space), for messages
+DEFAULT_UNITS: dict[str, str] = {
+    "pulley_radius": " m",
+    "EA": " N",
+    "damping": " N s/m",
+    "f_min": " N",
+    "f_max": " N",
+    "drum_radius": " m",
+    "gear_ratio": "",
+    "motor_inertia": " kg m^2",
+    "motor_torque_max": " N m",
+    "motor_speed_max": " rad/s",
+    "length_offset": " m",
+}
+
+
+def defaults_text(keys: Iterable[str]) -> str:
+    """The documented defaults of the fields ``keys`` with their units, for the importers' warnings.
+
+    Examples
+    --------
+    >>> defaults_text(["damping", "gear_ratio"])
+    'damping = 100 N s/m, gear_ratio = 5'
+    """
+    return ", ".join(f"{k} = {BUILTIN_DEFAULTS[k]:g}{DEFAULT_UNITS[k]}" for k in keys)
 
 
 def _fail(source: str, path: str, msg: str) -> ModelError:
@@ -154,6 +181,59 @@ def _fail(source: str, path: str, msg: str) -> ModelError:
     exc = ModelError(f"{source}: {path}: {msg}")
     exc.source, exc.field_path, exc.detail = source, path, msg
     return exc
+
+
+def relocate_error(exc: ModelError, origin: Mapping[str, str], unmatched: str) -> ModelError:
+    """Re-phrase a schema error (``cables[2].EA: ...``) at the place in an imported file that supplied it.
+
+    For the WireX and CASPR readers, which build the file dictionary and map every field path
+    they fill to where its value came from.
+
+    Parameters
+    ----------
+    exc : ModelError
+        Raised by :func:`robot_from_dict`; an error without ``field_path`` / ``detail`` is returned
+        as it is.
+    origin : mapping of str to str
+        Field path (``cables[2].EA``, ``platform``) -> place (``"file: xpath"``). The longest path
+        that is the error's path or a prefix of it (followed by ``.`` or ``[``) is used.
+    unmatched : str
+        Prefix for an error whose path no entry covers (``"file"``).
+
+    Returns
+    -------
+    ModelError
+        ``"<place>: <detail>"``; the rest of the field path is added in parentheses, a vector
+        component of a place ending in ``@x,y,z`` becomes that attribute, and a defaulted ``f_min``
+        that conflicts is reported at the file's ``f_max``.
+
+    Examples
+    --------
+    >>> exc = _fail("<dict>", "cables[1].frame_anchor[2]", "too large")
+    >>> str(relocate_error(exc, {"cables[1].frame_anchor": "r.wcrfx: chain[2]/base@x,y,z"}, "r.wcrfx"))
+    'r.wcrfx: chain[2]/base@z: too large'
+    """
+    field_path = getattr(exc, "field_path", None)
+    detail = getattr(exc, "detail", None)
+    if field_path is None or detail is None:
+        return exc
+    best = ""
+    for key in origin:
+        if (field_path == key or field_path.startswith((key + ".", key + "["))) and len(key) > len(best):
+            best = key
+    if not best:
+        return ModelError(f"{unmatched}: {field_path}: {detail}")
+    if field_path.endswith(".f_min") and field_path not in origin:
+        fmax_origin = origin.get(field_path[: -len("f_min")] + "f_max")
+        if fmax_origin is not None:  # f_min is the default: the file's f_max is what conflicts
+            return ModelError(f"{fmax_origin}: {detail}")
+    where, rest = origin[best], field_path[len(best) :]
+    m = re.fullmatch(r"\[(\d)\]", rest)
+    if m and where.endswith("@x,y,z"):
+        where, rest = where[: -len("x,y,z")] + "xyz"[int(m.group(1))], ""
+    elif rest:
+        where = f"{where} ({best}{rest})"
+    return ModelError(f"{where}: {detail}")
 
 
 def _vec(source: str, path: str, v: list[float], size: int) -> np.ndarray:
@@ -207,11 +287,6 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         raise _fail(source, format_location(tuple(err["loc"])), f"{err['msg']}{got_s}{more}") from None
 
     pattern = spec.motion_pattern
-    if pattern not in MOTION_PATTERNS:  # stated by the file format, not (yet) by the kinematics
-        raise _fail(
-            source, "motion_pattern", f"motion pattern {pattern!r} is not supported by this version of "
-            f"cablerobot (supported: {sorted(MOTION_PATTERNS)})",
-        )
     n = MOTION_PATTERNS[pattern][0]
     dim = vector_dim(pattern)
     m = len(spec.cables)

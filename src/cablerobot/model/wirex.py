@@ -36,7 +36,8 @@ Mapping per chain ``i`` (cable ``i - 1``):
 
 - frame anchor ``a_i`` = ``base@x,y,z``; pulley rotation ``R_Ai[i, j]`` =
   ``base@a{i+1}{j+1}`` (identity if no ``a_ij`` is given); pulley radius =
-  ``base@radius`` (0, no pulley, if absent);
+  ``base@radius`` (WireX's default :data:`WIREX_PULLEY_RADIUS` = 0.1 m if
+  absent, one warning);
 - platform anchor ``b_i`` = ``platform@x,y,z`` (the platform element's
   ``a_ij`` are ignored: an anchor is a point);
 - ``EA = elasticity * pi * radius^2`` of the cable type; ``f_min`` = the cable
@@ -53,7 +54,6 @@ is that of a solid box of the platform mass spanning the platform anchors
 from __future__ import annotations
 
 import math
-import re
 import warnings
 import xml.etree.ElementTree as ET
 from typing import Any
@@ -63,7 +63,15 @@ import numpy as np
 from cablerobot.errors import ModelError
 from cablerobot.model._xml import parse_xml
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
-from cablerobot.model.schema import BUILTIN_DEFAULTS, FORMAT, MAX_MAGNITUDE, robot_from_dict, vector_dim
+from cablerobot.model.schema import (
+    BUILTIN_DEFAULTS,
+    FORMAT,
+    MAX_MAGNITUDE,
+    defaults_text,
+    relocate_error,
+    robot_from_dict,
+    vector_dim,
+)
 
 __all__ = ["INERTIA_FLOOR", "WIREX_PULLEY_RADIUS", "box_inertia", "robot_from_wirex_bytes"]
 
@@ -81,18 +89,6 @@ INERTIA_FLOOR = 1e-3
 _XYZ = ("x", "y", "z")
 _AIJ = tuple(f"a{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
 _INERTIA_KEYS = {"Ixx": (0, 0), "Iyy": (1, 1), "Izz": (2, 2), "Ixy": (0, 1), "Ixz": (0, 2), "Iyz": (1, 2)}
-_UNITS = {
-    "EA": " N",
-    "damping": " N s/m",
-    "f_min": " N",
-    "f_max": " N",
-    "drum_radius": " m",
-    "gear_ratio": "",
-    "motor_inertia": " kg m^2",
-    "motor_torque_max": " N m",
-    "motor_speed_max": " rad/s",
-    "length_offset": " m",
-}
 
 
 #: centre of gravity (m) that WireX writes for its default platform (most shipped files carry it)
@@ -311,16 +307,15 @@ def _same(values: np.ndarray) -> bool:
 def _infer_pattern(a: np.ndarray, b: np.ndarray) -> tuple[str | None, str]:
     """The motion pattern the anchors clearly show, and why (None if they show none).
 
-    Planar: every frame anchor has one z and every platform anchor has one z (the cables lie in a
-    plane z = const). Point mass: every platform anchor is the same point.
+    Planar: every frame anchor and every platform anchor has one and the same z (the cables lie in
+    the plane z = const; frame anchors above a flat platform are no planar robot). Point mass: every
+    platform anchor is the same point.
     """
-    planar = _same(a[:, 2]) and _same(b[:, 2])
+    planar = _same(np.concatenate([a[:, 2], b[:, 2]]))
     point = bool(np.all(np.ptp(b, axis=0) <= 1e-9 * max(1.0, float(np.max(np.abs(b))))))
     if planar and point:
-        if "2T" in MOTION_PATTERNS:
-            why = f"every anchor lies in the plane z = {a[0, 2]:g} and the platform anchors are one point"
-            return "2T", why
-        return None, ""
+        why = f"every anchor lies in the plane z = {a[0, 2]:g} and the platform anchors are one point"
+        return "2T", why
     if planar:
         return "1R2T", f"every anchor lies in the plane z = {a[0, 2]:g}"
     if point:
@@ -388,9 +383,10 @@ def _resolve_pattern(
 def _project_planar(
     rd: _Reader, cables: list[dict[str, Any]], gpath: str, pattern: str
 ) -> None:
-    """Planar robot: keep x, y of every anchor; the anchors must lie in planes z = const."""
+    """Planar robot: keep x, y of every anchor; all anchors must lie in one plane z = const."""
     if not cables:
         return
+    plane: dict[str, float] = {}
     for key, tag in (("frame_anchor", "base"), ("platform_anchor", "platform")):
         z = np.array([c[key][2] for c in cables], dtype=float)
         if not _same(z):
@@ -400,13 +396,22 @@ def _project_planar(
                 f"a planar ({pattern}) robot moves in the x-y plane: expected z = {z[0]:g} as in "
                 f"chain[1], got {z[k]:g}",
             )
-        if z[0] != 0.0:
+        plane[tag] = float(z[0])
+    if not _same(np.array([plane["base"], plane["platform"]])):
+        raise rd.fail(
+            f"{gpath}/chain[1]/platform@z",
+            f"a planar ({pattern}) robot's cables lie in its x-y plane, but the frame anchors lie in "
+            f"z = {plane['base']:g} and the platform anchors in z = {plane['platform']:g}: the cables "
+            "leave the plane (a spatial robot: motion_pattern '3T' or '3R3T')",
+        )
+    for tag, z0 in plane.items():
+        if z0 != 0.0:
             rd.deviations.append(
-                f"{gpath}/chain[1..{len(cables)}]/{tag}@z = {z[0]:g} for every chain: the plane z = {z[0]:g} "
+                f"{gpath}/chain[1..{len(cables)}]/{tag}@z = {z0:g} for every chain: the plane z = {z0:g} "
                 f"is the planar ({pattern}) robot's x-y plane; z dropped"
             )
-        for c in cables:
-            c[key] = c[key][:2]
+    for c in cables:
+        c["frame_anchor"], c["platform_anchor"] = c["frame_anchor"][:2], c["platform_anchor"][:2]
 
 
 def _inertia(rd: _Reader, platform: ET.Element, path: str, mass: float | None, anchors: list) -> Any:
@@ -443,27 +448,7 @@ def _inertia(rd: _Reader, platform: ET.Element, path: str, mass: float | None, a
 
 def _translate(rd: _Reader, exc: ModelError) -> ModelError:
     """Re-phrase a schema error (``cables[2].EA: ...``) in terms of the XML file."""
-    field_path = getattr(exc, "field_path", None)
-    detail = getattr(exc, "detail", None)
-    if field_path is None or detail is None:
-        return exc
-    best = ""
-    for key in rd.origin:
-        if (field_path == key or field_path.startswith((key + ".", key + "["))) and len(key) > len(best):
-            best = key
-    if not best:
-        return ModelError(f"{rd.source}: {field_path}: {detail}")
-    if field_path.endswith(".f_min") and field_path not in rd.origin:
-        fmax_origin = rd.origin.get(field_path[: -len("f_min")] + "f_max")
-        if fmax_origin is not None:  # f_min is the default: the file's f_max is what conflicts
-            return ModelError(f"{rd.source}: {fmax_origin}: {detail}")
-    xpath, rest = rd.origin[best], field_path[len(best) :]
-    m = re.fullmatch(r"\[(\d)\]", rest)
-    if m and xpath.endswith("@x,y,z"):
-        xpath, rest = xpath[: -len("x,y,z")] + _XYZ[int(m.group(1))], ""
-    elif rest:
-        xpath = f"{xpath} ({best}{rest})"
-    return ModelError(f"{rd.source}: {xpath}: {detail}")
+    return relocate_error(exc, {k: f"{rd.source}: {v}" for k, v in rd.origin.items()}, rd.source)
 
 
 def robot_from_wirex_bytes(
@@ -477,7 +462,7 @@ def robot_from_wirex_bytes(
         File content (XML).
     source : str
         File name for messages.
-    motion_pattern : {"3R3T", "1R2T", "3T"}, optional
+    motion_pattern : {"3R3T", "1R2T", "3T", "2T"}, optional
         Overrides the file's ``motionpattern``.
 
     Returns
@@ -550,8 +535,7 @@ def robot_from_wirex_bytes(
         )
     for attr_path, key in rd.placeholders.items():
         rd.deviations.append(
-            f"{attr_path} = 0 (WireX's placeholder for 'not set'): default {key} = "
-            f"{BUILTIN_DEFAULTS[key]:g}{_UNITS[key]} used"
+            f"{attr_path} = 0 (WireX's placeholder for 'not set'): default {defaults_text([key])} used"
         )
 
     pattern = _resolve_pattern(rd, robot_el, rpath, cables, motion_pattern)
@@ -589,7 +573,7 @@ def robot_from_wirex_bytes(
     defaulted = [k for k in BUILTIN_DEFAULTS if k != "pulley_radius" and any(k not in c for c in cables)]
     if defaulted:
         rd.defaults.append(
-            "per-cable defaults " + ", ".join(f"{k} = {BUILTIN_DEFAULTS[k]:g}{_UNITS[k]}" for k in defaulted)
+            "per-cable defaults " + defaults_text(defaulted)
         )
 
     data = {
