@@ -1,0 +1,130 @@
+"""Benchmark of the C99 real-time core: the per-cycle chain timed inside C, beside today's Python chain.
+
+Run::
+
+    .venv/bin/python benchmarks/c_core.py [--poses 2000] [--repeats 5] [--eta 0.2]
+
+Builds ``src/cablerobot/core_c`` with ``-O2`` (plus the harness ``tests/c/cr_harness.c``) into a
+temporary folder, then times ``cr_preload_cycle`` (pulley IK + ``A^T`` + QR nullspace + particular
+solution + exact preload) per cycle with ``clock_gettime`` inside C along a recorded path of poses
+(the poses of ``benchmarks/preload.py``: half the paper's vertical path, half random interior
+poses; copacabana, gravity wrench). Beside it, in the same process and on the same poses, the
+Python chain of ``benchmarks/preload.py`` (``fast_kinematics`` + ``preload_exact``; numba if
+installed, and numpy). Prints a markdown table: median, p99, p99.9 in us and the ratio of the
+medians to the C core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cablerobot import gravity_wrench, load_robot
+from cablerobot.kinematics.fast import FastRobot, fast_kinematics, numba_available
+from cablerobot.statics.exact import preload_exact
+
+HERE = Path(__file__).resolve().parent
+
+
+def _module(path: Path, name: str):
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+cc = _module(HERE.parent / "tests" / "c" / "cr_ctypes.py", "cr_ctypes")
+preload_bench = _module(HERE / "preload.py", "preload_bench")
+
+
+def _stats(us: np.ndarray) -> tuple[float, float, float]:
+    return float(np.median(us)), float(np.percentile(us, 99)), float(np.percentile(us, 99.9))
+
+
+def time_python_chain(robot, poses, w, eta, backend, repeats):
+    """Per-cycle seconds of fast_kinematics + preload_exact (as benchmarks/preload.py), and statuses."""
+    fr = FastRobot.from_robot(robot)
+    fmin, fmax = np.array(robot.f_min), np.array(robot.f_max)
+    fref = eta * fmax + (1 - eta) * fmin
+    out = (np.empty(robot.m), np.empty((robot.n, robot.m)))
+    for i in range(min(20, len(poses))):  # warm up (JIT, caches)
+        _, AT = fast_kinematics(fr, poses[i], backend, out=out)
+        preload_exact(AT, w[i], fref, fmin, fmax, backend=backend)
+    samples = []
+    status = np.empty(len(poses), dtype=int)
+    for _ in range(repeats):
+        for i in range(len(poses)):
+            t0 = time.perf_counter()
+            _, AT = fast_kinematics(fr, poses[i], backend, out=out)
+            sol = preload_exact(AT, w[i], fref, fmin, fmax, backend=backend)
+            samples.append(time.perf_counter() - t0)
+            status[i] = int(sol.status)
+    return np.asarray(samples) * 1e6, status
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--poses", type=int, default=2000, help="poses on the recorded path")
+    parser.add_argument("--repeats", type=int, default=5, help="timed passes over the path (C and numba)")
+    parser.add_argument("--eta", type=float, default=0.2)
+    args = parser.parse_args(argv)
+    if cc.compiler() is None:
+        print("no C compiler (cc/gcc) found: nothing to benchmark")
+        return 1
+    robot = load_robot("copacabana")
+    rng = np.random.default_rng(0)
+    poses = preload_bench._poses(args.poses, rng)
+    w = gravity_wrench(robot, poses)
+    geo = cc.geometry(robot)
+    fmin, fmax = np.array(robot.f_min), np.array(robot.f_max)
+    with tempfile.TemporaryDirectory() as tmp:
+        lib = cc.load(cc.build(Path(tmp), opt="-O2"))
+        rows = []
+        c_med = {}
+        for eta in (args.eta, 0.0, 1.0):
+            ns, st = cc.time_cycles(lib, geo, poses, w, np.full(len(poses), eta), fmin, fmax, args.repeats)
+            med, p99, p999 = _stats(ns / 1e3)
+            c_med[eta] = med
+            rows.append((f"C core, eta = {eta:g}", len(ns), med, p99, p999, int(np.sum(st == 0)), st))
+        # a robot with rho = 3 (copacabana with cable 4 duplicated): the dual active set
+        r9 = robot.select_cables([*range(8), 3])
+        ns, st = cc.time_cycles(
+            lib, cc.geometry(r9), poses, w, np.full(len(poses), args.eta), r9.f_min, r9.f_max, args.repeats
+        )
+        med, p99, p999 = _stats(ns / 1e3)
+        name = f"C core, rho = 3 (copacabana + cable 4 again), eta = {args.eta:g}"
+        rows.append((name, len(ns), med, p99, p999, int(np.sum(st == 0)), st))
+    ref_status = None
+    backends = (["numba"] if numba_available() else []) + ["numpy"]
+    for be in backends:
+        reps = args.repeats if be == "numba" else 1
+        us, st = time_python_chain(robot, poses, w, args.eta, be, reps)
+        med, p99, p999 = _stats(us)
+        name = f"Python chain fast_kinematics + preload_exact ({be})"
+        rows.append((name, len(us), med, p99, p999, int(np.sum(st == 0)), st))
+        ref_status = st if ref_status is None else ref_status
+    same = bool(np.array_equal(rows[0][6], ref_status))
+    print(
+        f"## C real-time core: per-cycle chain (copacabana, {len(poses)} poses, numba: {numba_available()})\n"
+    )
+    ref = c_med[args.eta]
+    head = f"median / C core at eta = {args.eta:g}"
+    print(f"| what | cycles | median [us] | p99 [us] | p99.9 [us] | {head} | feasible |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    for name, k, med_, p99_, p999_, feas, _ in rows:
+        cells = f"{med_:.2f} | {p99_:.2f} | {p999_:.2f} | {med_ / ref:.1f}x"
+        print(f"| {name} | {k} | {cells} | {feas} of {len(poses)} |")
+    print(f"\nC and Python statuses equal on every pose (eta = {args.eta:g}): {same}")
+    print("Targets (issue 10): core cycle median <= 3 us, p99.9 <= 10 us.")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

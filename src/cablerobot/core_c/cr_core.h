@@ -1,0 +1,233 @@
+/*
+ * cr_core.h - real-time core of cablerobot: the per-cycle chain of a cable-driven parallel robot.
+ *
+ * THE HEADER IS THE CONTRACT. Portable C99, no external libraries beyond <math.h>, no heap
+ * allocation, no global state, no printf/exit/abort, every loop bounded by a named cap.
+ *
+ * What one cycle computes (cr_preload_cycle), the same mathematics as the Python reference
+ * (src/cablerobot/kinematics/fast.py `_ik_loops`, src/cablerobot/statics/_loops.py
+ * `preload_chain`, src/cablerobot/statics/exact.py for m = n):
+ *   1. pulley (or standard) inverse kinematics at the pose: cable lengths l (m) and the
+ *      structure matrix A^T (n x m), column i = [u_i; (R b_i) x u_i] reduced to the motion pattern;
+ *   2. Householder QR of A = (A^T)^T: an orthonormal nullspace basis N (m x rho, rho = m - n)
+ *      and the minimum-norm particular solution f_p = A^{T+} w_c;
+ *   3. the exact preload: f = f_p + N lam minimising |f - f_ref| subject to f_min <= f <= f_max,
+ *      f_ref = eta f_max + (1 - eta) f_min; rho = 0: f = A^{-T} w_c, rho = 1: interval clip,
+ *      rho = 2: polygon projection, rho >= 3: Goldfarb-Idnani dual active set (bounded).
+ *
+ * Conventions (SI units: m, rad, N, N m):
+ *   - pose in the robot's motion pattern: 3R3T [x, y, z, alpha, beta, gamma] with
+ *     R = Rz(gamma) Ry(beta) Rx(alpha); 1R2T [x, y, phi]; 3T [x, y, z]; 2T [x, y];
+ *   - cable vector l_i = a_i - r - R b_i, u_i points from the platform to the frame (with a pulley:
+ *     to the point where the cable leaves the pulley);
+ *   - wrench: A^T f = w_c, w_c the wrench the cables exert on the platform (at rest with mass m_p:
+ *     w_c = [0, 0, m_p g, 0, 0, 0]); w_c has n entries in the pattern's order
+ *     (3R3T [fx fy fz mx my mz], 1R2T [fx fy mz], 3T [fx fy fz], 2T [fx fy]);
+ *   - matrices are row-major C arrays: A^T[k * m + i] is row k (wrench component), column i (cable);
+ *   - cables are rows 0 .. m-1 here; in anything a person reads, call row i "cable i+1".
+ *
+ * Memory (acados/OSQP pattern; the caller owns every byte):
+ *     cr_workspace ws;                                   (a small struct, any storage class)
+ *     size_t size = cr_workspace_size(m, n);             (bytes of buffer memory, 0 = bad dims)
+ *     static unsigned char mem[...];  or a PLC/ROS-owned block of `size` bytes
+ *     cr_workspace_init(&ws, mem, size, &robot);         (copies the geometry; the robot arrays
+ *                                                          may be freed afterwards)
+ *     each cycle: cr_preload_cycle(&ws, pose, w_c, eta, f_min, f_max, f_out, &info);
+ *   Nothing else is needed; no call allocates. One workspace per controller (not thread-safe
+ *   across threads sharing one workspace; separate workspaces are independent).
+ *
+ * Meaning of the result (cr_status), per call:
+ *   CR_OK               f_out is the optimal distribution, inside the limits to the tolerance
+ *                       info.tolerance = feas_rtol * max(1, |f_min|_inf, |f_max|_inf).
+ *   CR_INFEASIBLE       no distribution within the limits exists at this pose and wrench. f_out
+ *                       still balances the wrench (A^T f_out = w_c) and is a best effort:
+ *                         rho = 0: the unique distribution A^{-T} w_c (as in Python);
+ *                         rho = 1, 2: the distribution with the smallest largest limit violation,
+ *                           and among those the one nearest f_ref (as in Python);
+ *                         rho >= 3: of the active-set iterate at which infeasibility was proven
+ *                           and the unconstrained optimum f_p + N N^T (f_ref - f_p), the one with
+ *                           the smaller largest violation. This is NOT the least-violation
+ *                           distribution: Python solves an LP with HiGHS there, which this core
+ *                           does not contain, so its forces differ from Python's (the status
+ *                           agrees). info.violation tells how far outside the limits it lies.
+ *                           The host must treat the cycle as infeasible (clamp, hold, or stop),
+ *                           never as a valid preload.
+ *   CR_ITERATION_CAP    the rho >= 3 active set stopped without an answer: it hit
+ *                       settings.max_dual_iter (a guard against cycling) or broke down
+ *                       numerically on a nearly dependent active set (a non-finite step; then
+ *                       f_out = f_p + N N^T (f_ref - f_p)). Not expected. f_out is balanced and
+ *                       finite; check info.violation <= info.tolerance before using it.
+ *   CR_SINGULAR         A^T is rank deficient (min |R_jj| <= rank_tol max |R_jj| in its QR) or
+ *                       the solution misses A^T f = w_c by more than
+ *                       balance_rtol (1 + |w_c|_inf + |f_max|_inf): a singular pose. f_out
+ *                       untouched. (Python re-checks the second case with an SVD and may still
+ *                       solve it; the core refuses conservatively.) Also returned if a result
+ *                       were non-finite (a last guard: the core never outputs NaN or inf).
+ *   CR_POSE_ON_SWIVEL_AXIS / CR_POSE_INSIDE_PULLEY / CR_POSE_AT_ANCHOR
+ *                       the pose is invalid for the kinematic model at cable info.cable (the
+ *                       first such cable in row order); lengths, A^T and f_out untouched.
+ *   CR_INVALID_ARGUMENT non-finite input, eta outside [0, 1], f_min >= f_max (info.cable names the
+ *                       cable when one is to blame), wrong sizes, or an uninitialised workspace.
+ * On every status except CR_OK / CR_INFEASIBLE / CR_ITERATION_CAP, f_out is left unchanged, so
+ * the host can keep its previous command.
+ */
+#ifndef CR_CORE_H
+#define CR_CORE_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- named caps (every loop in the core is bounded by one of these) -------------------- */
+#define CR_MAX_CABLES 32          /* m <= CR_MAX_CABLES */
+#define CR_MAX_DOF 6              /* n <= 6 */
+#define CR_MIN_DOF 2              /* n >= 2 (pattern 2T) */
+#define CR_MAX_REDUNDANCY (CR_MAX_CABLES - CR_MIN_DOF) /* rho = m - n */
+#define CR_DUAL_ITER_PER_CABLE 20 /* default max_dual_iter = 20 m, as the Python reference */
+#define CR_MAX_DUAL_ITER (CR_DUAL_ITER_PER_CABLE * CR_MAX_CABLES) /* hard cap of max_dual_iter */
+
+/* ---- default tolerances (same names and values as the Python package) ------------------ */
+#define CR_RANK_TOL 1e-10     /* 1: statics.nullspace.RANK_TOL */
+#define CR_FEAS_RTOL 1e-9     /* 1: statics.exact.FEAS_RTOL */
+#define CR_BALANCE_RTOL 1e-9  /* 1: statics.exact.BALANCE_RTOL */
+#define CR_SWIVEL_TOL 1e-9    /* m: kinematics.inverse.SWIVEL_TOL */
+#define CR_ANCHOR_TOL 1e-9    /* m: kinematics.inverse.ANCHOR_TOL */
+#define CR_EPS_NORMAL 1e-28   /* N^2: squared constraint normal below which it counts as zero */
+#define CR_EPS_PARALLEL 1e-12 /* 1: |det| / (|g_k| |g_l|) below which two polygon edges are parallel */
+
+typedef enum cr_status {
+    CR_OK = 0,
+    CR_INFEASIBLE = 1,
+    CR_ITERATION_CAP = 2,
+    CR_SINGULAR = 3,
+    CR_POSE_ON_SWIVEL_AXIS = 11, /* platform anchor on the pulley's swivel axis (info.cable) */
+    CR_POSE_INSIDE_PULLEY = 12,  /* platform anchor inside the pulley (info.cable) */
+    CR_POSE_AT_ANCHOR = 13,      /* platform anchor at the frame anchor (info.cable) */
+    CR_INVALID_ARGUMENT = 20
+} cr_status;
+
+typedef enum cr_pattern {
+    CR_PATTERN_3R3T = 0, /* spatial, n = 6, pose [x y z alpha beta gamma] */
+    CR_PATTERN_1R2T = 1, /* planar, n = 3, pose [x y phi] (x-y plane, phi about world z) */
+    CR_PATTERN_3T = 2,   /* point mass, n = 3, pose [x y z] */
+    CR_PATTERN_2T = 3    /* point mass in the x-y plane, n = 2, pose [x y] */
+} cr_pattern;
+
+/* Robot geometry handed to cr_workspace_init (copied; need not outlive the call). */
+typedef struct cr_robot {
+    int m;                          /* number of cables, n <= m <= CR_MAX_CABLES */
+    cr_pattern pattern;             /* motion pattern; fixes n and the pose layout */
+    const double *frame_anchors;    /* (m, 3) row-major, m, world frame: a_i */
+    const double *platform_anchors; /* (m, 3) row-major, m, platform frame: b_i */
+    const double *pulley_radii;     /* (m,), m, >= 0; 0 = standard model for that cable;
+                                       NULL = all 0 (standard model) */
+    const double *pulley_rotations; /* (m, 3, 3) row-major R_Ai (columns: pulley x, y, z = swivel
+                                       axis, in world coordinates); NULL = identity (only
+                                       allowed when every radius is 0) */
+} cr_robot;
+
+/* Tolerances and caps; cr_workspace_init fills the defaults, the host may change them after. */
+typedef struct cr_settings {
+    double rank_tol;     /* 1, > 0 */
+    double feas_rtol;    /* 1, >= 0, tolerance = feas_rtol * max(1, |f_min|_inf, |f_max|_inf) N */
+    double balance_rtol; /* 1, >= 0 */
+    double swivel_tol;   /* m */
+    double anchor_tol;   /* m */
+    int max_dual_iter;   /* active-set steps for rho >= 3; default 20 m, clipped to CR_MAX_DUAL_ITER */
+} cr_settings;
+
+/* Per-call diagnostics. */
+typedef struct cr_info {
+    cr_status status;        /* same as the return value */
+    int cable;               /* 0-based row the status refers to (pose errors, a bad limit), else -1 */
+    int iterations;          /* 0 interior; rho = 1: 1; rho = 2: 1 edge, 2 vertex; rho >= 3: steps */
+    double violation;        /* N, largest limit violation max_i max(f_i - f_max_i, f_min_i - f_i)
+                                of f_out (<= tolerance when CR_OK; negative = smallest margin) */
+    double tolerance;        /* N, feasibility tolerance used */
+    double balance_residual; /* N or N m, |A^T f_out - w_c|_inf */
+} cr_info;
+
+/* The workspace: the caller declares it; cr_workspace_init points its buffers into `mem`.
+ * Treat the fields as read-only outside the core (except `settings`). */
+typedef struct cr_workspace {
+    int initialised;   /* CR_WS_MAGIC after a successful init */
+    int m, n, rho;     /* cables, degrees of freedom, redundancy m - n */
+    int pattern;       /* cr_pattern */
+    int pose_size;     /* entries of a pose: 6, 3, 3, 2 */
+    int pose_index[6]; /* pose entry k -> index in the full pose [x y z alpha beta gamma] */
+    cr_settings settings;
+    /* geometry (copied at init) */
+    double *a;  /* (m, 3), m, frame anchors */
+    double *b;  /* (m, 3), m, platform anchors (platform frame) */
+    double *rp; /* (m,), m, pulley radii */
+    double *RA; /* (m, 3, 3), pulley rotations, row-major */
+    /* results of the last call (valid after it returned CR_OK, CR_INFEASIBLE or CR_ITERATION_CAP) */
+    double *lengths; /* (m,), m, cable lengths (cr_ik) */
+    double *AT;      /* (n, m), structure matrix used by the last cr_preload */
+    double *N;       /* (m, rho), orthonormal nullspace basis (Householder QR) */
+    double *fp;      /* (m,), N, particular solution A^{T+} w_c */
+    double *lam;     /* (rho,), N, nullspace coordinates of f_out in the basis N */
+    double *f;       /* (m,), N, forces */
+    /* scratch */
+    double *Q;    /* (m, m) */
+    double *W;    /* (m, n), R in its first n rows */
+    double *v;    /* (m,) Householder vector */
+    double *y;    /* (n,) */
+    double *fref; /* (m,) */
+    double *lo;   /* (m,) widened limits (relaxed projection) */
+    double *hi;   /* (m,) */
+    double *f2;   /* (m,) */
+    double *lam2; /* (rho,) */
+    double *u;    /* (rho,) dual multipliers */
+    double *rr;   /* (rho,) */
+    double *z;    /* (rho,) */
+    double *npv;  /* (rho,) */
+    double *sol;  /* (rho,) */
+    double *CA;   /* (rho, rho) active normals */
+    double *M;    /* (rho, rho) CA CA^T */
+    int *active;  /* (rho,) active constraints: 2 i upper limit of cable i, 2 i + 1 lower */
+} cr_workspace;
+
+#define CR_WS_MAGIC 0x43524331 /* "CRC1" */
+
+/* Bytes of buffer memory a workspace for m cables and n degrees of freedom needs (0 if m, n are
+ * out of range). Includes alignment slack: any `mem` pointer works. */
+size_t cr_workspace_size(int m, int n);
+
+/* sizeof(cr_workspace), for hosts that cannot see the struct (e.g. a ctypes binding). */
+size_t cr_workspace_struct_size(void);
+
+/* Degrees of freedom of a motion pattern (6, 3, 3, 2), or 0 if unknown. */
+int cr_pattern_dof(int pattern);
+
+/* Validate and copy the robot into the workspace, point the buffers into mem[0 .. mem_size),
+ * fill default settings. Returns CR_OK or CR_INVALID_ARGUMENT (info is not needed: sizes out of
+ * range, mem too small, non-finite geometry, negative radius, NULL arrays). */
+cr_status cr_workspace_init(cr_workspace *ws, void *mem, size_t mem_size, const cr_robot *robot);
+
+/* Inverse kinematics at one pose (pose_size entries): lengths (m,) in m and A^T (n, m) row-major.
+ * Either output may be NULL (the workspace keeps its copies ws->lengths, ws->AT). info may be NULL.
+ * Returns CR_OK, a CR_POSE_* status (info->cable) or CR_INVALID_ARGUMENT (non-finite pose). */
+cr_status cr_ik(cr_workspace *ws, const double pose[], double lengths[], double AT[], cr_info *info);
+
+/* Exact preload from a given structure matrix AT (n, m) row-major, wrench w_c (n,), reference
+ * forces f_ref (m,) and limits f_min, f_max (m,), all in N (N m for moments). Writes f_out (m,)
+ * and ws->N, ws->fp, ws->lam, ws->f. info may be NULL. AT may be ws->AT. */
+cr_status cr_preload(cr_workspace *ws, const double AT[], const double w_c[], const double f_ref[],
+                     const double f_min[], const double f_max[], double f_out[], cr_info *info);
+
+/* One control cycle: cr_ik at the pose, then cr_preload with f_ref = eta f_max + (1 - eta) f_min,
+ * eta in [0, 1]. f_out (m,) in N. info may be NULL. */
+cr_status cr_preload_cycle(cr_workspace *ws, const double pose[], const double w_c[], double eta,
+                           const double f_min[], const double f_max[], double f_out[], cr_info *info);
+
+/* A constant English text for a status ("ok", "infeasible", ...); never NULL. */
+const char *cr_status_text(int status);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* CR_CORE_H */
