@@ -90,7 +90,7 @@ def test_force_integral_stays_in_the_nullspace_after_infeasible_cycles(robot):
     # clamped infeasible targets give a force error outside ker A^T; the integral must not keep it
     y = np.array([0.0, 0.0, 1.2, 0.05, 0.0, 0.08])
     ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
-    ctl = ApcController(robot, ref, supervision=SupervisorOptions(enabled=False))
+    ctl = ApcController(robot, ref, supervision=SupervisorOptions(enabled=False), integral_leak_time=0.0)
     phi = motor_angles_from_lengths(robot, cable_lengths(robot, y))
     AT = structure_matrix(robot, y)
     big = np.linspace(1500.0, 3000.0, robot.m)  # a wrench no distribution inside [40, 800] N gives
@@ -101,6 +101,35 @@ def test_force_integral_stays_in_the_nullspace_after_infeasible_cycles(robot):
     integral = ctl.pid.integral
     assert np.linalg.norm(integral) > 0.0
     assert np.linalg.norm(P @ integral) <= 1e-9 * max(1.0, np.linalg.norm(integral))
+
+
+@pytest.mark.parametrize("robot", [BOX8, _box9()], ids=["box8", "box9"])
+def test_force_integral_outside_the_nullspace_decays_with_the_leak_time(robot):
+    # infeasible cycles leave a part outside ker A^T; once feasible (the force error then lies in ker A^T)
+    # that part decays exactly as exp(-t / integral_leak_time)
+    y = np.array([0.0, 0.0, 1.2, 0.05, 0.0, 0.08])
+    ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
+    tau = 0.05
+    ctl = ApcController(robot, ref, supervision=SupervisorOptions(enabled=False), integral_leak_time=tau)
+    phi = motor_angles_from_lengths(robot, cable_lengths(robot, y))
+    P = np.linalg.pinv(structure_matrix(robot, y)) @ structure_matrix(robot, y)
+    big = np.linspace(1500.0, 3000.0, robot.m)
+    for k in range(300):
+        ctl.step(k * 1e-3, phi, big)
+    assert not ctl.feasible
+    outside0 = np.linalg.norm(P @ ctl.pid.integral)
+    assert outside0 > 1e-3  # the leak keeps some of it while infeasible
+    for k in range(300, 400):
+        ctl.step(k * 1e-3, phi, np.full(robot.m, 300.0))  # a feasible distribution itself
+    assert ctl.feasible
+    np.testing.assert_allclose(np.linalg.norm(P @ ctl.pid.integral), outside0 * np.exp(-0.1 / tau), rtol=1e-6)
+
+
+def test_integral_leak_time_must_be_a_time():
+    ref = SampledReference(0.0, 1e-3, HOME[None, :], np.array([0.5]))
+    for bad in (-1.0, float("nan"), float("inf")):
+        with pytest.raises(ModelError, match="integral_leak_time"):
+            ApcController(BOX8, ref, integral_leak_time=bad)
 
 
 def test_box8_scenario_file_runs_with_its_robot():
@@ -314,3 +343,79 @@ def test_supervisor_thresholds_follow_the_robot_force_limits():
         ctl.step(k * 1e-3, phi, f + rng.normal(0.0, 0.3, 8))
     assert not [e for e in ctl.events if e.kind == "cable_loss"]
     assert SupervisorOptions.for_robot(load_robot("copacabana")) == SupervisorOptions()
+
+
+def test_loss_threshold_follows_the_planned_f_min_not_the_robot_file():
+    # CASPR robots often say f_min = 0; APC plans at the scenario's 50 N: a cable reading 3 N is lost
+    # (before: loss_force = 0.3 x the robot's 0 N = 0, so only negative readings counted)
+    zero = BOX8.replace(f_min=np.zeros(8))
+    y = np.array([0.0, 0.0, 1.2, 0.0, 0.0, 0.0])
+    ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
+    phi = motor_angles_from_lengths(zero, cable_lengths(zero, y))
+    ctl = ApcController(zero, ref, f_min=50.0, f_max=700.0)
+    assert ctl.supervisor.options.loss_force == pytest.approx(15.0)
+    rng = np.random.default_rng(2)
+    f = np.full(8, 200.0)
+    f[3] = 3.0
+    for k in range(100):
+        ctl.step(k * 1e-3, phi, f + rng.normal(0.0, 0.3, 8))
+    loss = [e for e in ctl.events if e.kind == "cable_loss"]
+    assert loss and loss[0].cable == 3 and "(should carry >= 50 N)" in loss[0].reason
+    # without a controller f_min the robot's (0 N) is the floor: nothing is called lost at 3 N
+    assert ApcController(zero, ref).supervisor.options.loss_force == 0.0
+
+
+def test_scaled_supervisor_thresholds_print_rounded():
+    strong = BOX8.replace(f_max=np.full(8, 1080.0))  # scale 1080 / 700: thresholds like 185.142857... N
+    y = np.array([0.0, 0.0, 1.2, 0.0, 0.0, 0.0])
+    ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
+    phi = motor_angles_from_lengths(strong, cable_lengths(strong, y))
+    ctl = ApcController(strong, ref)
+    rng = np.random.default_rng(3)
+    for k in range(60):
+        f = np.full(8, 200.0) + rng.normal(0.0, 0.3, 8)
+        if k == 40:
+            f[2] += 400.0  # one reading jumps: a sensor fault naming the jump threshold
+        ctl.step(k * 1e-3, phi, f)
+    ctl.supervisor.wrench(0.1, np.array([0.0, 0.0, 900.0, 0, 0, 0]))  # far off its low-pass
+    texts = [e.reason for e in ctl.events]
+    assert any("jump larger than 46.29 N" in r for r in texts), texts
+    assert any("(> 185.1 N)" in r for r in texts), texts
+
+
+def test_redundancy_three_step_factorises_once_and_matches_preload_exact(monkeypatch):
+    # rho >= 3 took preload_exact (one QR) plus a second QR for the integral's projection every cycle
+    import importlib
+
+    exact = importlib.import_module("cablerobot.statics.exact")
+    nullspace = importlib.import_module("cablerobot.statics.nullspace")
+
+    robot = _box9()
+    y = np.array([0.0, 0.0, 1.2, 0.02, 0.0, 0.05])
+    ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
+    ctl = ApcController(robot, ref, supervision=SupervisorOptions(enabled=False))
+    phi = motor_angles_from_lengths(robot, cable_lengths(robot, y))
+    calls = {"n": 0}
+
+    def counted(fn):
+        def wrapper(*a, **k):
+            calls["n"] += 1
+            return fn(*a, **k)
+
+        return wrapper
+
+    monkeypatch.setattr(exact, "preload_exact", counted(exact.preload_exact))
+    qr = nullspace.pseudo_inverse_and_nullspace_qr
+    monkeypatch.setattr(nullspace, "pseudo_inverse_and_nullspace_qr", counted(qr))
+    if ctl._chain is not None:
+        ctl._chain = counted(ctl._chain)
+    AT = structure_matrix(robot, y)
+    fmin, fmax = robot.f_min.astype(float), robot.f_max.astype(float)
+    fref = 0.5 * (fmin + fmax)
+    for k, f in enumerate([np.linspace(150.0, 350.0, 9), np.linspace(1500.0, 3000.0, 9)]):  # feasible, not
+        calls["n"] = 0
+        ctl.step(k * 1e-3, phi, f)
+        assert calls["n"] == 1  # one factorisation of A^T per cycle
+        want = exact.preload_exact(AT, AT @ f, fref, fmin, fmax)
+        np.testing.assert_allclose(ctl.forces_target, np.clip(want.forces, fmin, fmax), atol=1e-6)
+        assert ctl.feasible == (k == 0)

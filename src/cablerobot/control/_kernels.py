@@ -248,17 +248,21 @@ def pid_update(error, kp, ki, kd, dt, alpha, lim, integral, ef, started, active,
         u[i] = min(lim, max(-lim, ui))
 
 
-def project_nullspace(N, idx, full, loop, v, tmp) -> None:
-    """Project the planned cables' entries of ``v`` (m,) onto ``span(N)``: ``v_a <- N N^T v_a``.
+def project_nullspace(N, idx, full, loop, v, tmp, keep) -> None:
+    """Decay the part of ``v`` (m,) outside ``span(N)``: ``v_a <- N N^T v_a + keep (I - N N^T) v_a``.
 
     ``N`` (k, rho) is an orthonormal basis of ``ker A^T`` of the ``k`` planned
-    cables ``idx`` (all ``m`` in order when ``full``); ``tmp`` (rho,) is scratch.
-    Entries of cables with ``loop[i] == 0`` (not in the force loop) are set to 0
-    first; entries of unplanned cables are left alone. This keeps the force
-    PID's integral in the nullspace: a component outside it (accumulated while
-    infeasible targets were clamped, or left from the nullspace of an earlier
-    pose) would pull the platform off its pose, and the error of a feasible
-    cycle (which lies in the nullspace) could never unwind it.
+    cables ``idx`` (all ``m`` in order when ``full``); ``tmp`` (rho,) is scratch;
+    ``keep`` in ``[0, 1]`` is the share of the outside part kept this cycle
+    (``exp(-dt / tau)``; 0 projects fully). Entries of cables with
+    ``loop[i] == 0`` (not in the force loop) are set to 0 first; entries of
+    unplanned cables are left alone. This keeps the force PID's integral in the
+    nullspace at rest: a component outside it (accumulated while infeasible
+    targets were clamped, or left from the nullspace of an earlier pose) would
+    pull the platform off its pose, and the error of a feasible cycle (which
+    lies in the nullspace) could never unwind it. While the platform moves that
+    component stands in for the velocity feed-forward, so it decays with a time
+    constant instead of being cut every cycle.
     """
     k = N.shape[0]
     rho = N.shape[1]
@@ -277,7 +281,7 @@ def project_nullspace(N, idx, full, loop, v, tmp) -> None:
         s = 0.0
         for c in range(rho):
             s += N[i, c] * tmp[c]
-        v[j] = s
+        v[j] = s + keep * (v[j] - s)
 
 
 def check_forces(f, f_prev, same, lo, hi, max_jump, freeze_n, flags) -> int:

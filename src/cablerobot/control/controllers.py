@@ -35,6 +35,8 @@ its cable's ``f_max``.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cablerobot.control._kernels import kernels as _kernels
@@ -266,11 +268,19 @@ class ApcController(StdController):
     f_min, f_max : float or (m,) array_like, N, optional
         Force limits (default: the robot's).
     supervision : SupervisorOptions, optional
+        Default: :meth:`SupervisorOptions.for_robot` with ``loss_force`` from the
+        ``f_min`` given here (the floor APC plans with), not the robot file's.
     force_margin : float, N
         The preload is planned inside ``[f_min + margin, f_max - margin]`` so that
         force tracking errors while moving stay inside the limits (default 0;
         the bundled scenarios use 10 N). Infeasible problems are clamped into
         the full limits.
+    integral_leak_time : float, s
+        Time constant with which the force integral's part outside the nullspace
+        of ``A^T(y_tar)`` decays (see :func:`~cablerobot.control._kernels.project_nullspace`):
+        at rest it would hold the platform off its pose after an infeasible
+        stretch; while moving it helps tracking (default 1 s; 0 projects it away
+        every cycle).
 
     Attributes
     ----------
@@ -324,17 +334,25 @@ class ApcController(StdController):
         dt: float | None = None,
         supervision: SupervisorOptions | None = None,
         force_margin: float = 0.0,
+        integral_leak_time: float = 1.0,
     ) -> None:
         if robot.m <= robot.n:
             raise ModelError(apc_redundancy_message(robot))
+        m = robot.m
+        f_min_used = np.ascontiguousarray(
+            np.broadcast_to(robot.f_min if f_min is None else f_min, (m,)), dtype=float
+        )
+        if supervision is None:  # a cable planned at f_min that reads far below it is lost
+            supervision = SupervisorOptions.for_robot(robot, planned_f_min=f_min_used)
         super().__init__(
             robot, reference, kv=kv, velocity_feedforward=velocity_feedforward, dt=dt, supervision=supervision
         )
-        m = robot.m
         self._project = _kernels()["project_nullspace"]
-        self.f_min = np.ascontiguousarray(
-            np.broadcast_to(robot.f_min if f_min is None else f_min, (m,)), dtype=float
-        )
+        if not (np.isfinite(integral_leak_time) and integral_leak_time >= 0.0):
+            raise ModelError(f"integral_leak_time must be a finite time >= 0 s, got {integral_leak_time!r}")
+        self.integral_leak_time = float(integral_leak_time)
+        self._keep = math.exp(-self.dt / integral_leak_time) if integral_leak_time > 0.0 else 0.0
+        self.f_min = f_min_used
         self.f_max = np.ascontiguousarray(
             np.broadcast_to(robot.f_max if f_max is None else f_max, (m,)), dtype=float
         )
@@ -385,26 +403,32 @@ class ApcController(StdController):
         self._chain = statics_kernels("numba")["preload_chain"] if numba else None
 
     def _solve(self, AT: np.ndarray, w: np.ndarray, fref: np.ndarray) -> tuple[np.ndarray | None, int, float]:
-        """Exact preload for the planned cables: ``(forces or None, status, violation)``."""
-        from cablerobot.statics.exact import FEAS_RTOL, preload_exact
-        from cablerobot.statics.nullspace import RANK_TOL
+        """Exact preload for the planned cables: ``(forces or None, status, violation)``.
+
+        One Householder QR per cycle; its nullspace basis stays in ``self._N`` for
+        the integral's projection. The steps are :func:`~cablerobot.statics.exact.preload_exact`'s
+        (fused kernel, then the general minimax for an infeasible ``rho >= 3``).
+        """
+        from cablerobot.statics.exact import FEAS_RTOL, project_preload
+        from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_qr
 
         k = self._fa.size
-        if self._chain is not None and k - self.n <= 2:
+        if self._chain is not None:
             st, _it, v = self._chain(
                 AT, w, fref, self._fmin_a, self._fmax_a, RANK_TOL, FEAS_RTOL, 20 * k,
                 self._N, self._fp, self._lam, self._fa,
             )  # fmt: skip
             if st == 3:
                 return None, 3, float("inf")
-            return self._fa, int(st), float(v)
-        from cablerobot.statics.nullspace import pseudo_inverse_and_nullspace_qr
-
-        try:
-            sol = preload_exact(AT, w, fref, self._fmin_a, self._fmax_a)
-            self._N[...] = pseudo_inverse_and_nullspace_qr(AT)[1]  # for the integral's projection
-        except PoseError:
-            return None, 3, float("inf")
+            if st != 1 or k - self.n <= 2:
+                return self._fa, int(st), float(v)
+            sol = project_preload(self._N, self._fp, fref, self._fmin_a, self._fmax_a, rtol=FEAS_RTOL)
+        else:
+            try:
+                pinv, self._N[...] = pseudo_inverse_and_nullspace_qr(AT, RANK_TOL)
+            except PoseError:
+                return None, 3, float("inf")
+            sol = project_preload(self._N, pinv @ w, fref, self._fmin_a, self._fmax_a, rtol=FEAS_RTOL)
         return np.asarray(sol.forces), int(sol.status), float(sol.violation)
 
     def _react(self, t: float) -> None:
@@ -492,7 +516,8 @@ class ApcController(StdController):
         np.subtract(ftar, f, out=self._err)
         u = self.pid.update(self._err, self.force_loop)
         if st != 3:  # keep the integral in ker A^T(y_tar): no wind-up outside it (see project_nullspace)
-            self._project(self._N, self._idx, self._full, self.force_loop, self.pid.integral, self._ptmp)
+            self._project(self._N, self._idx, self._full, self.force_loop, self.pid.integral, self._ptmp,
+                          self._keep)
         self.omega -= u
         if not self._full:
             self.omega[self.active == 0] = 0.0

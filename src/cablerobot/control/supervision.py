@@ -33,7 +33,7 @@ Every reaction is a :class:`ControlEvent` ``(t, kind, cable, reason)``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -125,14 +125,17 @@ class SupervisorOptions:
     wrench_threshold: float = 120.0
 
     @classmethod
-    def for_robot(cls, robot: Any, **changes: Any) -> SupervisorOptions:
+    def for_robot(cls, robot: Any, *, planned_f_min: Any = None, **changes: Any) -> SupervisorOptions:
         """Thresholds scaled to a robot's force limits (the defaults suit limits up to 700 N).
 
         The force thresholds in N (``force_low``, ``force_high``, ``max_force_step``,
         ``wrench_threshold``) scale with ``s = max(f_max) / 700 N`` (never below 1),
-        and ``loss_force`` is at most 30 % of the smallest ``f_min`` (a cable that
-        legitimately carries little must not count as lost). The bundled robot
-        (f_max 700 N, f_min 50 N) gets the plain defaults. ``changes`` override.
+        and ``loss_force`` is at most 30 % of the smallest ``f_min`` the controller
+        plans with (``planned_f_min``, APC's ``f_min``; default the robot's): a cable
+        that legitimately carries little must not count as lost, and one planned at
+        50 N that reads 3 N is lost even on a robot whose file says ``f_min = 0``.
+        The bundled robot (f_max 700 N, f_min 50 N) gets the plain defaults.
+        ``changes`` override.
 
         Examples
         --------
@@ -146,15 +149,16 @@ class SupervisorOptions:
         """
         d = cls()
         sc = max(1.0, float(np.max(robot.f_max)) / 700.0)
+        floor = float(np.min(robot.f_min if planned_f_min is None else planned_f_min))
         vals = {
             "force_low": d.force_low * sc,
             "force_high": d.force_high * sc,
             "max_force_step": d.max_force_step * sc,
             "wrench_threshold": d.wrench_threshold * sc,
-            "loss_force": min(d.loss_force, 0.3 * float(np.min(robot.f_min))),
+            "loss_force": min(d.loss_force, max(0.0, 0.3 * floor)),
         }
         vals.update(changes)
-        return cls(**{**{f: getattr(d, f) for f in d.__dataclass_fields__}, **vals})
+        return replace(d, **vals)
 
     def __post_init__(self) -> None:
         for name in (
@@ -434,9 +438,9 @@ class Supervisor:
         if fl & 1:
             parts.append("non-finite reading")
         if fl & 2:
-            parts.append(f"reading {v:.1f} N outside [{o.force_low}, {o.force_high}] N")
+            parts.append(f"reading {v:.1f} N outside [{o.force_low:.4g}, {o.force_high:.4g}] N")
         if fl & 4:
-            parts.append(f"jump larger than {o.max_force_step} N in one cycle (to {v:.1f} N)")
+            parts.append(f"jump larger than {o.max_force_step:.4g} N in one cycle (to {v:.1f} N)")
         if fl & 8:
             parts.append(f"frozen for {o.freeze_cycles} cycles at {v:.3f} N")
         return ", ".join(parts)
@@ -452,7 +456,8 @@ class Supervisor:
             self._quiet = False
             self.changed = True
             fm = "" if f_min is None else f" (should carry >= {float(f_min[i]):.0f} N)"
-            self.log(t, "cable_loss", i, f"reads {f[i]:.1f} N < {o.loss_force} N for {o.loss_time} s{fm}")
+            why = f"reads {f[i]:.1f} N < {o.loss_force:.4g} N for {o.loss_time:g} s{fm}"
+            self.log(t, "cable_loss", i, why)
 
     # ---- wrench ------------------------------------------------------------
     def wrench(self, t: float, w: np.ndarray) -> None:
@@ -467,9 +472,9 @@ class Supervisor:
         d = self._wrench_check(w, self._w_ref, self._a_wrench)
         if not self.wrench_anomaly and d > o.wrench_threshold:
             self.wrench_anomaly = True
-            why = f"force part {d:.0f} N off its low-pass (> {o.wrench_threshold} N)"
+            why = f"force part {d:.0f} N off its low-pass (> {o.wrench_threshold:.4g} N)"
             self.log(t, "wrench_anomaly", -1, why)
         elif self.wrench_anomaly and d < 0.5 * o.wrench_threshold:
             self.wrench_anomaly = False
-            why = f"force part within {0.5 * o.wrench_threshold} N of its low-pass"
+            why = f"force part within {0.5 * o.wrench_threshold:.4g} N of its low-pass"
             self.log(t, "wrench_normal", -1, why)

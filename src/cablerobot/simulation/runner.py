@@ -338,6 +338,7 @@ def _controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenario) ->
         f_max=c.f_max,
         velocity_feedforward=c.velocity_feedforward,
         force_margin=c.force_margin,
+        integral_leak_time=c.integral_leak_time,
     )
 
 

@@ -82,6 +82,7 @@ class ControllerSection(_Section):
     f_min: NonNegative | None = None
     f_max: Positive | None = None
     force_margin: NonNegative = 0.0
+    integral_leak_time: NonNegative = 1.0
 
 
 class MismatchSection(_Section):
