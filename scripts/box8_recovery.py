@@ -1,4 +1,4 @@
-"""APC's pose accuracy after an infeasible stretch on box8 for several ``integral_leak_time`` values, and STD's.
+"""APC's pose accuracy after an infeasible stretch on box8, per ``integral_leak_time``, and STD's.
 
 box8 (``tests/data/box8.toml``) runs ``handling_short``'s motions; its rotated carry pose is infeasible for a
 moment. Printed per run, from 1 s after APC's last infeasible cycle on (jam window excluded): RMS and final
