@@ -132,6 +132,19 @@ def test_integral_leak_time_must_be_a_time():
             ApcController(BOX8, ref, integral_leak_time=bad)
 
 
+def test_box8_cable_loss_does_not_freeze_healthy_winches():
+    # losing cable 5 leaves box8 infeasible; cables that merely go slack then must not be declared lost
+    # one after the other with their winches stopped (APC collapsed to 573 mm while STD kept 22 mm)
+    sc = SHORT.with_changes(faults=[{"kind": "cable_loss", "cable": 5, "t_start": 3.0}])
+    logs = {c: run_handling(BOX8, sc, c) for c in ("std", "apc")}
+    err = {c: np.linalg.norm(g.target_pose[:, :3] - g.true_pose[:, :3], axis=1) for c, g in logs.items()}
+    assert err["apc"].max() <= 1.5 * err["std"].max(), (err["apc"].max(), err["std"].max())
+    lost = [e for e in logs["apc"].events if e.kind == "cable_loss"]
+    assert lost and lost[0].cable == 4  # the real loss is found
+    assert len(lost) <= 2  # at most one slack cable flagged at the moment of the loss, none later
+    assert all(e.t < 3.1 for e in lost)
+
+
 def test_box8_scenario_file_runs_with_its_robot():
     sc = load_scenario(DATA / "box8_handling.toml")
     assert Path(sc.robot).name == "box8.toml"

@@ -476,8 +476,8 @@ class ApcController(StdController):
         sup = self.supervisor
         if sup.changed:
             self._react(t)
-        if self.std_mode:
-            self.omega[self.active == 0] = 0.0
+        if self.std_mode:  # plain position control of every winch (a falsely flagged cable keeps its drive)
+            sup.loss_armed = False
             return self._finish(t)
         eta = self.eta
         fref = self._fref
@@ -495,6 +495,7 @@ class ApcController(StdController):
         viol -= self.force_margin
         self.feasible = st == 0 or (st == 1 and viol <= 1e-9 * self.f_max.max())
         self.violation = viol
+        sup.loss_armed = self.feasible  # a slack cable is a lost one only where the plan says it must pull
         if forces is not None and np.isfinite(forces).all():
             if self._full:  # np.maximum/np.minimum: np.clip costs microseconds on 8 numbers
                 np.minimum(np.maximum(forces, lo, out=ftar), hi, out=ftar)
@@ -518,7 +519,5 @@ class ApcController(StdController):
         if st != 3:  # keep the integral in ker A^T(y_tar): no wind-up outside it (see project_nullspace)
             self._project(self._N, self._idx, self._full, self.force_loop, self.pid.integral, self._ptmp,
                           self._keep)
-        self.omega -= u
-        if not self._full:
-            self.omega[self.active == 0] = 0.0
+        self.omega -= u  # a cable out of the plan has no force part (u = 0): its winch follows its length
         return self._finish(t)

@@ -234,6 +234,12 @@ class Supervisor:
         self.options = options if options is not None else SupervisorOptions()
         self.m, self.dt = int(m), float(dt)
         self.detect_loss = bool(detect_loss)
+        #: set by the controller each cycle: a low reading that starts while the preload plan is feasible
+        #: (every planned cable should then carry at least f_min) counts towards a cable loss; one that
+        #: starts during an infeasible stretch or without a plan (STD fallback) counts only if the reading
+        #: fell by more than max_force_step in one cycle (a snapped cable), not if it sank (a slack one)
+        self.loss_armed = True
+        self._f_loss_prev = np.full(m, np.nan)
         self.speed_max = np.ascontiguousarray(np.broadcast_to(speed_max, (m,)), dtype=float)
         k = _kernels()
         self._check_forces, self._check_encoders = k["check_forces"], k["check_encoders"]
@@ -447,7 +453,15 @@ class Supervisor:
 
     def _losses(self, t: float, f: np.ndarray, f_min: np.ndarray | None) -> None:
         o = self.options
-        if self._loss_check(f, o.loss_force, self.cable_ok, self._low, self._loss_need) == 0:
+        fresh = None if self.loss_armed else self._low == 0
+        found = self._loss_check(f, o.loss_force, self.cable_ok, self._low, self._loss_need)
+        if fresh is not None:  # not armed: a low reading that starts now counts only if it fell abruptly
+            with np.errstate(invalid="ignore"):
+                gradual = ~(self._f_loss_prev - f > o.max_force_step)  # a slack cable, not a snapped one
+            self._low[fresh & gradual] = 0
+            found = int(np.count_nonzero(self._low >= self._loss_need))
+        np.copyto(self._f_loss_prev, f)
+        if found == 0:
             return
         for i in np.flatnonzero(self._low >= self._loss_need):
             i = int(i)
