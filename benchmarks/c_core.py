@@ -12,6 +12,13 @@ poses; copacabana, gravity wrench). Beside it, in the same process and on the sa
 Python chain of ``benchmarks/preload.py`` (``fast_kinematics`` + ``preload_exact``; numba if
 installed, and numpy). Prints a markdown table: median, p99, p99.9 in us and the ratio of the
 medians to the C core.
+
+Second table (issue 10, second piece): the controller step. ``cr_apc_step`` / ``cr_std_step``
+(IK at the target, position law, observer, exact preload, force PID, integral projection, clip)
+timed inside C cycle by cycle along a 1 kHz reference on copacabana (a smooth loop around the
+home pose with eta stepping 0.1 / 0.9 / 0.3, synthetic encoder and force readings), beside
+``ApcController.step`` / ``StdController.step`` called from Python on the same inputs (with the
+supervisor as users get it, and disabled as in the C core).
 """
 
 from __future__ import annotations
@@ -41,6 +48,7 @@ def _module(path: Path, name: str):
 
 
 cc = _module(HERE.parent / "tests" / "c" / "cr_ctypes.py", "cr_ctypes")
+ctl_c = _module(HERE.parent / "tests" / "c" / "cr_control_ctypes.py", "cr_control_ctypes")
 preload_bench = _module(HERE / "preload.py", "preload_bench")
 
 
@@ -69,11 +77,76 @@ def time_python_chain(robot, poses, w, eta, backend, repeats):
     return np.asarray(samples) * 1e6, status
 
 
+def control_inputs(robot, cycles: int, dt: float = 1e-3, seed: int = 0) -> dict:
+    """A 1 kHz reference (smooth loop around the home pose, eta 0.1 / 0.9 / 0.3) and readings."""
+    from cablerobot import cable_lengths, motor_angles_from_lengths, preload_forces
+    from cablerobot.control.reference import SampledReference
+
+    rng = np.random.default_rng(seed)
+    t = np.arange(cycles) * dt
+    s = 2 * np.pi * t / 2.5
+    poses = np.repeat(np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]), cycles, 0)
+    poses[:, 0] += 0.15 * np.sin(s)
+    poses[:, 1] += 0.1 * (1 - np.cos(s))
+    poses[:, 2] += 0.05 * np.sin(2 * s)
+    poses[:, 3] += 0.05 * np.sin(s)
+    poses[:, 5] += 0.05 * np.sin(3 * s)
+    period = cycles * dt
+    eta = np.where(t < period / 3, 0.1, np.where(t < 2 * period / 3, 0.9, 0.3))
+    phi = motor_angles_from_lengths(robot, cable_lengths(robot, poses)) + rng.normal(
+        0, 1e-3, (cycles, robot.m)
+    )
+    f = np.asarray(preload_forces(robot, poses, gravity_wrench(robot, poses), 0.4).forces)
+    f = f + rng.normal(0, 3.0, f.shape)
+    return {"ref": SampledReference(0.0, dt, poses, eta), "poses": poses, "eta": eta, "phi": phi, "f": f}
+
+
+def time_python_steps(ctl, inp, repeats: int) -> np.ndarray:
+    """Per-call microseconds of ``ctl.step`` over the inputs, ``repeats`` passes (one untimed first)."""
+    phi, f, dt = inp["phi"], inp["f"], inp["ref"].dt
+    samples = []
+    for rep in range(repeats + 1):
+        for k in range(len(phi)):
+            t0 = time.perf_counter()
+            ctl.step(k * dt, phi[k], f[k])
+            t1 = time.perf_counter()
+            if rep:
+                samples.append(t1 - t0)
+    return np.asarray(samples) * 1e6
+
+
+def control_table(robot, cycles: int, repeats: int) -> list[tuple]:
+    """Rows (what, samples, median, p99, p99.9) of the controller step, C and Python."""
+    from cablerobot.control.controllers import ApcController, StdController
+    from cablerobot.control.supervision import SupervisorOptions
+
+    inp = control_inputs(robot, cycles)
+    off = SupervisorOptions.for_robot(robot, enabled=False)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        lib = ctl_c.load(ctl_c.build(Path(tmp), opt="-O2"))
+        for kind, cls in (("apc", ApcController), ("std", StdController)):
+            par = ctl_c.params(
+                cls(robot, inp["ref"], supervision=off, **({"force_margin": 10.0} if kind == "apc" else {}))
+            )
+            ns = ctl_c.time_control(
+                lib, robot, par, inp["poses"], inp["eta"], inp["phi"], inp["f"], repeats, apc=kind == "apc"
+            )
+            rows.append((f"C `cr_{kind}_step` (timed inside C)", len(ns), *_stats(ns / 1e3)))
+    for kind, cls in (("apc", ApcController), ("std", StdController)):
+        kw = {"force_margin": 10.0} if kind == "apc" else {}
+        for label, sup in (("supervisor on", None), ("supervisor off", off)):
+            us = time_python_steps(cls(robot, inp["ref"], supervision=sup, **kw), inp, max(1, repeats // 5))
+            rows.append((f"Python `{cls.__name__}.step` ({label})", len(us), *_stats(us)))
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=2000, help="poses on the recorded path")
     parser.add_argument("--repeats", type=int, default=5, help="timed passes over the path (C and numba)")
     parser.add_argument("--eta", type=float, default=0.2)
+    parser.add_argument("--cycles", type=int, default=3000, help="controller steps on the 1 kHz reference")
     args = parser.parse_args(argv)
     if cc.compiler() is None:
         print("no C compiler (cc/gcc) found: nothing to benchmark")
@@ -123,6 +196,14 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {name} | {k} | {cells} | {feas} of {len(poses)} |")
     print(f"\nC and Python statuses equal on every pose (eta = {args.eta:g}): {same}")
     print("Targets (issue 10): core cycle median <= 3 us, p99.9 <= 10 us.")
+    rows = control_table(robot, args.cycles, args.repeats)
+    print(f"\n## Controller step, copacabana, {args.cycles} cycles at 1 kHz, margin 10 N (APC)\n")
+    c_apc = rows[0][2]
+    print("| what | steps | median [us] | p99 [us] | p99.9 [us] | median / C APC step |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for name, k, med_, p99_, p999_ in rows:
+        print(f"| {name} | {k} | {med_:.2f} | {p99_:.2f} | {p999_:.2f} | {med_ / c_apc:.1f}x |")
+    print("\nTargets (issue 10): APC core cycle inside C median <= 3 us, p99.9 <= 10 us.")
     return 0
 
 

@@ -332,7 +332,7 @@ def test_invalid_arguments_are_refused(lib):
 
 #: external symbols the core may use: libm, and the mem* functions a compiler emits for loops
 #: (which even a freestanding C implementation must provide)
-ALLOWED_IMPORTS = {"acos", "atan2", "cos", "sin", "sincos", "hypot", "sqrt", "fmod", "fabs"}
+ALLOWED_IMPORTS = {"acos", "atan2", "cos", "sin", "sincos", "hypot", "sqrt", "fmod", "fabs", "exp"}
 ALLOWED_IMPORTS |= {"memcpy", "memmove", "memset", "__stack_chk_fail"}
 
 
@@ -351,7 +351,8 @@ def test_core_needs_no_heap_io_or_globals(tmp_path):
                 imported.add(parts[-1])
             elif len(parts) == 3 and parts[1] in "BbDdCGgSs":
                 writable.append(parts[2])
-    own = {"cr_ik", "cr_preload", "cr_all_finite", "cr_finish"}
+    own = {"cr_ik", "cr_preload", "cr_all_finite", "cr_finish", "cr_workspace_init", "cr_workspace_size",
+           "cr_pattern_dof"}
     assert imported - own <= ALLOWED_IMPORTS, sorted(imported - own - ALLOWED_IMPORTS)
     assert writable == []
 

@@ -226,6 +226,161 @@ cr_status cr_preload_cycle(cr_workspace *ws, const double pose[], const double w
 /* A constant English text for a status ("ok", "infeasible", ...); never NULL. */
 const char *cr_status_text(int status);
 
+/* =========================================================================================
+ * CONTROL LAWS (cr_control.c): the per-cycle controller step of STD and APC.
+ *
+ * Same semantics as the Python reference src/cablerobot/control/controllers.py
+ * (StdController.step, ApcController.step) and its kernels control/_kernels.py (position_step,
+ * pid_update, project_nullspace, guard_command), run with SupervisorOptions(enabled=False):
+ * the supervisor's per-cycle plausibility checks (encoder glitches, frozen / jumping force
+ * sensors, cable loss, drive saturation, wrench anomaly, re-planning on m - 1 cables) are NOT
+ * in this core yet (a later piece of issue 10). What remains of the sanitising without the
+ * supervisor is done here: a non-finite encoder angle or force reading is replaced by the last
+ * finite one of that cable (0 before the first), so no NaN reaches the laws.
+ *
+ * Per cycle the HOST SUPPLIES (all SI, cable order = rows 0 .. m-1):
+ *   y_tar[pose_size]  target pose at this cycle (the Python reference samples SampledReference:
+ *                     feed the same samples), m / rad;
+ *   eta               (APC) preload parameter in [0, 1] at this cycle, 1;
+ *   phi[m]            measured motor angles, rad (grow when cable is paid out:
+ *                     l = l_0 + phi / scale, scale = i_G / R_D);
+ *   f_meas[m]         measured cable forces, N.
+ * and GETS BACK omega_out[m], rad/s, the motor speed commands, each within +-speed_max[i].
+ *
+ * One cycle (STD):
+ *   cr_ik at y_tar: lengths l and A^T(y_tar);  phi_d = (l - l_0) scale;
+ *   omega = Kv (phi_d - phi)  (+ (phi_d - phi_d,prev) / dt with velocity_feedforward, from the
+ *   second cycle on);  w_obs = A^T(y_tar) f_meas (observer, reported);  omega clipped to
+ *   +-speed_max (non-finite -> 0, a last guard).
+ * APC adds, before the clip:
+ *   f_ref = eta f_max + (1 - eta) f_min (full limits);
+ *   exact preload (cr_preload) for w_obs on the planning limits
+ *     [f_min + margin, max(f_max - margin, f_min + margin + 1 N)];
+ *   feasible = status OK, or INFEASIBLE with violation - margin <= 1e-9 max(f_max)
+ *     (outside the planning limits by no more than the margin); INFEASIBLE beyond that,
+ *     ITERATION_CAP and SINGULAR are flagged infeasible (info.feasible = 0);
+ *   f_tar = the preload clamped into the full limits [f_min, f_max] (SINGULAR: f_tar keeps the
+ *     previous cycle's value, initially 0);
+ *   u = PID(f_tar - f_meas) per cable: u = Kp e + I + Kd de_f/dt, |u| <= output_limit, the
+ *     integral I += Ki dt e only when that does not push u further beyond the limit in the
+ *     direction of e (anti-windup); derivative on the error filtered with
+ *     alpha = dt / (dt + derivative_filter);
+ *   unless SINGULAR: I <- N N^T I + keep (I - N N^T) I, keep = exp(-dt / integral_leak_time)
+ *     (0 for a leak time of 0), N the nullspace basis of A^T(y_tar) of this cycle;
+ *   omega = omega_q - u  (reels in when f_tar > f_meas).
+ *
+ * Return value of a step:
+ *   STD: CR_OK, or a CR_POSE_* status / CR_INVALID_ARGUMENT;
+ *   APC: the preload status (CR_OK, CR_INFEASIBLE, CR_ITERATION_CAP, CR_SINGULAR), or a
+ *        CR_POSE_* status / CR_INVALID_ARGUMENT.
+ *   omega_out is written for CR_OK .. CR_SINGULAR; on a CR_POSE_* status (info.cable names the
+ *   cable; Python raises PoseError there) or CR_INVALID_ARGUMENT (NULL pointer, non-finite y_tar,
+ *   eta outside [0, 1], uninitialised controller) omega_out and the controller state are left
+ *   unchanged: the host keeps its previous command or stops.
+ * Where C and Python differ: as cr_preload (rho >= 3 and infeasible: Python's LP best effort vs
+ *   the core's balanced best effort; the flag agrees, f_tar does not).
+ *
+ * Memory (as the workspace): size = cr_apc_size(m, n) (or cr_std_size); the caller owns the
+ * block; cr_apc_init(&c, mem, size, &robot, &params) copies robot and parameters (the arrays
+ * may be freed afterwards). No step allocates. One struct per controller.
+ * ========================================================================================= */
+
+/* Drive data and gains of the position loop (arrays (m,), copied at init). */
+typedef struct cr_std_params {
+    double dt;                    /* s, control period, > 0 */
+    double kv;                    /* 1/s, position gain Kv (paper: 16.7), finite, >= 0 */
+    int velocity_feedforward;     /* 0/1: add d phi_d / dt (finite difference) */
+    const double *length_offsets; /* (m,), m, l_0: cable length at motor angle 0 */
+    const double *scale;          /* (m,), rad/m, i_G / R_D (gear ratio / drum radius), finite */
+    const double *speed_max;      /* (m,), rad/s, > 0 (+inf allowed: no limit) */
+} cr_std_params;
+
+/* APC gains and limits (arrays (m,), copied at init). Python defaults in brackets. */
+typedef struct cr_apc_params {
+    cr_std_params std;
+    double kp;                 /* (rad/s)/N, >= 0 [0.02] */
+    double ki;                 /* (rad/s)/(N s), >= 0 [1.0] */
+    double kd;                 /* (rad/s) s/N, >= 0 [0] */
+    double output_limit;       /* rad/s, > 0, limit of the force loop's output [60] */
+    double derivative_filter;  /* s, >= 0, time constant of the derivative filter [5e-3] */
+    double force_margin;       /* N, in [0, min(f_max - f_min) / 2) [0] */
+    double integral_leak_time; /* s, >= 0 [1]; 0 projects the integral into ker A^T every cycle */
+    const double *f_min;       /* (m,), N, finite, f_min < f_max */
+    const double *f_max;       /* (m,), N */
+} cr_apc_params;
+
+/* Position-control state (STD). Fields read-only for the host. */
+typedef struct cr_std {
+    int initialised;           /* CR_CTL_MAGIC after init */
+    int m, n;
+    double dt, kv;
+    int velocity_feedforward;
+    int have_prev;             /* phi_d_prev valid (feed-forward) */
+    int have_meas;             /* a reading was seen (hold of non-finite readings) */
+    double w_obs[CR_MAX_DOF];  /* N, N m: observed wrench A^T(y_tar) f_meas of the last cycle */
+    double *l0;                /* (m,), m */
+    double *scale;             /* (m,), rad/m */
+    double *speed_max;         /* (m,), rad/s */
+    double *phi;               /* (m,), rad, encoder angles used (non-finite held) */
+    double *f;                 /* (m,), N, forces used (non-finite held) */
+    double *phi_d;             /* (m,), rad, target motor angles of the last cycle */
+    double *phi_d_prev;        /* (m,), rad */
+    double *omega;             /* (m,), rad/s, last command (after the clip) */
+    cr_workspace ws;           /* kinematics and preload workspace (ws.AT = A^T(y_tar)) */
+} cr_std;
+
+/* APC state. Fields read-only for the host. */
+typedef struct cr_apc {
+    cr_std std;
+    double kp, ki, kd, output_limit, alpha, keep, force_margin, f_max_max;
+    int started;               /* PID derivative state initialised */
+    int infeasible_steps;      /* count of flagged cycles */
+    double *f_min, *f_max;     /* (m,), N, full limits (clamp of f_tar) */
+    double *fmin_a, *fmax_a;   /* (m,), N, planning limits (with the margin) */
+    double *fref;              /* (m,), N */
+    double *f_tar;             /* (m,), N, force target of the last cycle */
+    double *fsol;              /* (m,), N, unclamped preload of the last cycle */
+    double *integral;          /* (m,), rad/s, PID integral */
+    double *ef;                /* (m,), N, filtered error (derivative) */
+    double *ptmp;              /* (rho,) scratch */
+} cr_apc;
+
+/* Per-cycle diagnostics of a controller step. */
+typedef struct cr_ctl_info {
+    cr_status status;        /* same as the return value */
+    int cable;               /* 0-based row a pose error refers to, else -1 */
+    int feasible;            /* APC: 1 if the preload was feasible (see above); STD: 1 */
+    cr_status preload;       /* APC: status of cr_preload this cycle; STD: CR_OK */
+    int iterations;          /* APC: cr_info.iterations of the preload */
+    double violation;        /* APC: N, largest violation of the preload w.r.t. the planning
+                                limits minus force_margin (as ApcController.violation;
+                                0 when SINGULAR, where Python has inf) */
+    int clipped;             /* cables whose command hit +-speed_max this cycle */
+} cr_ctl_info;
+
+#define CR_CTL_MAGIC 0x43524332 /* "CRC2" */
+
+/* Bytes a controller for m cables and n degrees of freedom needs (0 if out of range). */
+size_t cr_std_size(int m, int n);
+size_t cr_apc_size(int m, int n);
+
+/* Validate and copy robot and parameters, carve the buffers from mem[0 .. mem_size).
+ * CR_OK or CR_INVALID_ARGUMENT (bad sizes, too little memory, a parameter out of range;
+ * APC additionally needs m > n). */
+cr_status cr_std_init(cr_std *c, void *mem, size_t mem_size, const cr_robot *robot, const cr_std_params *p);
+cr_status cr_apc_init(cr_apc *c, void *mem, size_t mem_size, const cr_robot *robot, const cr_apc_params *p);
+
+/* Forget the history (feed-forward; APC: PID integral and derivative state). */
+void cr_std_reset(cr_std *c);
+void cr_apc_reset(cr_apc *c);
+
+/* One control cycle at time t (s; reserved for the supervisor, unused by the laws). info may
+ * be NULL. See the block above for inputs, outputs and statuses. */
+cr_status cr_std_step(cr_std *c, double t, const double y_tar[], const double phi[], const double f_meas[],
+                      double omega_out[], cr_ctl_info *info);
+cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, const double phi[],
+                      const double f_meas[], double omega_out[], cr_ctl_info *info);
+
 #ifdef __cplusplus
 }
 #endif
