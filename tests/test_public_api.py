@@ -106,3 +106,12 @@ def test_console_script_entry_point():
 
     eps = {ep.name: ep.value for ep in entry_points(group="console_scripts")}
     assert eps.get("cablerobot") == "cablerobot.cli.main:main"
+
+
+def test_one_pose_planners_are_exported():
+    for name in ("PreloadPlanner", "KinematicsPlanner", "PlannerResult"):
+        assert name in cablerobot.__all__, name
+    p = _params(cablerobot.PreloadPlanner)
+    assert list(p) == ["robot", "f_min", "f_max", "model"] and p["model"] == "pulley"
+    assert list(_params(cablerobot.PreloadPlanner.solve))[1:4] == ["pose", "w_c", "eta"]
+    assert list(_params(cablerobot.KinematicsPlanner)) == ["robot", "model"]

@@ -15,6 +15,7 @@ from cablerobot.statics.nullspace import (
     pseudo_inverse_and_nullspace,
     pseudo_inverse_and_nullspace_qr,
 )
+from cablerobot.statics.planner import KinematicsPlanner, PlannerResult, PreloadPlanner
 from cablerobot.statics.preload import SCIPY_RTOL, eta_has_effect, preload_forces
 from cablerobot.statics.result import STATUS_CODES, PreloadResult
 from cablerobot.statics.wrench import gravity_wrench
@@ -25,6 +26,9 @@ __all__ = [
     "SCIPY_RTOL",
     "STATUS_CODES",
     "ExactPreload",
+    "KinematicsPlanner",
+    "PlannerResult",
+    "PreloadPlanner",
     "PreloadResult",
     "advanced_structure_matrix",
     "align_nullspace",

@@ -1,0 +1,90 @@
+"""Loader of the compiled C core ``cablerobot._cr_core`` (built by cffi at ``pip install``).
+
+The extension is optional: ``setup.py`` skips it with one warning where no C compiler works, and
+the package then runs its numpy/numba implementation. This module imports the extension once, on
+first use (never at package import), and tells which path is active:
+
+* :func:`available` - True if the compiled core is loaded;
+* :func:`load` - the extension module (``.ffi``, ``.lib``) or None;
+* :func:`warn_fallback` - the one ``UserWarning`` of the fallback, issued once per process on the
+  first use of a fast API without the core.
+
+Set ``CABLEROBOT_DISABLE_CCORE=1`` to force the fallback (e.g. to compare both paths).
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from types import ModuleType
+from typing import Any
+
+__all__ = ["ENV_DISABLE", "PATTERN_CODES", "available", "load", "reason", "warn_fallback"]
+
+#: environment variable that disables the compiled core (any value but "" and "0")
+ENV_DISABLE = "CABLEROBOT_DISABLE_CCORE"
+#: motion pattern -> ``cr_pattern`` code of the core
+PATTERN_CODES = {"3R3T": 0, "1R2T": 1, "3T": 2, "2T": 3}
+
+#: loader state: "module" (module or None), "reason" (why not), "warned" (bool)
+_STATE: dict[str, Any] = {}
+
+
+def _import() -> ModuleType:
+    from cablerobot import _cr_core  # the cffi extension (absent without a compiler)
+
+    return _cr_core
+
+
+def load() -> ModuleType | None:
+    """The compiled core (attributes ``ffi`` and ``lib``), or None if it is not available.
+
+    The import is attempted once; the result (and the reason of a failure, see :func:`reason`)
+    is kept for the process.
+    """
+    if "module" not in _STATE:
+        module = None
+        if os.environ.get(ENV_DISABLE, "").strip() not in ("", "0"):
+            why = f"disabled by {ENV_DISABLE}"
+        else:
+            try:
+                module = _import()
+                why = ""
+            except ImportError as exc:  # not built (no compiler at install) or broken
+                why = f"cablerobot._cr_core not importable: {exc}"
+        _STATE["module"] = module
+        _STATE["reason"] = why
+    return _STATE["module"]
+
+
+def available() -> bool:
+    """True if the compiled C core is loaded (False: the numpy/numba fallback is used)."""
+    return load() is not None
+
+
+def reason() -> str:
+    """Why the compiled core is not used ("" if it is)."""
+    load()
+    return str(_STATE["reason"])
+
+
+def warn_fallback(what: str, stacklevel: int = 2) -> None:
+    """Issue the fallback's ``UserWarning`` (once per process): ``what`` runs without the C core.
+
+    Parameters
+    ----------
+    what : str
+        The API that falls back, e.g. ``"PreloadPlanner"``.
+    stacklevel : int
+        As :func:`warnings.warn`, counted from the caller of this function.
+    """
+    if _STATE.get("warned"):
+        return
+    _STATE["warned"] = True
+    hint = "" if ENV_DISABLE in reason() else ". Reinstall with a C compiler to build it"
+    warnings.warn(
+        f"{what}: the compiled C core is not available ({reason()}); "
+        f"using the slower numpy/numba implementation (same results){hint}",
+        UserWarning,
+        stacklevel=stacklevel + 1,
+    )
