@@ -11,7 +11,8 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "cablerobot"
 
 #: rank of each subpackage; a module may import only from packages of lower or equal rank
 RANK = {
-    "errors": 0, "_validation": 0, "data": 0, "_ccore": 0, "core_c": 0, "model": 1, "kinematics": 2, "statics": 3,
+    "errors": 0, "_validation": 0, "data": 0, "_ccore": 0, "core_c": 0, "model": 1, "kinematics": 2,
+    "statics": 3,
     "analysis": 4, "control": 4, "simulation": 5, "studies": 6, "cli": 7,
 }
 
