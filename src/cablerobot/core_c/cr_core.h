@@ -232,9 +232,12 @@ const char *cr_status_text(int status);
  * Same semantics as the Python reference src/cablerobot/control/controllers.py
  * (StdController.step, ApcController.step) and its kernels control/_kernels.py (position_step,
  * pid_update, project_nullspace, guard_command), run with SupervisorOptions(enabled=False):
- * the supervisor's per-cycle plausibility checks (encoder glitches, frozen / jumping force
- * sensors, cable loss, drive saturation, wrench anomaly, re-planning on m - 1 cables) are NOT
- * in this core yet (a later piece of issue 10). What remains of the sanitising without the
+ * the laws do not call the supervisor. Its per-cycle plausibility checks (encoder glitches,
+ * frozen / jumping force sensors, cable loss, drive saturation, wrench anomaly) are in
+ * cr_supervise.c (section SUPERVISOR below: call cr_sup_measure before the step and feed the
+ * step its checked readings); its REACTIONS (excluding a sensor from the force loop,
+ * re-planning on fewer cables, the STD fallback) are not in this core yet (a later piece of
+ * issue 10). What remains of the sanitising without the
  * supervisor is done here: a non-finite encoder angle or force reading is replaced by the last
  * finite one of that cable (0 before the first), so no NaN reaches the laws.
  *
@@ -380,6 +383,170 @@ cr_status cr_std_step(cr_std *c, double t, const double y_tar[], const double ph
                       double omega_out[], cr_ctl_info *info);
 cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, const double phi[],
                       const double f_meas[], double omega_out[], cr_ctl_info *info);
+
+/* =========================================================================================
+ * SUPERVISOR (cr_supervise.c): the per-cycle plausibility checks of the measurements.
+ *
+ * Same semantics as the Python reference src/cablerobot/control/supervision.py (Supervisor.
+ * encoders / drives / forces with _physical_jumps and _losses / wrench, SupervisorOptions) and
+ * its kernels control/_kernels.py (check_forces, check_encoders, drive_check, loss_check,
+ * wrench_check); checked cycle by cycle in tests/test_c_supervise.py. No logging and no strings
+ * in the cycle: each call returns a bit mask of FINDINGS (CR_SUP_EV_*, one bit per kind of
+ * Python ControlEvent raised in that call) and writes per-cable flags; cr_finding_text(bit)
+ * gives the English text for the host's log (cable i is "cable i+1" there).
+ *
+ * Per cycle the HOST calls, in this order (as StdController/ApcController._sanitise does):
+ *   1. cr_sup_measure(s, t, phi_raw, omega_prev, f_raw, phi_out, f_out, flags)
+ *        phi_raw[m] rad raw encoder angles, omega_prev[m] rad/s the previous cycle's speed
+ *        command after the clip (0 before the first), f_raw[m] N raw force readings.
+ *        Runs the encoder check (a jump > encoder_speed_factor max(speed_max) dt or a non-finite
+ *        reading: phi_out[i] = phi_out,prev[i] + omega_prev[i] dt, the prediction, until the
+ *        reading is within encoder_tolerance of it or encoder_timeout has passed), the drive
+ *        check (from the second call on), the force check (non-finite, range, jump, frozen;
+ *        a flagged sensor is excluded, LATCHED: f_out[i] = its last plausible reading) and, with
+ *        detect_loss, the cable-loss check (f_out[i] = 0 for a lost cable, latched).
+ *        phi_out and f_out are always finite: use them in the laws, never the raw readings.
+ *   2. the control laws with phi_out, f_out; then
+ *      cr_sup_wrench(s, t, w_obs) with the observed wrench A^T(y_tar) f_out (its first
+ *      min(n, 3) entries are the force part compared with its low-pass).
+ *   3. with detect_loss: set s->loss_armed for the NEXT cycle: 1 while the preload plan is
+ *      feasible, 0 when it is infeasible or in the STD fallback (as ApcController.step sets
+ *      Supervisor.loss_armed). A fresh low reading counts towards a loss only while armed, or
+ *      when it fell by more than max_force_step in one cycle (a snapped cable, not a slack one).
+ *
+ * flags[i] (per cable, this cycle): CR_SUP_F_* = the force check's bits (after clearing jumps
+ *   judged physical: several forces moving at once, a wrench anomaly, or within 50 ms of such an
+ *   event), CR_SUP_E_JUMP = the encoder check flagged the raw reading, plus the CR_SUP_EV_* bits
+ *   of the findings raised for that cable this cycle.
+ * State the host reads (0/1 per cable, latched until cr_sup_reset): s->sensor_ok (0 = sensor
+ *   excluded), s->cable_ok (0 = cable lost), s->encoder_ok (0 while the prediction replaces the
+ *   reading), s->drive_saturated, s->wrench_anomaly, s->changed (set on a sensor fault, cable
+ *   loss or drive saturation; the host clears it after reacting).
+ *
+ * WHAT THE HOST MUST DO WITH IT (the REACTIONS, ApcController._react, are not in this core yet:
+ * cr_apc_step does not read the supervisor). Until they are, when s->changed is set:
+ *   - CR_SUP_EV_SENSOR_FAULT / sensor_ok[i] = 0: cable i must leave the force loop (position
+ *     control only, i.e. STD for that cable); cr_apc_step cannot do that: either run cr_std_step
+ *     for the whole robot (the safe fallback) or stop;
+ *   - CR_SUP_EV_CABLE_LOSS / cable_ok[i] = 0: the preload must be re-planned on the remaining
+ *     cables (m - 1 cables; with m - 1 <= n no redundancy is left: STD fallback). cr_apc_step
+ *     plans on all m cables, so switch to cr_std_step (or stop);
+ *   - CR_SUP_EV_DRIVE_SATURATION: f_max of that cable is to be capped at
+ *     max(f_min + 1 N, min(f_max, drive_force_margin * f_out[i])); without re-initialising the
+ *     APC controller with the reduced limit, switch to cr_std_step;
+ *   - encoder and wrench findings need no reaction (phi_out already uses the prediction; the
+ *     wrench anomaly only feeds the jump judgement and the log).
+ *   After switching, clear s->changed. Passing f_out and phi_out (not the raw readings) to the
+ *   laws is required in every case.
+ *
+ * Memory: size = cr_sup_size(m); cr_sup_init(&s, mem, size, m, dt, speed_max, &opts, detect_loss)
+ * copies speed_max; fill opts with cr_sup_options_default (SupervisorOptions()) and, for a robot
+ * with other force limits, cr_sup_options_for_robot (SupervisorOptions.for_robot). Returns
+ * CR_OK, or CR_INVALID_ARGUMENT (bad m/dt/speed_max, too little memory, an option out of the
+ * range SupervisorOptions.__post_init__ accepts, NULL pointers). The cycle calls return the
+ * findings (>= 0), or -1 for a NULL pointer or an uninitialised struct (nothing changed then).
+ * ========================================================================================= */
+
+/* per-cable flag bits written by the check (flags[i]) */
+#define CR_SUP_F_NONFINITE 1 /* force reading non-finite */
+#define CR_SUP_F_RANGE 2     /* force reading outside [force_low, force_high] */
+#define CR_SUP_F_JUMP 4      /* force reading jumped more than max_force_step (not physical) */
+#define CR_SUP_F_FROZEN 8    /* the same reading freeze_cycles times in a row */
+#define CR_SUP_E_JUMP 16     /* encoder reading non-finite or moved more than possible */
+/* findings (returned masks; also set in flags[i] for the cable concerned) */
+#define CR_SUP_EV_SENSOR_FAULT 256         /* "sensor_fault": sensor excluded (latched) */
+#define CR_SUP_EV_CABLE_LOSS 512           /* "cable_loss": cable lost (latched, detect_loss) */
+#define CR_SUP_EV_ENCODER_GLITCH 1024      /* "encoder_glitch": prediction replaces the reading */
+#define CR_SUP_EV_ENCODER_RECOVERED 2048   /* "encoder_recovered" */
+#define CR_SUP_EV_ENCODER_REREFERENCED 4096 /* "encoder_rereferenced": accepted after the timeout */
+#define CR_SUP_EV_DRIVE_SATURATION 8192    /* "drive_saturation": drive does not follow (latched) */
+#define CR_SUP_EV_WRENCH_ANOMALY 16384     /* "wrench_anomaly" (no cable) */
+#define CR_SUP_EV_WRENCH_NORMAL 32768      /* "wrench_normal" (no cable) */
+#define CR_SUP_MAX_LOSS_CYCLES 1000000000L /* cap of round(loss_time / dt) */
+#define CR_SUP_MAGIC 0x43524333            /* "CRC3" */
+
+/* Thresholds, SI units; the fields and defaults of SupervisorOptions. */
+typedef struct cr_sup_options {
+    int enabled;                 /* 0: no checks (non-finite values are still held) [1] */
+    double force_low;            /* N [-20] */
+    double force_high;           /* N [2000] */
+    double max_force_step;       /* N per cycle [30] */
+    int freeze_cycles;           /* identical readings in a row, >= 2 [50] */
+    double loss_force;           /* N, in [0, force_high) [15] */
+    double loss_time;            /* s [0.03] */
+    double encoder_speed_factor; /* 1 [1.5] */
+    double encoder_tolerance;    /* rad [0.2] */
+    double encoder_timeout;      /* s [0.5] */
+    double drive_speed_error;    /* rad/s [10] */
+    double drive_time;           /* s, low-pass of the speed error [0.05] */
+    double drive_force_margin;   /* 1, in (0, 1] [0.9] (used by the reaction, not the checks) */
+    double wrench_time_constant; /* s [0.3] */
+    double wrench_threshold;     /* N [120] */
+} cr_sup_options;
+
+/* Supervisor state. Fields read-only for the host except loss_armed and changed. */
+typedef struct cr_supervisor {
+    int initialised;          /* CR_SUP_MAGIC after init */
+    int m, detect_loss;
+    double dt;                /* s */
+    cr_sup_options o;
+    double max_step;          /* rad, encoder_speed_factor max(speed_max) dt */
+    double a_drive, a_wrench; /* 1, low-pass coefficients dt / (dt + T) */
+    long loss_need;           /* cycles, max(1, round(loss_time / dt)) (half to even) */
+    int loss_armed;           /* host sets it each cycle (see above) [1] */
+    int changed;              /* set by a sensor fault, cable loss, drive saturation; host clears */
+    int wrench_anomaly;       /* 0/1 */
+    int n_excluded;           /* sensors excluded so far */
+    int n_glitch;             /* encoders currently replaced by their prediction */
+    int have_f, have_phi, have_phi_prev, have_w, quiet;
+    double turbulent_until;   /* s, jumps count as physical until then */
+    double w_ref[3];          /* N, low-pass of the observed force part */
+    double *speed_max;        /* (m,), rad/s */
+    double *f_prev;           /* (m,), N, last finite reading (check_forces) */
+    double *f_before;         /* (m,), N, f_prev before this cycle's check */
+    double *f_good;           /* (m,), N, last plausible reading */
+    double *f_loss_prev;      /* (m,), N, previous raw reading (loss rule) */
+    double *phi_raw_prev;     /* (m,), rad, previous raw encoder reading */
+    double *phi_out;          /* (m,), rad, previous checked angles */
+    double *phi_prev;         /* (m,), rad, checked angles of the previous cycle (drive check) */
+    double *glitch_since;     /* (m,), s */
+    double *speed_err;        /* (m,), rad/s, low-pass of command - encoder speed */
+    long *same;               /* (m,), identical readings in a row (saturates) */
+    long *low;                /* (m,), cycles of a low reading */
+    int *fflags;              /* (m,), CR_SUP_F_* of the last force check */
+    int *eflags;              /* (m,), 1 if the last encoder check flagged the reading */
+    int *sensor_ok, *cable_ok, *encoder_ok, *drive_saturated, *suspect; /* (m,), 0/1 */
+} cr_supervisor;
+
+/* SupervisorOptions() defaults. */
+void cr_sup_options_default(cr_sup_options *o);
+
+/* SupervisorOptions.for_robot: scale force_low, force_high, max_force_step, wrench_threshold by
+ * max(1, f_max_max / 700 N); loss_force = min(15 N, max(0, 0.3 planned_f_min_min)). o must hold
+ * the defaults (as for_robot starts from them). */
+void cr_sup_options_for_robot(cr_sup_options *o, double f_max_max, double planned_f_min_min);
+
+/* Bytes a supervisor for m cables needs (0 if m is out of 1 .. CR_MAX_CABLES). */
+size_t cr_sup_size(int m);
+
+/* Validate, copy speed_max (m,) rad/s (> 0, +inf allowed) and the options, carve the buffers. */
+cr_status cr_sup_init(cr_supervisor *s, void *mem, size_t mem_size, int m, double dt, const double speed_max[],
+                      const cr_sup_options *o, int detect_loss);
+
+/* Forget every state (as a new Supervisor): latches cleared, loss_armed = 1. */
+void cr_sup_reset(cr_supervisor *s);
+
+/* Step 1 of a cycle (see above). flags (m,) may be NULL. Returns the findings or -1. */
+int cr_sup_measure(cr_supervisor *s, double t, const double phi_raw[], const double omega_prev[],
+                   const double f_raw[], double phi_out[], double f_out[], int flags[]);
+
+/* Step 2: the observed wrench w (nw entries, nw >= 1; the first min(nw, 3) are used). Returns
+ * CR_SUP_EV_WRENCH_ANOMALY / CR_SUP_EV_WRENCH_NORMAL / 0, or -1. */
+int cr_sup_wrench(cr_supervisor *s, double t, const double w[], int nw);
+
+/* A constant English text for ONE finding or flag bit (e.g. "force sensor excluded ..."); for an
+ * unknown value "unknown finding"; never NULL. */
+const char *cr_finding_text(int bit);
 
 #ifdef __cplusplus
 }
