@@ -145,6 +145,21 @@ def test_box8_cable_loss_does_not_freeze_healthy_winches():
     assert all(e.t < 3.1 for e in lost)
 
 
+def test_apc_steps_on_a_point_mass_in_a_plane():
+    # a 2T robot's observed wrench has 2 entries: the supervisor's wrench check crashed on it
+    corners = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
+    r = load_robot("pointmass4").select_cables(range(4), name="pm2")
+    r = r.replace(motion_pattern="2T", frame_anchors=np.c_[corners, np.zeros(4)],
+                  platform_anchors=np.zeros((4, 3)), pulley_radii=np.zeros(4), gravity=np.array([0.0, -9.81, 0.0]))
+    y = np.array([1.0, 0.8])
+    ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
+    ctl = ApcController(r, ref)
+    phi = motor_angles_from_lengths(r, cable_lengths(r, y))
+    for k in range(5):
+        omega = ctl.step(k * 1e-3, phi, np.full(4, 200.0))
+    assert np.all(np.isfinite(omega)) and ctl.feasible
+
+
 def test_box8_scenario_file_runs_with_its_robot():
     sc = load_scenario(DATA / "box8_handling.toml")
     assert Path(sc.robot).name == "box8.toml"

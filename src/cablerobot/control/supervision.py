@@ -479,6 +479,8 @@ class Supervisor:
         o = self.options
         if not o.enabled:
             return
+        if w.shape[0] < 3:  # a 2-DoF point mass (2T): its force part is [fx, fy], padded with 0
+            w = np.concatenate([w, np.zeros(3 - w.shape[0])])
         if not self._have_w:
             self._w_ref[:] = w[:3]
             self._have_w = True
