@@ -150,7 +150,8 @@ def test_apc_steps_on_a_point_mass_in_a_plane():
     corners = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]])
     r = load_robot("pointmass4").select_cables(range(4), name="pm2")
     r = r.replace(motion_pattern="2T", frame_anchors=np.c_[corners, np.zeros(4)],
-                  platform_anchors=np.zeros((4, 3)), pulley_radii=np.zeros(4), gravity=np.array([0.0, -9.81, 0.0]))
+                  platform_anchors=np.zeros((4, 3)), pulley_radii=np.zeros(4),
+                  gravity=np.array([0.0, -9.81, 0.0]))
     y = np.array([1.0, 0.8])
     ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
     ctl = ApcController(r, ref)
