@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import ctypes
 import importlib.util
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -33,29 +32,9 @@ _I = ctypes.POINTER(ctypes.c_int)
 
 
 def build(out: Path, *, shared: bool = True, sanitize: bool = False, opt: str = "-O2") -> Path:
-    """Compile the core + ``cr_control_harness.c`` (+ the driver for an executable) into ``out``.
-
-    Raises
-    ------
-    subprocess.CalledProcessError
-        With the compiler's output (warnings are errors).
-    """
-    comp = cc.compiler()
-    if comp is None:
-        raise RuntimeError("no C compiler (cc/gcc) found")
-    sources = [*cc.CORE_SOURCES, HERE / "cr_control_harness.c"]
-    flags = [*cc.STRICT, opt, f"-I{cc.CORE_DIR}", f"-I{HERE}"]
-    if sanitize:
-        flags += ["-g", *cc.SANITIZE]
-    if shared:
-        target = out / "libcrcontrol.so"
-        flags += ["-fPIC", "-shared"]
-    else:
-        target = out / "cr_control_driver"
-        sources.append(HERE / "cr_control_driver.c")
-    cmd = [comp, *flags, *map(str, sources), "-o", str(target), "-lm"]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return target
+    """The core with ``cr_control_harness.c`` (library or driver); see ``cr_ctypes.build_harness``."""
+    return cc.build_harness(out, "cr_control_harness.c", "cr_control_driver.c", "crcontrol",
+                            shared=shared, sanitize=sanitize, opt=opt)
 
 
 def load(path: Path) -> ctypes.CDLL:

@@ -32,8 +32,10 @@ def compiler() -> str | None:
     return shutil.which("cc") or shutil.which("gcc")
 
 
-def build(out: Path, *, shared: bool = True, sanitize: bool = False, opt: str = "-O2") -> Path:
-    """Compile the core and the harness (plus the driver for an executable) into ``out``.
+def build_harness(out: Path, harness: str, driver: str, name: str, *, shared: bool = True,
+                  sanitize: bool = False, opt: str = "-O2") -> Path:
+    """Compile the core and one harness (``tests/c/<harness>``) into ``out``: ``lib<name>.so`` when
+    ``shared``, else the executable ``<driver stem>`` with ``tests/c/<driver>``.
 
     Raises
     ------
@@ -43,19 +45,25 @@ def build(out: Path, *, shared: bool = True, sanitize: bool = False, opt: str = 
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler (cc/gcc) found")
-    sources = [*CORE_SOURCES, HARNESS_DIR / "cr_harness.c"]
+    sources = [*CORE_SOURCES, HARNESS_DIR / harness]
     flags = [*STRICT, opt, f"-I{CORE_DIR}", f"-I{HARNESS_DIR}"]
     if sanitize:
         flags += ["-g", *SANITIZE]
     if shared:
-        target = out / "libcrcore.so"
+        target = out / f"lib{name}.so"
         flags += ["-fPIC", "-shared"]
     else:
-        target = out / "cr_driver"
-        sources.append(HARNESS_DIR / "cr_driver.c")
+        target = out / Path(driver).stem
+        sources.append(HARNESS_DIR / driver)
     cmd = [cc, *flags, *map(str, sources), "-o", str(target), "-lm"]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
     return target
+
+
+def build(out: Path, *, shared: bool = True, sanitize: bool = False, opt: str = "-O2") -> Path:
+    """The core with the preload harness (library or ``cr_driver``); see :func:`build_harness`."""
+    return build_harness(out, "cr_harness.c", "cr_driver.c", "crcore", shared=shared, sanitize=sanitize,
+                         opt=opt)
 
 
 def load(path: Path) -> ctypes.CDLL:

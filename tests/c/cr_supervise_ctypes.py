@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import ctypes
 import importlib.util
-import subprocess
 import sys
 from pathlib import Path
 from typing import Any
@@ -50,23 +49,9 @@ _L = ctypes.POINTER(ctypes.c_longlong)
 
 
 def build(out: Path, *, shared: bool = True, sanitize: bool = False) -> Path:
-    """Compile the core + ``cr_supervise_harness.c`` (+ the driver for an executable) into ``out``."""
-    comp = cc.compiler()
-    if comp is None:
-        raise RuntimeError("no C compiler (cc/gcc) found")
-    sources = [*cc.CORE_SOURCES, HERE / "cr_supervise_harness.c"]
-    flags = [*cc.STRICT, "-O2", f"-I{cc.CORE_DIR}", f"-I{HERE}"]
-    if sanitize:
-        flags += ["-g", *cc.SANITIZE]
-    if shared:
-        target = out / "libcrsupervise.so"
-        flags += ["-fPIC", "-shared"]
-    else:
-        target = out / "cr_supervise_driver"
-        sources.append(HERE / "cr_supervise_driver.c")
-    cmd = [comp, *flags, *map(str, sources), "-o", str(target), "-lm"]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-    return target
+    """The core with ``cr_supervise_harness.c`` (library or driver); see ``cr_ctypes.build_harness``."""
+    return cc.build_harness(out, "cr_supervise_harness.c", "cr_supervise_driver.c", "crsupervise",
+                            shared=shared, sanitize=sanitize)
 
 
 def load(path: Path) -> ctypes.CDLL:
