@@ -161,6 +161,22 @@ def test_apc_steps_on_a_point_mass_in_a_plane():
     assert np.all(np.isfinite(omega)) and ctl.feasible
 
 
+def test_saturated_drive_above_f_max_reduces_nothing():
+    # 0.9 x the last good force >= f_max: the cap equals f_max, so no 'force_limit_reduced' event (it
+    # was logged as "f_max 700 -> 700 N" at every re-plan)
+    ref = SampledReference(0.0, 1e-3, HOME[None, :], np.array([0.5]))
+    ctl = ApcController(BOX8, ref)
+    sup = ctl.supervisor
+    sup.drive_saturated[2] = True
+    sup._f_good[2] = 2.0 * BOX8.f_max[2]
+    sup._f_good[3] = 0.5 * BOX8.f_max[3]
+    sup.drive_saturated[3] = True
+    ctl._react(0.0)
+    events = [e for e in sup.events if e.kind == "force_limit_reduced"]
+    assert [e.cable for e in events] == [3]
+    assert ctl.f_max_effective[2] == BOX8.f_max[2] and ctl.f_max_effective[3] < BOX8.f_max[3]
+
+
 def test_box8_scenario_file_runs_with_its_robot():
     sc = load_scenario(DATA / "box8_handling.toml")
     assert Path(sc.robot).name == "box8.toml"

@@ -439,6 +439,8 @@ class ApcController(StdController):
         for i in np.flatnonzero(sup.drive_saturated & (self.f_max_effective == self.f_max)):
             i = int(i)
             cap = max(self.f_min[i] + 1.0, min(self.f_max[i], o.drive_force_margin * sup._f_good[i]))
+            if cap >= self.f_max[i]:  # the drive held more than f_max: nothing to reduce (no event)
+                continue
             self.f_max_effective[i] = cap
             sup.log(t, "force_limit_reduced", i, f"f_max {self.f_max[i]:.0f} -> {cap:.0f} N")
         active = sup.cable_ok.copy()
