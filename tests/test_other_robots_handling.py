@@ -226,6 +226,8 @@ def test_fault_study_cable_loss_leaving_no_redundancy_is_reported_honestly():
     r = score_fault_run("cable_loss", spec, log, "apc", redundancy=r7.redundancy)
     assert r.cable == 5 and r.detected
     assert r.reaction.startswith("no redundancy left (6 cables left for n = 6): APC runs as STD")
+    std = score_fault_run("cable_loss", spec, run_handling(r7, sc, "std"), "std", redundancy=r7.redundancy)
+    assert "no redundancy left" not in std.reaction  # STD has no redundancy to lose
 
 
 def test_fault_study_on_a_robot_without_redundancy_runs_std_only():

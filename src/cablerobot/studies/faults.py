@@ -133,7 +133,9 @@ def score_fault_run(
     err = np.linalg.norm(log.true_pose[after, :3] - log.target_pose[after, :3], axis=1)
     max_err = float(err.max()) if err.size else 0.0
     reaction = ", ".join(reactions)
-    if kind == "cable_loss" and redundancy is not None and redundancy - 1 <= 0:
+    if kind == "cable_loss" and redundancy is not None and redundancy - 1 <= 0 and (
+        controller == "apc" or redundancy - 1 < 0
+    ):  # STD knows nothing of redundancy: only a platform no controller can hold concerns its row
         left = f"{f.shape[1] - 1} cables left for n = {f.shape[1] - redundancy}"
         what = "APC runs as STD" if redundancy - 1 == 0 else "the platform is not held by any controller"
         reaction = f"no redundancy left ({left}): {what}" + (f"; {reaction}" if reaction else "")
