@@ -99,3 +99,26 @@ def test_preload_chain_equals_robot_api(backend):
         np.testing.assert_allclose(sol.forces, ref.forces[i], atol=1e-7)
         np.testing.assert_allclose(AT @ sol.forces, w[i], atol=1e-9)
     assert 5 < n_bad < 150
+
+
+def test_cold_numba_cache_is_announced_once(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    from cablerobot.kinematics import fast
+
+    def disp(path):
+        return SimpleNamespace(_cache=SimpleNamespace(_cache_file=SimpleNamespace(_index_path=str(path))))
+
+    warm = tmp_path / "warm.nbi"
+    warm.write_bytes(b"")
+    said = []
+    monkeypatch.setattr(fast, "compile_notice", said.append)
+    monkeypatch.setattr(fast, "_NOTICED", [])
+    assert not fast.notice_cold_cache([disp(warm)])  # every kernel cached: silent
+    assert fast.notice_cold_cache([disp(warm), disp(tmp_path / "cold.nbi")])
+    assert not fast.notice_cold_cache([disp(tmp_path / "other.nbi")])  # once per process
+    assert len(said) == 1 and "compiling" in said[0]
+    monkeypatch.setattr(fast, "_NOTICED", [])
+    assert not fast.notice_cold_cache([object()])  # not a numba dispatcher: nothing said
+    monkeypatch.setattr(fast, "compile_notice", None)
+    assert not fast.notice_cold_cache([disp(tmp_path / "cold.nbi")])  # no listener (library use)

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -35,6 +35,7 @@ __all__ = [
     "FastRobot",
     "fast_kinematics",
     "jit_kernels",
+    "notice_cold_cache",
     "numba_available",
     "resolve_backend",
 ]
@@ -116,7 +117,36 @@ def jit_kernels(namespace: dict[str, Any], names: Sequence[str]) -> dict[str, Ca
         disp = func if hasattr(func, "py_func") else numba.njit(cache=True)(func)
         namespace[name] = disp
         out[name] = disp
+    notice_cold_cache(out.values())
     return out
+
+
+#: called (once per process) with a one-line message when kernels are about to be compiled because
+#: numba's cache lacks some of them; ``None``: say nothing. The CLI sets it when stderr is a terminal,
+#: so that a first command does not sit silent for the compile.
+compile_notice: Callable[[str], None] | None = None
+_NOTICED: list[bool] = []
+
+
+def notice_cold_cache(dispatchers: Iterable[Any]) -> bool:
+    """Tell :data:`compile_notice` (once) if any of ``dispatchers`` has no numba cache index yet.
+
+    Returns
+    -------
+    bool
+        True if the notice was given now.
+    """
+    if compile_notice is None or _NOTICED:
+        return False
+    try:
+        cold = any(not os.path.exists(d._cache._cache_file._index_path) for d in dispatchers)
+    except AttributeError:  # not a caching numba dispatcher (or numba's internals moved): say nothing
+        return False
+    if cold:
+        _NOTICED.append(True)
+        compile_notice("compiling the numerical kernels (numba, first use only: up to a minute; cached "
+                       "afterwards)")
+    return cold
 
 
 # ---------------------------------------------------------------------------
