@@ -322,3 +322,14 @@ def test_sanitizer_driver_runs_clean_and_agrees(lib, tmp_path):
             )
         if kind == "apc":
             assert np.any(got["feasible"] == 0) and np.any(got["feasible"] == 1)
+
+
+def test_every_size_under_sanitizers(tmp_path):
+    """STD and APC at every pattern and size m = n .. CR_MAX_CABLES (tests/c/cr_edge_driver.c):
+    commands finite and within speed_max (some +inf), NaN readings held; a finite target pose whose
+    lengths overflow is CR_INVALID_ARGUMENT with omega_out and the controller's A^T untouched
+    (it used to be CR_OK with a zero command and NaN in ws.AT)."""
+    sanitized, res = cc.run_edge_driver(tmp_path, "control")
+    report = (res.stdout + res.stderr)[-3000:]
+    assert res.returncode == 0 and "fails 0" in res.stdout, report
+    assert "runtime error" not in res.stderr and (not sanitized or "Sanitizer" not in res.stderr), report

@@ -339,7 +339,7 @@ ALLOWED_IMPORTS |= {"memcpy", "memmove", "memset", "__stack_chk_fail"}
 @pytest.mark.skipif(shutil.which("nm") is None, reason="nm (binutils) not found")
 def test_core_needs_no_heap_io_or_globals(tmp_path):
     """The compiled core imports only libm (no malloc, printf, exit) and defines no writable data."""
-    imported, writable = set(), []
+    imported, writable, defined = set(), [], set()
     for src in cc.CORE_SOURCES:
         obj = tmp_path / (src.stem + ".o")
         subprocess.run([cc.compiler(), *cc.STRICT, "-O2", "-c", str(src), "-o", str(obj)], check=True)
@@ -351,8 +351,11 @@ def test_core_needs_no_heap_io_or_globals(tmp_path):
                 imported.add(parts[-1])
             elif len(parts) == 3 and parts[1] in "BbDdCGgSs":
                 writable.append(parts[2])
-    own = {"cr_ik", "cr_preload", "cr_all_finite", "cr_finish", "cr_workspace_init", "cr_workspace_size",
-           "cr_pattern_dof"}
+            elif len(parts) == 3 and parts[1] == "T":
+                defined.add(parts[2])
+    # calls between the core's own translation units (cr_control.c -> cr_preload, ...) are fine
+    own = {name for name in defined if name.startswith("cr_")}
+    assert {"cr_ik", "cr_preload", "cr_workspace_init"} <= own
     assert imported - own <= ALLOWED_IMPORTS, sorted(imported - own - ALLOWED_IMPORTS)
     assert writable == []
 
@@ -416,3 +419,69 @@ def test_sanitizer_driver_runs_clean_and_agrees(lib, tmp_path):
                     got[key], want[key], rtol=1e-13, atol=1e-10, equal_nan=True, err_msg=key
                 )
         assert np.any(got_p["status"] == SINGULAR) and (nb == 0 or np.any(got_c["status"] >= SWIVEL))
+
+
+def _edge_report(res) -> str:
+    return (res.stdout + res.stderr)[-3000:]
+
+
+def test_every_size_and_pose_error_contract_under_sanitizers(tmp_path):
+    """Every pattern and size m = n .. CR_MAX_CABLES (rho 0 .. 30) in exact-size blocks at odd
+    addresses (tests/c/cr_edge_driver.c): finite balanced forces, f_out untouched on errors, and a
+    pose error or a finite pose whose lengths overflow (1e200 m: CR_INVALID_ARGUMENT naming the
+    cable, once CR_OK with inf/NaN in A^T) leaves ws->lengths, ws->AT and the caller's outputs as
+    they were (they were half-overwritten, cable by cable)."""
+    sanitized, res = cc.run_edge_driver(tmp_path, "core")
+    assert res.returncode == 0, _edge_report(res)
+    assert "fails 0" in res.stdout and "runtime error" not in res.stderr, _edge_report(res)
+    if sanitized:
+        assert "Sanitizer" not in res.stderr, _edge_report(res)
+
+
+def _random_structure(rng: np.random.Generator, n: int, m: int, kind: int) -> np.ndarray:
+    AT = rng.normal(size=(n, m))
+    if kind == 1 and m > n:  # cables parallel to others (duplicate columns)
+        k = int(rng.integers(1, m - n + 1))
+        AT[:, n : n + k] = AT[:, rng.integers(0, n, k)]
+    elif kind == 2 and m > n:  # nearly slack directions
+        AT[:, rng.integers(0, m, max(1, (m - n) // 2))] *= 1e-13
+    elif kind == 3:  # entries -1, 0, 1 (ties, exact zeros, rank loss)
+        AT = rng.integers(-1, 2, (n, m)).astype(float)
+    return AT
+
+
+def test_every_size_matches_preload_exact(lib):
+    """cr_preload for n = 2, 3, 6 and every m = n .. 32 (rho up to 30; the bundled robots stop at
+    rho = 3) against preload_exact: same status (rank-deficient = CR_SINGULAR), same forces where
+    the two must agree."""
+    rng = np.random.default_rng(4)
+    pattern = {6: 0, 3: 2, 2: 3}
+    seen = set()
+    for n in (2, 3, 6):
+        for m in range(n, 33):
+            B = 16
+            zeros = np.zeros((m, 3))
+            geo = (m, pattern[n], zeros, zeros, np.zeros(m), np.tile(np.eye(3), (m, 1, 1)))
+            AT = np.array([_random_structure(rng, n, m, b % 4) for b in range(B)])
+            fmin = rng.uniform(1, 50, (B, m))
+            fmax = fmin + rng.uniform(0.1, 500, (B, m))
+            f_true = rng.uniform(fmin - 30 * (np.arange(B)[:, None] % 3), fmax)
+            w = np.einsum("bnm,bm->bn", AT, f_true)
+            eta = rng.uniform(0, 1, B)
+            fref = eta[:, None] * fmax + (1 - eta[:, None]) * fmin
+            out = cc.run_preload(lib, geo, AT, w, fref, fmin, fmax)
+            for j in range(B):
+                try:
+                    with _reference_overflow_ignored():
+                        ref = preload_exact(AT[j], w[j], fref[j], fmin[j], fmax[j], backend="numpy")
+                    st, F = int(np.asarray(ref.status)), np.asarray(ref.forces)
+                except PoseError:
+                    st, F = SINGULAR, None
+                assert out["status"][j] == st, (n, m, j)
+                seen.add(st)
+                if st != SINGULAR:
+                    assert np.all(np.isfinite(out["f"][j]))
+                if st == OK or (st == INFEASIBLE and m - n <= 2):
+                    scale = max(1.0, np.abs(F).max())
+                    assert np.abs(out["f"][j] - F).max() <= F_RTOL * scale, (n, m, j)
+    assert {OK, INFEASIBLE, SINGULAR} <= seen

@@ -353,3 +353,14 @@ def test_sanitizers(lib, tmp_path):
     ref = cs.run(lib, DT, speed_max, opts, loss, inp)
     for name, v in got.items():
         np.testing.assert_array_equal(v, np.asarray(ref[name], dtype=np.float64).ravel(), err_msg=name)
+
+
+def test_every_size_and_non_finite_inputs_refused(tmp_path):
+    """m = 1 .. CR_MAX_CABLES in exact-size misaligned blocks (tests/c/cr_edge_driver.c): checked
+    readings always finite; a non-finite omega_prev or wrench returns -1 and changes nothing (it
+    used to turn the encoder prediction, the drive low-pass or the wrench low-pass into NaN for
+    good, silently disabling those checks)."""
+    sanitized, res = cs.cc.run_edge_driver(tmp_path, "supervise")
+    report = (res.stdout + res.stderr)[-3000:]
+    assert res.returncode == 0 and "fails 0" in res.stdout, report
+    assert "runtime error" not in res.stderr and (not sanitized or "Sanitizer" not in res.stderr), report

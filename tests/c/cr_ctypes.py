@@ -66,6 +66,27 @@ def build(out: Path, *, shared: bool = True, sanitize: bool = False, opt: str = 
                          opt=opt)
 
 
+def sanitizer_available(tmp: Path) -> bool:
+    """True if the compiler builds and runs an ASan + UBSan program."""
+    src = tmp / "probe_san.c"
+    src.write_text("int main(void) { return 0; }\n")
+    exe = tmp / "probe_san"
+    res = subprocess.run([compiler(), *SANITIZE, str(src), "-o", str(exe)], capture_output=True, text=True)
+    return res.returncode == 0 and subprocess.run([str(exe)], capture_output=True).returncode == 0
+
+
+def run_edge_driver(out: Path, section: str) -> tuple[bool, subprocess.CompletedProcess]:
+    """Build ``tests/c/cr_edge_driver.c`` with the core (under ASan + UBSan where available) and run
+    one SECTION (core, control, supervise): every size m = n .. CR_MAX_CABLES in exact-size
+    misaligned blocks. Returns (sanitized, the finished process)."""
+    sanitize = sanitizer_available(out)
+    exe = build_harness(out, "cr_harness.c", "cr_edge_driver.c", "credge", shared=False, sanitize=sanitize,
+                        opt="-O1")
+    env = {"ASAN_OPTIONS": "detect_leaks=1:abort_on_error=0", "UBSAN_OPTIONS": "print_stacktrace=1"}
+    res = subprocess.run([str(exe), section], capture_output=True, text=True, timeout=300, env=env)
+    return sanitize, res
+
+
 def load(path: Path) -> ctypes.CDLL:
     """Load the shared library and declare the harness signatures."""
     lib = ctypes.CDLL(str(path))

@@ -9,7 +9,8 @@
  * A cable with r_p = 0 follows the standard model l = |a_i - p|, u = (a_i - p) / l.
  * Invalid poses (first cable in row order): rho < swivel_tol (on the swivel axis), BM <= r_p
  * (inside the pulley), BM or |a_i - p| <= anchor_tol (at the frame anchor), as
- * kinematics.inverse.cable_geometry.
+ * kinematics.inverse.cable_geometry. A finite pose whose lengths or directions overflow is
+ * refused (CR_INVALID_ARGUMENT, info->cable) instead of returning inf or NaN.
  */
 #include <math.h>
 
@@ -66,9 +67,10 @@ cr_status cr_ik(cr_workspace *ws, const double pose[], double lengths[], double 
     R21 = cb * sa;
     R22 = cb * ca;
 
-    /* ws->lengths / ws->AT are written cable by cable; the caller's outputs only on CR_OK */
-    L = ws->lengths;
-    T = ws->AT;
+    /* computed into scratch (v: m lengths, W: n x m); ws->lengths, ws->AT and the caller's
+     * outputs are written only on CR_OK, so a pose error leaves them as they were (cr_core.h) */
+    L = ws->v;
+    T = ws->W;
     for (i = 0; i < m; ++i) {
         const double *bi = b + 3 * i, *ai = a + 3 * i, *Ri = RA + 9 * i;
         double bx = bi[0], by = bi[1], bz = bi[2];
@@ -146,14 +148,26 @@ cr_status cr_ik(cr_workspace *ws, const double pose[], double lengths[], double 
             T[1 * m + i] = uy;
             break;
         }
+        /* a finite pose whose geometry overflows (|pose| ~ 1e154 or more) or a tangent length
+         * that rounds to 0 at the pulley: no length or direction exists, never return inf/NaN */
+        if (!isfinite(L[i])) {
+            return cr_finish(info, CR_INVALID_ARGUMENT, i, 0, 0.0, 0.0, 0.0);
+        }
+        for (k = 0; k < n; ++k) {
+            if (!isfinite(T[k * m + i])) {
+                return cr_finish(info, CR_INVALID_ARGUMENT, i, 0, 0.0, 0.0, 0.0);
+            }
+        }
     }
-    if (lengths != NULL) {
-        for (i = 0; i < m; ++i) {
+    for (i = 0; i < m; ++i) {
+        ws->lengths[i] = L[i];
+        if (lengths != NULL) {
             lengths[i] = L[i];
         }
     }
-    if (AT != NULL) {
-        for (i = 0; i < n * m; ++i) {
+    for (i = 0; i < n * m; ++i) {
+        ws->AT[i] = T[i];
+        if (AT != NULL) {
             AT[i] = T[i];
         }
     }

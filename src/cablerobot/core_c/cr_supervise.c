@@ -495,6 +495,13 @@ int cr_sup_measure(cr_supervisor *s, double t, const double phi_raw[], const dou
         phi_out == NULL || f_out == NULL) {
         return -1;
     }
+    for (i = 0; i < s->m; ++i) {
+        /* a non-finite command would make the prediction (phi_out) and the drive check's low-pass
+         * non-finite for good; the previous command after the clip is always finite */
+        if (!isfinite(omega_prev[i])) {
+            return -1;
+        }
+    }
     fl = flags != NULL ? flags : scratch;
     for (i = 0; i < s->m; ++i) {
         fl[i] = 0;
@@ -521,10 +528,15 @@ int cr_sup_wrench(cr_supervisor *s, double t, const double w[], int nw)
     if (s == NULL || s->initialised != CR_SUP_MAGIC || w == NULL || nw < 1) {
         return -1;
     }
+    k = nw < 3 ? nw : 3;
+    for (j = 0; j < k; ++j) {
+        if (!isfinite(w[j])) { /* would turn the low-pass w_ref into NaN for good */
+            return -1;
+        }
+    }
     if (!s->o.enabled) {
         return 0;
     }
-    k = nw < 3 ? nw : 3;
     if (!s->have_w) {
         for (j = 0; j < k; ++j) {
             s->w_ref[j] = w[j];
