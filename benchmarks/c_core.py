@@ -18,7 +18,9 @@ Second table (issue 10, second piece): the controller step. ``cr_apc_step`` / ``
 timed inside C cycle by cycle along a 1 kHz reference on copacabana (a smooth loop around the
 home pose with eta stepping 0.1 / 0.9 / 0.3, synthetic encoder and force readings), beside
 ``ApcController.step`` / ``StdController.step`` called from Python on the same inputs (with the
-supervisor as users get it, and disabled as in the C core).
+supervisor as users get it, and disabled as in the C core), and the opt-in compiled cycle
+``ApcController(..., core="c")`` / ``StdController(..., core="c")`` (one cffi call per step into
+``cr_apc_cycle`` / ``cr_std_cycle``, supervisor on; needs the compiled ``cablerobot._cr_core``).
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from cablerobot import gravity_wrench, load_robot
+from cablerobot import _ccore, gravity_wrench, load_robot
 from cablerobot.kinematics.fast import FastRobot, fast_kinematics, numba_available
 from cablerobot.statics.exact import preload_exact
 
@@ -138,7 +140,40 @@ def control_table(robot, cycles: int, repeats: int) -> list[tuple]:
         for label, sup in (("supervisor on", None), ("supervisor off", off)):
             us = time_python_steps(cls(robot, inp["ref"], supervision=sup, **kw), inp, max(1, repeats // 5))
             rows.append((f"Python `{cls.__name__}.step` ({label})", len(us), *_stats(us)))
+    if _ccore.available():  # the opt-in compiled cycle (one cffi call per step) beside the Python path
+        for kind, cls in (("apc", ApcController), ("std", StdController)):
+            kw = {"force_margin": 10.0} if kind == "apc" else {}
+            f_min = robot.f_min if kind == "apc" else None
+            # the synthetic readings do not follow the commands: without a loosened drive check the
+            # supervisor flags every drive as saturated within 15 cycles (and core="c" hands over)
+            sup = SupervisorOptions.for_robot(robot, planned_f_min=f_min, drive_speed_error=1e3)
+            for core in ("python", "c"):
+                us, share = time_fresh_steps(
+                    lambda c=core, s=sup, k=cls, a=kw: k(robot, inp["ref"], supervision=s, core=c, **a),
+                    inp,
+                    repeats,
+                )
+                what = f'`{cls.__name__}.step`, `core="{core}"` (supervisor on, drive check loosened'
+                rows.append((f"Python {what}; {share:.0%} of cycles in C)", len(us), *_stats(us)))
     return rows
+
+
+def time_fresh_steps(make, inp, repeats: int) -> tuple[np.ndarray, float]:
+    """As :func:`time_python_steps` with a fresh controller ``make()`` per pass; also the share of
+    cycles that ran in the compiled core (``core_active`` before the step)."""
+    phi, f, dt = inp["phi"], inp["f"], inp["ref"].dt
+    samples, in_c = [], 0
+    for rep in range(repeats + 1):
+        ctl = make()
+        for k in range(len(phi)):
+            active = ctl.core_active
+            t0 = time.perf_counter()
+            ctl.step(k * dt, phi[k], f[k])
+            t1 = time.perf_counter()
+            if rep:
+                samples.append(t1 - t0)
+                in_c += active
+    return np.asarray(samples) * 1e6, in_c / max(1, len(samples))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -36,6 +36,7 @@ its cable's ``f_max``.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -46,6 +47,9 @@ from cablerobot.control.supervision import ControlEvent, Supervisor, SupervisorO
 from cablerobot.errors import ModelError, PoseError
 from cablerobot.kinematics.fast import FastRobot, fast_kinematics
 from cablerobot.model.robot import Robot
+
+if TYPE_CHECKING:  # pragma: no cover
+    from cablerobot.control._cstep import CStep as _CStep
 
 __all__ = ["ApcController", "StdController", "apc_redundancy_message"]
 
@@ -86,6 +90,16 @@ class StdController:
     supervision : SupervisorOptions, optional
         Thresholds of the measurement checks (default:
         :meth:`SupervisorOptions.for_robot`, the defaults scaled to the robot's force limits).
+    core : {"python", "c"}
+        ``"c"``: run each cycle as ONE call into the compiled core (``cr_std_cycle`` /
+        ``cr_apc_cycle``: supervisor checks, control law, wrench check), same results as the
+        Python path. Interim design: the supervisor's reactions exist only in Python, so on the
+        first cycle with a finding (sensor fault, cable loss, encoder glitch, drive saturation,
+        wrench anomaly) or a preload status the core treats differently from Python (singular,
+        iteration cap, rho >= 3 infeasible, pose error), that cycle is rolled back in C, the
+        whole state is handed over and the controller continues on the Python path for the
+        rest of the run (``core_active`` tells which path runs). Without the compiled core:
+        one ``UserWarning``, Python path. Default ``"python"``.
 
     Attributes (updated by every :meth:`step`, read-only for callers)
     ----------
@@ -122,7 +136,11 @@ class StdController:
         velocity_feedforward: bool = False,
         dt: float | None = None,
         supervision: SupervisorOptions | None = None,
+        core: str = "python",
     ) -> None:
+        if core not in ("python", "c"):
+            raise ModelError(f"core must be 'python' or 'c', got {core!r}")
+        self._cstep: _CStep | None = None
         if not (np.isfinite(kv) and kv >= 0.0):
             raise ModelError(f"kv must be finite and >= 0, got {kv!r}")
         if reference.poses.shape[1] != robot.pose_size:
@@ -157,9 +175,7 @@ class StdController:
         self._have_phi = False
         if supervision is None:
             supervision = SupervisorOptions.for_robot(robot)
-        self.supervisor = Supervisor(
-            m, self.dt, self._speed_max, supervision, detect_loss=self.name == "apc"
-        )
+        self.supervisor = Supervisor(m, self.dt, self._speed_max, supervision, detect_loss=self.name == "apc")
         self._guard = _kernels()["guard_command"]
         self._spatial = robot.motion_pattern == "3R3T"
         if self._spatial:
@@ -171,6 +187,26 @@ class StdController:
             self._R = np.empty((3, 3))
             self._u = np.empty((m, 3))
             self._rb = np.empty((m, 3))
+        if self.name == "std":
+            self._use_core(core)
+
+    def _use_core(self, core: str) -> None:
+        """Set up the compiled cycle for ``core="c"`` (at the end of the constructor)."""
+        if core != "c":
+            return
+        from cablerobot import _ccore
+
+        if not _ccore.available():
+            _ccore.warn_fallback(f"{type(self).__name__}(core='c')", stacklevel=4)
+            return
+        from cablerobot.control._cstep import CStep
+
+        self._cstep = CStep(self)
+
+    @property
+    def core_active(self) -> bool:
+        """True while the cycles run in the compiled core (``core="c"``, no handover yet)."""
+        return self._cstep is not None
 
     @property
     def events(self) -> list[ControlEvent]:
@@ -180,6 +216,8 @@ class StdController:
     def reset(self) -> None:
         """Forget the history (feed-forward and integrator states)."""
         self._have_prev = False
+        if self._cstep is not None:
+            self._cstep.reset()
 
     @property
     def structure_matrix(self) -> np.ndarray:
@@ -247,6 +285,11 @@ class StdController:
         (m,) ndarray, rad/s
             Motor speed commands (an internal buffer, overwritten by the next step).
         """
+        cs = self._cstep
+        if cs is not None:
+            om = cs.run(self, t, encoder_angles, measured_forces)
+            if om is not None:
+                return om
         phi, f = self._sanitise(t, encoder_angles, measured_forces)
         self._position_part(t, phi, f)
         return self._finish(t)
@@ -257,8 +300,9 @@ class ApcController(StdController):
 
     Parameters
     ----------
-    robot, reference, kv, velocity_feedforward, dt
-        As :class:`StdController`.
+    robot, reference, kv, velocity_feedforward, dt, core
+        As :class:`StdController` (``core="c"``: the compiled cycle ``cr_apc_cycle``, with the
+        handover to Python at the first supervisor finding described there).
     kp : float, (rad/s)/N
         Force PID proportional gain (motor speed per newton of error).
     ki : float, (rad/s)/(N s)
@@ -335,6 +379,7 @@ class ApcController(StdController):
         supervision: SupervisorOptions | None = None,
         force_margin: float = 0.0,
         integral_leak_time: float = 1.0,
+        core: str = "python",
     ) -> None:
         if robot.m <= robot.n:
             raise ModelError(apc_redundancy_message(robot))
@@ -378,6 +423,7 @@ class ApcController(StdController):
         self.f_max_effective = self.f_max.copy()
         self.std_mode = False
         self._plan(list(range(m)))
+        self._use_core(core)
 
     def _plan(self, idx: list[int]) -> None:
         """Buffers of the preload solver for the planned cables ``idx``."""
@@ -466,6 +512,23 @@ class ApcController(StdController):
         if self.std_mode:
             self.force_loop[:] = 0
 
+    def _note_infeasible(self, t: float, viol: float) -> None:
+        """Bookkeeping of a flagged cycle (count, the ``infeasible`` event once per stretch)."""
+        self.infeasible_steps += 1
+        self._feasible_run = 0
+        if not self._infeasible_logged:
+            self._infeasible_logged = True
+            self.supervisor.log(
+                t, "infeasible", -1, f"largest limit violation {viol:.1f} N; clamped into the limits"
+            )
+
+    def _note_feasible(self, t: float) -> None:
+        """A feasible cycle after a flagged stretch (the ``feasible`` event after 50 of them)."""
+        self._feasible_run += 1
+        if self._feasible_run >= 50:
+            self._infeasible_logged = False
+            self.supervisor.log(t, "feasible", -1, "feasible for 50 cycles")
+
     def reset(self) -> None:
         """Clear the force PID and the history."""
         super().reset()
@@ -473,6 +536,11 @@ class ApcController(StdController):
 
     def step(self, t: float, encoder_angles: np.ndarray, measured_forces: np.ndarray) -> np.ndarray:
         """One control cycle (see :meth:`StdController.step`)."""
+        cs = self._cstep
+        if cs is not None:
+            om = cs.run(self, t, encoder_angles, measured_forces)
+            if om is not None:
+                return om
         phi, f = self._sanitise(t, encoder_angles, measured_forces)
         self._position_part(t, phi, f)
         sup = self.supervisor
@@ -506,20 +574,14 @@ class ApcController(StdController):
         else:  # rank-deficient A^T or a non-finite result: keep the last target
             self.feasible = False
         if not self.feasible:
-            self.infeasible_steps += 1
-            self._feasible_run = 0
-            if not self._infeasible_logged:
-                self._infeasible_logged = True
-                sup.log(t, "infeasible", -1, f"largest limit violation {viol:.1f} N; clamped into the limits")
+            self._note_infeasible(t, viol)
         elif self._infeasible_logged:
-            self._feasible_run += 1
-            if self._feasible_run >= 50:
-                self._infeasible_logged = False
-                sup.log(t, "feasible", -1, "feasible for 50 cycles")
+            self._note_feasible(t)
         np.subtract(ftar, f, out=self._err)
         u = self.pid.update(self._err, self.force_loop)
         if st != 3:  # keep the integral in ker A^T(y_tar): no wind-up outside it (see project_nullspace)
-            self._project(self._N, self._idx, self._full, self.force_loop, self.pid.integral, self._ptmp,
-                          self._keep)
+            self._project(
+                self._N, self._idx, self._full, self.force_loop, self.pid.integral, self._ptmp, self._keep
+            )
         self.omega -= u  # a cable out of the plan has no force part (u = 0): its winch follows its length
         return self._finish(t)

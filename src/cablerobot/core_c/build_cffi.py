@@ -2,8 +2,9 @@
 
 Used by ``setup.py`` (``cffi_modules=["src/cablerobot/core_c/build_cffi.py:ffibuilder"]``) in
 cffi's API mode: the generated wrapper includes ``cr_core.h`` and is compiled together with the
-core's sources into one extension module. Only the kinematics / preload part of the core is
-bound here (``CORE_SOURCES``); the cdef below declares exactly that API.
+core's sources into one extension module: kinematics / preload, the control laws
+(``cr_control.c``), the supervisor checks (``cr_supervise.c``) and the one-call cycle
+(``cr_cycle.c``, used by ``StdController(core="c")`` / ``ApcController(core="c")``).
 
 Paths are given relative to the project root (the current folder while setuptools builds).
 """
@@ -19,7 +20,14 @@ __all__ = ["CDEF", "CORE_SOURCES", "ffibuilder"]
 _HERE = os.path.dirname(os.path.abspath(__file__))
 
 #: the core's sources compiled into the binding (listed explicitly: not every cr_*.c)
-CORE_SOURCES = ("cr_core.c", "cr_kinematics.c", "cr_preload.c")
+CORE_SOURCES = (
+    "cr_core.c",
+    "cr_kinematics.c",
+    "cr_preload.c",
+    "cr_control.c",
+    "cr_supervise.c",
+    "cr_cycle.c",
+)
 
 
 def _rel(path: str) -> str:
@@ -107,6 +115,176 @@ cr_status cr_preload(cr_workspace *ws, const double AT[], const double w_c[], co
 cr_status cr_preload_cycle(cr_workspace *ws, const double pose[], const double w_c[], double eta,
                            const double f_min[], const double f_max[], double f_out[], cr_info *info);
 const char *cr_status_text(int status);
+
+typedef struct cr_std_params {
+    double dt;
+    double kv;
+    int velocity_feedforward;
+    const double *length_offsets;
+    const double *scale;
+    const double *speed_max;
+} cr_std_params;
+
+typedef struct cr_apc_params {
+    cr_std_params std;
+    double kp;
+    double ki;
+    double kd;
+    double output_limit;
+    double derivative_filter;
+    double force_margin;
+    double integral_leak_time;
+    const double *f_min;
+    const double *f_max;
+} cr_apc_params;
+
+typedef struct cr_std {
+    int initialised;
+    int m, n;
+    double dt, kv;
+    int velocity_feedforward;
+    int have_prev;
+    int have_meas;
+    double w_obs[...];
+    double *l0;
+    double *scale;
+    double *speed_max;
+    double *phi;
+    double *f;
+    double *phi_d;
+    double *phi_d_prev;
+    double *omega;
+    cr_workspace ws;
+    ...;
+} cr_std;
+
+typedef struct cr_apc {
+    cr_std std;
+    double kp, ki, kd, output_limit, alpha, keep, force_margin, f_max_max;
+    int started;
+    int infeasible_steps;
+    double *f_min, *f_max;
+    double *fmin_a, *fmax_a;
+    double *fref;
+    double *f_tar;
+    double *fsol;
+    double *integral;
+    double *ef;
+    double *ptmp;
+    ...;
+} cr_apc;
+
+typedef struct cr_ctl_info {
+    cr_status status;
+    int cable;
+    int feasible;
+    cr_status preload;
+    int iterations;
+    double violation;
+    int clipped;
+} cr_ctl_info;
+
+size_t cr_std_size(int m, int n);
+size_t cr_apc_size(int m, int n);
+cr_status cr_std_init(cr_std *c, void *mem, size_t mem_size, const cr_robot *robot, const cr_std_params *p);
+cr_status cr_apc_init(cr_apc *c, void *mem, size_t mem_size, const cr_robot *robot, const cr_apc_params *p);
+void cr_std_reset(cr_std *c);
+void cr_apc_reset(cr_apc *c);
+cr_status cr_std_step(cr_std *c, double t, const double y_tar[], const double phi[], const double f_meas[],
+                      double omega_out[], cr_ctl_info *info);
+cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, const double phi[],
+                      const double f_meas[], double omega_out[], cr_ctl_info *info);
+
+typedef struct cr_sup_options {
+    int enabled;
+    double force_low;
+    double force_high;
+    double max_force_step;
+    int freeze_cycles;
+    double loss_force;
+    double loss_time;
+    double encoder_speed_factor;
+    double encoder_tolerance;
+    double encoder_timeout;
+    double drive_speed_error;
+    double drive_time;
+    double drive_force_margin;
+    double wrench_time_constant;
+    double wrench_threshold;
+} cr_sup_options;
+
+typedef struct cr_supervisor {
+    int initialised;
+    int m, detect_loss;
+    double dt;
+    cr_sup_options o;
+    double max_step;
+    double a_drive, a_wrench;
+    long loss_need;
+    int loss_armed;
+    int changed;
+    int wrench_anomaly;
+    int n_excluded;
+    int n_glitch;
+    int have_f, have_phi, have_phi_prev, have_w, quiet;
+    double turbulent_until;
+    double w_ref[3];
+    double *speed_max;
+    double *f_prev;
+    double *f_before;
+    double *f_good;
+    double *f_loss_prev;
+    double *phi_raw_prev;
+    double *phi_out;
+    double *phi_prev;
+    double *glitch_since;
+    double *speed_err;
+    long *same;
+    long *low;
+    int *fflags;
+    int *eflags;
+    int *sensor_ok, *cable_ok, *encoder_ok, *drive_saturated, *suspect;
+    ...;
+} cr_supervisor;
+
+void cr_sup_options_default(cr_sup_options *o);
+void cr_sup_options_for_robot(cr_sup_options *o, double f_max_max, double planned_f_min_min);
+size_t cr_sup_size(int m);
+cr_status cr_sup_init(cr_supervisor *s, void *mem, size_t mem_size, int m, double dt,
+                      const double speed_max[], const cr_sup_options *o, int detect_loss);
+void cr_sup_reset(cr_supervisor *s);
+int cr_sup_measure(cr_supervisor *s, double t, const double phi_raw[], const double omega_prev[],
+                   const double f_raw[], double phi_out[], double f_out[], int flags[]);
+int cr_sup_wrench(cr_supervisor *s, double t, const double w[], int nw);
+const char *cr_finding_text(int bit);
+
+#define CR_CYCLE_FINDINGS ...
+#define CR_CYCLE_STATUS ...
+#define CR_CYCLE_ERROR ...
+
+typedef struct cr_cycle {
+    cr_apc *apc;
+    cr_std *std;
+    void *ctl_mem;
+    size_t ctl_mem_size;
+    cr_supervisor *sup;
+    void *sup_mem;
+    size_t sup_mem_size;
+    unsigned char *backup;
+    size_t backup_size;
+    double *phi;
+    double *f;
+    int *flags;
+    int findings;
+    int handover;
+    cr_ctl_info info;
+} cr_cycle;
+
+size_t cr_cycle_backup_size(size_t ctl_mem_size, size_t sup_mem_size);
+int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const double phi_raw[],
+                 const double f_raw[], double omega_out[]);
+int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_raw[], const double f_raw[],
+                 double omega_out[]);
 """
 
 ffibuilder = FFI()

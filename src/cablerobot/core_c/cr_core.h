@@ -209,7 +209,9 @@ cr_status cr_workspace_init(cr_workspace *ws, void *mem, size_t mem_size, const 
 
 /* Inverse kinematics at one pose (pose_size entries): lengths (m,) in m and A^T (n, m) row-major.
  * Either output may be NULL (the workspace keeps its copies ws->lengths, ws->AT). info may be NULL.
- * Returns CR_OK, a CR_POSE_* status (info->cable) or CR_INVALID_ARGUMENT (non-finite pose). */
+ * Returns CR_OK, a CR_POSE_* status (info->cable) or CR_INVALID_ARGUMENT (non-finite pose, or a
+ * finite one whose lengths or directions overflow: info->cable). Only on CR_OK are lengths, AT,
+ * ws->lengths and ws->AT written; on any other status all four keep their previous contents. */
 cr_status cr_ik(cr_workspace *ws, const double pose[], double lengths[], double AT[], cr_info *info);
 
 /* Exact preload from a given structure matrix AT (n, m) row-major, wrench w_c (n,), reference
@@ -444,7 +446,8 @@ cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, con
  * with other force limits, cr_sup_options_for_robot (SupervisorOptions.for_robot). Returns
  * CR_OK, or CR_INVALID_ARGUMENT (bad m/dt/speed_max, too little memory, an option out of the
  * range SupervisorOptions.__post_init__ accepts, NULL pointers). The cycle calls return the
- * findings (>= 0), or -1 for a NULL pointer or an uninitialised struct (nothing changed then).
+ * findings (>= 0), or -1 for a NULL pointer, an uninitialised struct, a non-finite omega_prev
+ * (cr_sup_measure) or a non-finite w (cr_sup_wrench); nothing changed then.
  * ========================================================================================= */
 
 /* per-cable flag bits written by the check (flags[i]) */
@@ -536,7 +539,8 @@ cr_status cr_sup_init(cr_supervisor *s, void *mem, size_t mem_size, int m, doubl
 /* Forget every state (as a new Supervisor): latches cleared, loss_armed = 1. */
 void cr_sup_reset(cr_supervisor *s);
 
-/* Step 1 of a cycle (see above). flags (m,) may be NULL. Returns the findings or -1. */
+/* Step 1 of a cycle (see above). flags (m,) may be NULL. Returns the findings or -1.
+ * phi_out and f_out must not overlap the inputs (the loss check reads f_raw after f_out is written). */
 int cr_sup_measure(cr_supervisor *s, double t, const double phi_raw[], const double omega_prev[],
                    const double f_raw[], double phi_out[], double f_out[], int flags[]);
 
@@ -547,6 +551,55 @@ int cr_sup_wrench(cr_supervisor *s, double t, const double w[], int nw);
 /* A constant English text for ONE finding or flag bit (e.g. "force sensor excluded ..."); for an
  * unknown value "unknown finding"; never NULL. */
 const char *cr_finding_text(int bit);
+
+/* =========================================================================================
+ * CYCLE (cr_cycle.c): ONE call per control cycle for a host that runs the reactions itself.
+ *
+ * cr_apc_cycle / cr_std_cycle = cr_sup_measure (omega_prev = the controller's last command) ->
+ * cr_apc_step / cr_std_step on the checked readings -> cr_sup_wrench (w_obs) -> (APC)
+ * sup->loss_armed = info.feasible. Interim design (issue 10): the supervisor's REACTIONS are not
+ * in the core, so a cycle is committed only while there is nothing to react to. Before the cycle
+ * the controller and supervisor (structs and memory blocks) are copied into `backup`; the cycle is
+ * rolled back (state exactly as before the call) and a handover code returned when:
+ *   CR_CYCLE_FINDINGS  cr_sup_measure or cr_sup_wrench reported a finding (cy->findings), or
+ *                      sup->changed is set;
+ *   CR_CYCLE_STATUS    the step returned anything but CR_OK or (APC, rho <= 2) CR_INFEASIBLE
+ *                      (pose errors, SINGULAR, ITERATION_CAP, rho >= 3 infeasible: where the
+ *                      reference differs or raises);
+ *   CR_CYCLE_ERROR     a supervisor call failed (-1).
+ * The host then runs this cycle, and the rest of the run, in its reference implementation.
+ * Returns 0 (committed: omega_out written, cy->info and the controller state updated), a handover
+ * code (omega_out untouched), or -1 for bad arguments (nothing done).
+ * ========================================================================================= */
+#define CR_CYCLE_FINDINGS 1
+#define CR_CYCLE_STATUS 2
+#define CR_CYCLE_ERROR 3
+
+typedef struct cr_cycle {
+    cr_apc *apc;          /* APC controller, or NULL for STD */
+    cr_std *std;          /* STD controller (ignored when apc is set) */
+    void *ctl_mem;        /* the controller's memory block and its size */
+    size_t ctl_mem_size;
+    cr_supervisor *sup;   /* the supervisor and its memory block */
+    void *sup_mem;
+    size_t sup_mem_size;
+    unsigned char *backup; /* >= cr_cycle_backup_size(ctl_mem_size, sup_mem_size) bytes */
+    size_t backup_size;
+    double *phi;          /* (m,) scratch: checked angles, rad */
+    double *f;            /* (m,) scratch: checked forces, N */
+    int *flags;           /* (m,) scratch: supervisor flags */
+    int findings;         /* out: findings of the last call */
+    int handover;         /* out: 0 or the handover code of the last call */
+    cr_ctl_info info;     /* out: step diagnostics of the last committed cycle */
+} cr_cycle;
+
+/* Bytes of the backup block. */
+size_t cr_cycle_backup_size(size_t ctl_mem_size, size_t sup_mem_size);
+
+int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const double phi_raw[],
+                 const double f_raw[], double omega_out[]);
+int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_raw[], const double f_raw[],
+                 double omega_out[]);
 
 #ifdef __cplusplus
 }
