@@ -274,3 +274,18 @@ def test_cli_help(capsys):
     assert exc.value.code == 0
     text = capsys.readouterr().out
     assert "--controller" in text and "--scenario" in text and "--out" in text
+
+
+@needs_cc
+def test_names_from_the_users_file_cannot_break_out_of_comments(tmp_path):
+    # a robot or cable name with "*/" ended the generated comment and pasted code into the build
+    evil = cr.load_robot("copacabana").replace(
+        name="evil */ #error injected /*", cable_names=("a*/b", *[str(i) for i in range(2, 9)])
+    )
+    path = tmp_path / "evil.toml"
+    cr.save_robot(evil, path)
+    out = tmp_path / "evil_export"
+    assert main(["export-c", str(path), "--out", str(out)]) == 0
+    header = (out / "cr_robot_params.h").read_text()
+    assert "#error injected" in header  # the name is kept, as text inside the comment
+    _make(out)  # would stop at the "#error" (or a syntax error) if the comment had been broken
