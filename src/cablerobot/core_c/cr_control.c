@@ -8,6 +8,9 @@
 
 #define CTL_STD_DOUBLES 8 /* l0, scale, speed_max, phi, f, phi_d, phi_d_prev, omega (m each) */
 #define CTL_APC_DOUBLES 9 /* f_min, f_max, fmin_a, fmax_a, fref, f_tar, fsol, integral, ef */
+/* reactions: f_max_eff, fref_k, fmin_k, fmax_k, fsol_k (m each) + AT_k (CR_MAX_DOF per cable) */
+#define CTL_REACT_DOUBLES (5 + CR_MAX_DOF)
+#define CTL_REACT_INTS 3 /* plan, loop, idx (m each) */
 
 static size_t ctl_size(int m, int n, size_t per_cable)
 {
@@ -21,12 +24,19 @@ static size_t ctl_size(int m, int n, size_t per_cable)
 
 size_t cr_std_size(int m, int n) { return ctl_size(m, n, CTL_STD_DOUBLES); }
 
+/* APC block: STD + APC + reaction doubles and the workspace, then the reaction ints (with
+ * alignment slack). The re-plan's workspace aliases the main one: no block of its own. */
 size_t cr_apc_size(int m, int n)
 {
-    if (m <= n) {
+    size_t base;
+    if (m <= n || m > CR_MAX_CABLES) {
         return 0;
     }
-    return ctl_size(m, n, CTL_STD_DOUBLES + CTL_APC_DOUBLES);
+    base = ctl_size(m, n, CTL_STD_DOUBLES + CTL_APC_DOUBLES + CTL_REACT_DOUBLES);
+    if (base == 0) {
+        return 0;
+    }
+    return base + (size_t)(CTL_REACT_INTS * m) * sizeof(int) + sizeof(int);
 }
 
 static double *take(double **cursor, size_t k)
@@ -149,10 +159,32 @@ cr_status cr_apc_init(cr_apc *c, void *mem, size_t mem_size, const cr_robot *rob
     if (!(2.0 * p->force_margin < span)) {
         return CR_INVALID_ARGUMENT;
     }
-    st = std_init(&c->std, mem, mem_size, robot, &p->std, CTL_APC_DOUBLES, &cur);
+    if (mem_size < cr_apc_size(m, n)) {
+        return CR_INVALID_ARGUMENT;
+    }
+    st = std_init(&c->std, mem, mem_size, robot, &p->std, CTL_APC_DOUBLES + CTL_REACT_DOUBLES, &cur);
     if (st != CR_OK) {
         return st;
     }
+    {
+        /* the tail of the block: after the doubles (cur + ...) and the main workspace */
+        unsigned char *raw = (unsigned char *)mem, *tail, *ints;
+        size_t off;
+        tail = (unsigned char *)(void *)(cur + (size_t)(CTL_APC_DOUBLES + CTL_REACT_DOUBLES) * (size_t)m +
+                                         (size_t)(m - n)) +
+               cr_workspace_size(m, n);
+        ints = tail;
+        off = (size_t)((uintptr_t)ints % (uintptr_t)sizeof(int));
+        ints += off == 0 ? 0 : sizeof(int) - off;
+        if ((size_t)(ints - raw) + (size_t)(CTL_REACT_INTS * m) * sizeof(int) > mem_size) {
+            c->std.initialised = 0;
+            return CR_INVALID_ARGUMENT;
+        }
+        c->plan = (int *)(void *)ints;
+        c->loop = c->plan + m;
+        c->idx = c->loop + m;
+    }
+    c->sub.initialised = 0;
     c->f_min = take(&cur, (size_t)m);
     c->f_max = take(&cur, (size_t)m);
     c->fmin_a = take(&cur, (size_t)m);
@@ -163,6 +195,12 @@ cr_status cr_apc_init(cr_apc *c, void *mem, size_t mem_size, const cr_robot *rob
     c->integral = take(&cur, (size_t)m);
     c->ef = take(&cur, (size_t)m);
     c->ptmp = take(&cur, (size_t)(m - n));
+    c->f_max_eff = take(&cur, (size_t)m);
+    c->fref_k = take(&cur, (size_t)m);
+    c->fmin_k = take(&cur, (size_t)m);
+    c->fmax_k = take(&cur, (size_t)m);
+    c->fsol_k = take(&cur, (size_t)m);
+    c->AT_k = take(&cur, (size_t)(CR_MAX_DOF * m));
     c->kp = p->kp;
     c->ki = p->ki;
     c->kd = p->kd;
@@ -183,7 +221,20 @@ cr_status cr_apc_init(cr_apc *c, void *mem, size_t mem_size, const cr_robot *rob
         c->integral[i] = 0.0;
         c->ef[i] = 0.0;
         c->f_max_max = p->f_max[i] > c->f_max_max ? p->f_max[i] : c->f_max_max;
+        c->f_max_eff[i] = p->f_max[i];
+        c->fref_k[i] = 0.0;
+        c->fmin_k[i] = c->fmin_a[i];
+        c->fmax_k[i] = c->fmax_a[i];
+        c->fsol_k[i] = 0.0;
+        c->plan[i] = 1;
+        c->loop[i] = 1;
+        c->idx[i] = i;
     }
+    for (i = 0; i < CR_MAX_DOF * m; ++i) {
+        c->AT_k[i] = 0.0;
+    }
+    c->k = m;
+    c->std_mode = 0;
     c->started = 0;
     c->infeasible_steps = 0;
     return CR_OK;
@@ -319,13 +370,18 @@ cr_status cr_std_step(cr_std *c, double t, const double y_tar[], const double ph
     return CR_OK;
 }
 
-/* One step of the per-cable force PID (_kernels.pid_update, every cable in the loop); u -> out. */
+/* One step of the per-cable force PID (_kernels.pid_update); u -> out. Cables with loop[i] = 0
+ * get u = 0 and keep their states. */
 static void pid_update(cr_apc *c, const double err[], double out[])
 {
     int i;
     const double dt = c->std.dt, lim = c->output_limit;
     for (i = 0; i < c->std.m; ++i) {
         double e = err[i], ui = c->kp * e, tmp, u_try;
+        if (c->loop[i] == 0) {
+            out[i] = 0.0;
+            continue;
+        }
         if (c->kd > 0.0) {
             double d;
             if (!c->started) {
@@ -346,17 +402,26 @@ static void pid_update(cr_apc *c, const double err[], double out[])
     c->started = 1;
 }
 
-/* v <- N N^T v + keep (I - N N^T) v (_kernels.project_nullspace, all cables planned). */
+/* v_a <- N N^T v_a + keep (I - N N^T) v_a over the planned cables (_kernels.project_nullspace):
+ * N (k, rho_k) the nullspace basis of the plan's A^T; entries of planned cables outside the force
+ * loop are set to 0 first; unplanned entries are left alone. */
 static void project_nullspace(cr_apc *c)
 {
-    const int m = c->std.m, rho = c->std.ws.rho;
-    const double *N = c->std.ws.N;
+    const int full = c->k == c->std.m;
+    const int m = c->k, rho = full ? c->std.ws.rho : c->sub.rho;
+    const double *N = full ? c->std.ws.N : c->sub.N;
+    const int *idx = c->idx;
     double *v = c->integral;
     int i, k;
+    for (i = 0; i < m; ++i) {
+        if (c->loop[idx[i]] == 0) {
+            v[idx[i]] = 0.0;
+        }
+    }
     for (k = 0; k < rho; ++k) {
         double s = 0.0;
         for (i = 0; i < m; ++i) {
-            s += N[i * rho + k] * v[i];
+            s += N[i * rho + k] * v[idx[i]];
         }
         c->ptmp[k] = s;
     }
@@ -365,8 +430,49 @@ static void project_nullspace(cr_apc *c)
         for (k = 0; k < rho; ++k) {
             s += N[i * rho + k] * c->ptmp[k];
         }
-        v[i] = s + c->keep * (v[i] - s);
+        v[idx[i]] = s + c->keep * (v[idx[i]] - s);
     }
+}
+
+/* The preload of this cycle on the planned cables: status, pi, and f_tar of the planned cables
+ * clamped into [f_min, f_max_eff] (unless SINGULAR). *viol and *feasible as cr_apc_step. */
+static cr_status plan_preload(cr_apc *c, cr_info *pi, double *viol, int *feasible)
+{
+    cr_std *s = &c->std;
+    const int m = s->m, n = s->n, k = c->k;
+    int i, r;
+    cr_status st;
+    const double *sol;
+    if (k == m) {
+        st = cr_preload(&s->ws, s->ws.AT, s->w_obs, c->fref, c->fmin_a, c->fmax_a, c->fsol, pi);
+        sol = c->fsol;
+    } else {
+        for (r = 0; r < n; ++r) {
+            for (i = 0; i < k; ++i) {
+                c->AT_k[r * k + i] = s->ws.AT[r * m + c->idx[i]];
+            }
+        }
+        for (i = 0; i < k; ++i) {
+            c->fref_k[i] = c->fref[c->idx[i]];
+        }
+        st = cr_preload(&c->sub, c->AT_k, s->w_obs, c->fref_k, c->fmin_k, c->fmax_k, c->fsol_k, pi);
+        sol = c->fsol_k;
+    }
+    if (st == CR_OK || st == CR_INFEASIBLE || st == CR_ITERATION_CAP) {
+        *viol = pi->violation - c->force_margin;
+        *feasible = st == CR_OK || (st == CR_INFEASIBLE && *viol <= 1e-9 * c->f_max_max);
+        for (i = 0; i < k; ++i) {
+            const int j = c->idx[i];
+            double v = sol[i];
+            v = v > c->f_min[j] ? v : c->f_min[j];
+            c->f_tar[j] = v < c->f_max_eff[j] ? v : c->f_max_eff[j];
+        }
+        return st;
+    }
+    /* CR_SINGULAR (or an argument error of the preload): keep the last target */
+    *viol = 0.0;
+    *feasible = 0;
+    return CR_SINGULAR; /* cr_preload returns nothing else here: its inputs are finite */
 }
 
 cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, const double phi[],
@@ -391,23 +497,15 @@ cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, con
     }
     hold_readings(s, phi, f_meas);
     position_law(s);
+    if (c->std_mode) { /* STD fallback: position control of every winch */
+        clipped = guard_command(s, omega_out);
+        info_set(info, CR_OK, -1, 0, CR_OK, 0, 0.0, clipped);
+        return CR_OK;
+    }
     for (i = 0; i < m; ++i) {
-        c->fref[i] = c->f_max[i] * eta + (1.0 - eta) * c->f_min[i];
+        c->fref[i] = c->f_max_eff[i] * eta + (1.0 - eta) * c->f_min[i];
     }
-    st = cr_preload(&s->ws, s->ws.AT, s->w_obs, c->fref, c->fmin_a, c->fmax_a, c->fsol, &pi);
-    if (st == CR_OK || st == CR_INFEASIBLE || st == CR_ITERATION_CAP) {
-        viol = pi.violation - c->force_margin;
-        feasible = st == CR_OK || (st == CR_INFEASIBLE && viol <= 1e-9 * c->f_max_max);
-        for (i = 0; i < m; ++i) {
-            double v = c->fsol[i];
-            v = v > c->f_min[i] ? v : c->f_min[i];
-            c->f_tar[i] = v < c->f_max[i] ? v : c->f_max[i];
-        }
-    } else { /* CR_SINGULAR (or an argument error of the preload): keep the last target */
-        viol = 0.0;
-        feasible = 0;
-        st = CR_SINGULAR; /* cr_preload returns nothing else here: its inputs are finite */
-    }
+    st = plan_preload(c, &pi, &viol, &feasible);
     if (!feasible) {
         ++c->infeasible_steps;
     }
@@ -424,4 +522,147 @@ cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, con
     clipped = guard_command(s, omega_out);
     info_set(info, st, -1, feasible, st, pi.iterations, viol, clipped);
     return st;
+}
+
+/* Plan on the cables with plan[i] = 1 (ApcController._plan): idx, k, the planning limits and the
+ * k-cable workspace (k < m). CR_INVALID_ARGUMENT if that workspace does not fit (never expected). */
+static cr_status replan(cr_apc *c)
+{
+    cr_std *s = &c->std;
+    const int m = s->m;
+    int i, k = 0;
+    const double mg = c->force_margin;
+    for (i = 0; i < m; ++i) {
+        double lo = c->f_min[i] + mg, hi = c->f_max_eff[i] - mg;
+        c->fmin_a[i] = lo;
+        c->fmax_a[i] = hi > lo + 1.0 ? hi : lo + 1.0;
+        if (c->plan[i]) {
+            c->idx[k] = i;
+            c->fmin_k[k] = c->fmin_a[i];
+            c->fmax_k[k] = c->fmax_a[i];
+            ++k;
+        }
+    }
+    for (i = k; i < m; ++i) {
+        c->idx[i] = -1;
+    }
+    c->k = k;
+    if (k < m) {
+        /* the k-cable workspace: every buffer of std.ws is sized for m >= k cables and
+           rho >= k - n, so the plan borrows them (only cr_preload runs on it) */
+        int j;
+        if (k <= s->n) {
+            return CR_INVALID_ARGUMENT;
+        }
+        c->sub = s->ws;
+        c->sub.m = k;
+        c->sub.rho = k - s->n;
+        c->sub.AT = c->AT_k;
+        j = CR_DUAL_ITER_PER_CABLE * k; /* the host's tolerances; 20 k active-set steps as in Python */
+        c->sub.settings.max_dual_iter = j < CR_MAX_DUAL_ITER ? j : CR_MAX_DUAL_ITER;
+    }
+    return CR_OK;
+}
+
+cr_status cr_apc_react(cr_apc *c, const cr_supervisor *s, double t, cr_react_info *out)
+{
+    cr_react_info ri;
+    int i, m, n, count, differs;
+    (void)t;
+    if (c == NULL || s == NULL || c->std.initialised != CR_CTL_MAGIC || s->initialised != CR_SUP_MAGIC ||
+        s->m != c->std.m || c->plan == NULL) {
+        return CR_INVALID_ARGUMENT;
+    }
+    m = c->std.m;
+    n = c->std.n;
+    ri.events = 0;
+    ri.reduced = 0UL;
+    ri.lost = 0UL;
+    ri.fallback = 0;
+    /* 1. a saturated drive: cap f_max at drive_force_margin x the last good force */
+    for (i = 0; i < m; ++i) {
+        if (s->drive_saturated[i] && c->f_max_eff[i] == c->f_max[i]) {
+            double cap = s->o.drive_force_margin * s->f_good[i];
+            cap = c->f_max[i] < cap ? c->f_max[i] : cap;
+            cap = c->f_min[i] + 1.0 > cap ? c->f_min[i] + 1.0 : cap;
+            if (cap >= c->f_max[i]) { /* the drive held more than f_max: nothing to reduce */
+                continue;
+            }
+            c->f_max_eff[i] = cap;
+            ri.events |= CR_REACT_EV_FORCE_LIMIT_REDUCED;
+            ri.reduced |= 1UL << i;
+        }
+    }
+    /* 2. lost cables leave the plan */
+    count = 0;
+    differs = 0;
+    for (i = 0; i < m; ++i) {
+        int a = s->cable_ok[i] != 0;
+        count += a;
+        differs |= a != c->plan[i];
+    }
+    if (differs || count != c->k) {
+        for (i = 0; i < m; ++i) {
+            int a = s->cable_ok[i] != 0;
+            if (c->plan[i] && !a) {
+                ri.lost |= 1UL << i;
+            }
+            c->plan[i] = a;
+        }
+        if (count <= n) {
+            if (!c->std_mode) {
+                c->std_mode = 1;
+                ri.events |= CR_REACT_EV_FALLBACK_STD;
+                ri.fallback = CR_REACT_NO_REDUNDANCY;
+            }
+        } else {
+            ri.events |= CR_REACT_EV_REPLAN;
+        }
+    }
+    /* 3. re-plan on the remaining cables */
+    if (!c->std_mode) {
+        if (replan(c) != CR_OK) {
+            return CR_INVALID_ARGUMENT;
+        }
+        for (i = 0; i < m; ++i) {
+            if (!c->plan[i]) {
+                c->f_tar[i] = 0.0;
+            }
+        }
+    }
+    /* 4. the force loop: planned cables with a plausible sensor */
+    count = 0;
+    for (i = 0; i < m; ++i) {
+        c->loop[i] = c->plan[i] && s->sensor_ok[i] != 0;
+        count += c->loop[i];
+    }
+    if (!c->std_mode && count == 0) {
+        c->std_mode = 1;
+        ri.events |= CR_REACT_EV_FALLBACK_STD;
+        ri.fallback = CR_REACT_NO_SENSOR;
+    }
+    if (c->std_mode) {
+        for (i = 0; i < m; ++i) {
+            c->loop[i] = 0;
+        }
+    }
+    ri.k = c->k;
+    if (out != NULL) {
+        *out = ri;
+    }
+    return CR_OK;
+}
+
+const char *cr_react_text(int event)
+{
+    switch (event) {
+    case CR_REACT_EV_FORCE_LIMIT_REDUCED:
+        return "force_limit_reduced: f_max of a saturated drive capped at drive_force_margin x its last good force";
+    case CR_REACT_EV_REPLAN:
+        return "replan: preload re-planned on the remaining cables";
+    case CR_REACT_EV_FALLBACK_STD:
+        return "fallback_std: no redundancy or no plausible force sensor left, position control only";
+    default:
+        return "unknown reaction";
+    }
 }

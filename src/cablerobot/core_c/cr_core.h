@@ -238,8 +238,9 @@ const char *cr_status_text(int status);
  * frozen / jumping force sensors, cable loss, drive saturation, wrench anomaly) are in
  * cr_supervise.c (section SUPERVISOR below: call cr_sup_measure before the step and feed the
  * step its checked readings); its REACTIONS (excluding a sensor from the force loop,
- * re-planning on fewer cables, the STD fallback) are not in this core yet (a later piece of
- * issue 10). What remains of the sanitising without the
+ * re-planning on fewer cables, the f_max cap of a saturated drive, the STD fallback) are
+ * cr_apc_react (section REACTIONS below), whose masks cr_apc_step honours; with the masks at
+ * their init values the step is exactly the law described here. What remains of the sanitising without the
  * supervisor is done here: a non-finite encoder angle or force reading is replaced by the last
  * finite one of that cable (0 before the first), so no NaN reaches the laws.
  *
@@ -348,6 +349,23 @@ typedef struct cr_apc {
     double *integral;          /* (m,), rad/s, PID integral */
     double *ef;                /* (m,), N, filtered error (derivative) */
     double *ptmp;              /* (rho,) scratch */
+    /* reactions (cr_apc_react; appended, read-only for the host). Init values: every cable
+     * planned and in the force loop, f_max_eff = f_max, std_mode = 0: then cr_apc_step is
+     * exactly the law above. */
+    double *f_max_eff;         /* (m,), N, upper limits in use (capped for a saturated drive) */
+    double *fref_k;            /* (m,) scratch: f_ref of the planned cables (first k) */
+    double *fmin_k, *fmax_k;   /* (m,), N, planning limits of the planned cables (first k) */
+    double *fsol_k;            /* (m,) scratch: preload of the planned cables (first k) */
+    double *AT_k;              /* (n, k) row-major scratch: A^T's columns of the planned cables */
+    int *plan;                 /* (m,), 0/1: cable in the preload plan (0 after a cable loss) */
+    int *loop;                 /* (m,), 0/1: cable in the force loop (planned, sensor plausible) */
+    int *idx;                  /* (m,): rows of the planned cables, ascending, first k entries */
+    int k;                     /* planned cables (m until a loss) */
+    int std_mode;              /* 1 after the STD fallback (position control of every winch) */
+    cr_workspace sub;          /* preload workspace of the k-cable plan (used when k < m): sizes
+                                  k, n, k - n; its buffers ALIAS those of std.ws (sized for m >= k),
+                                  its AT is AT_k. After a re-plan std.ws.N / fp / lam / f hold the
+                                  k-cable results in sub's layout (std.ws.lengths, AT stay valid) */
 } cr_apc;
 
 /* Per-cycle diagnostics of a controller step. */
@@ -425,21 +443,14 @@ cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, con
  *   reading), s->drive_saturated, s->wrench_anomaly, s->changed (set on a sensor fault, cable
  *   loss or drive saturation; the host clears it after reacting).
  *
- * WHAT THE HOST MUST DO WITH IT (the REACTIONS, ApcController._react, are not in this core yet:
- * cr_apc_step does not read the supervisor). Until they are, when s->changed is set:
- *   - CR_SUP_EV_SENSOR_FAULT / sensor_ok[i] = 0: cable i must leave the force loop (position
- *     control only, i.e. STD for that cable); cr_apc_step cannot do that: either run cr_std_step
- *     for the whole robot (the safe fallback) or stop;
- *   - CR_SUP_EV_CABLE_LOSS / cable_ok[i] = 0: the preload must be re-planned on the remaining
- *     cables (m - 1 cables; with m - 1 <= n no redundancy is left: STD fallback). cr_apc_step
- *     plans on all m cables, so switch to cr_std_step (or stop);
- *   - CR_SUP_EV_DRIVE_SATURATION: f_max of that cable is to be capped at
- *     max(f_min + 1 N, min(f_max, drive_force_margin * f_out[i])); without re-initialising the
- *     APC controller with the reduced limit, switch to cr_std_step;
- *   - encoder and wrench findings need no reaction (phi_out already uses the prediction; the
- *     wrench anomaly only feeds the jump judgement and the log).
- *   After switching, clear s->changed. Passing f_out and phi_out (not the raw readings) to the
- *   laws is required in every case.
+ * WHAT THE HOST MUST DO WITH IT when s->changed is set (sensor fault, cable loss, drive
+ * saturation): APC: call cr_apc_react (section REACTIONS below) before cr_apc_step of the same
+ * cycle, then clear s->changed; it takes the sensor out of the force loop, re-plans on the
+ * remaining cables (STD fallback without redundancy or without a sensor) and caps f_max of a
+ * saturated drive. STD has nothing to react with (as StdController): clear s->changed.
+ * Encoder and wrench findings need no reaction (phi_out already uses the prediction; the wrench
+ * anomaly only feeds the jump judgement and the log). Passing f_out and phi_out (not the raw
+ * readings) to the laws is required in every case.
  *
  * Memory: size = cr_sup_size(m); cr_sup_init(&s, mem, size, m, dt, speed_max, &opts, detect_loss)
  * copies speed_max; fill opts with cr_sup_options_default (SupervisorOptions()) and, for a robot
@@ -553,12 +564,74 @@ int cr_sup_wrench(cr_supervisor *s, double t, const double w[], int nw);
 const char *cr_finding_text(int bit);
 
 /* =========================================================================================
+ * REACTIONS (cr_control.c): what APC does with the supervisor's findings.
+ *
+ * Port of ApcController._react (src/cablerobot/control/controllers.py). Call it once after
+ * cr_sup_measure when s->changed is set, BEFORE cr_apc_step of that cycle, then clear
+ * s->changed (the supervisor is read, not written):
+ *     found = cr_sup_measure(s, t, phi_raw, c->std.omega, f_raw, phi, f, flags);
+ *     if (s->changed) { cr_apc_react(c, s, t, &ri); s->changed = 0; }   (log ri's events)
+ *     st = cr_apc_step(c, t, y_tar, eta, phi, f, omega, &ci);
+ *     cr_sup_wrench(s, t, c->std.w_obs, c->std.n);
+ *     s->loss_armed = c->std_mode ? 0 : ci.feasible;
+ * In this order (as Python):
+ *   1. drive saturation: each cable i with s->drive_saturated[i] whose f_max_eff[i] still equals
+ *      f_max[i] gets cap = max(f_min[i] + 1 N, min(f_max[i], drive_force_margin * f_good[i]))
+ *      (f_good: its last plausible reading); only if cap < f_max[i]: f_max_eff[i] = cap,
+ *      event CR_REACT_EV_FORCE_LIMIT_REDUCED ("force_limit_reduced", bit i of ri.reduced);
+ *   2. cable loss: plan = s->cable_ok; if it changed (or k differs from its count): with
+ *      count <= n no redundancy is left: STD fallback (CR_REACT_EV_FALLBACK_STD, reason
+ *      CR_REACT_NO_REDUNDANCY; once); else CR_REACT_EV_REPLAN ("replan", ri.lost = the cables
+ *      that left the plan, ri.k = cables planned, redundancy ri.k - n);
+ *   3. unless in STD mode: re-plan on the planned cables (k, idx, the planning limits
+ *      [f_min + margin, max(f_max_eff - margin, f_min + margin + 1 N)], the k-cable workspace
+ *      when k < m) and f_tar = 0 for the cables out of the plan;
+ *   4. loop = plan AND s->sensor_ok; unless in STD mode, an empty loop is the STD fallback
+ *      (reason CR_REACT_NO_SENSOR); in STD mode loop = 0 for every cable.
+ * The reactions are latched: only cr_apc_init undoes them (cr_apc_reset does not).
+ *
+ * What cr_apc_step does with them:
+ *   - f_ref = eta f_max_eff + (1 - eta) f_min; the preload is solved for w_obs on the k planned
+ *     cables only (the sub-matrix of A^T's planned columns, rho_k = k - n, same solver); f_tar of
+ *     a planned cable is clamped into [f_min, f_max_eff]; unplanned cables keep f_tar = 0;
+ *   - the force PID runs only for cables in the loop (others: u = 0, PID state frozen); the
+ *     integral of a planned cable outside the loop is set to 0, then the planned cables' integral
+ *     is projected/leaked with the k-cable nullspace basis; unplanned entries stay untouched;
+ *   - a cable outside the loop keeps its position command (omega = omega_q);
+ *   - std_mode: only the position law (as cr_std_step): no preload, no PID, f_tar unchanged,
+ *     return CR_OK with info.feasible = 0 and info.preload = CR_OK (so loss_armed = 0).
+ * ========================================================================================= */
+#define CR_REACT_EV_FORCE_LIMIT_REDUCED 1 /* "force_limit_reduced": f_max capped (ri.reduced) */
+#define CR_REACT_EV_REPLAN 2              /* "replan": preload re-planned on ri.k cables */
+#define CR_REACT_EV_FALLBACK_STD 4        /* "fallback_std": APC fell back to STD (ri.fallback) */
+#define CR_REACT_NO_REDUNDANCY 1          /* ri.fallback: k <= n cables left */
+#define CR_REACT_NO_SENSOR 2              /* ri.fallback: no plausible force sensor left */
+
+/* What one cr_apc_react call did. Cable masks: bit i = row i (m <= 32 fits an unsigned long). */
+typedef struct cr_react_info {
+    int events;            /* CR_REACT_EV_* raised by this call (0: nothing changed) */
+    unsigned long reduced; /* cables whose f_max was capped by this call */
+    unsigned long lost;    /* cables that left the plan in this call (with REPLAN / FALLBACK_STD) */
+    int k;                 /* cables planned after the call */
+    int fallback;          /* CR_REACT_NO_* with CR_REACT_EV_FALLBACK_STD, else 0 */
+} cr_react_info;
+
+/* Apply the supervisor's state to the APC controller (see above). t (s) is the cycle time
+ * (unused; for the host's log). out may be NULL. Returns CR_OK, or CR_INVALID_ARGUMENT (NULL
+ * c or s, an uninitialised controller or supervisor, s->m != m): nothing changed then. */
+cr_status cr_apc_react(cr_apc *c, const cr_supervisor *s, double t, cr_react_info *out);
+
+/* A constant English text for ONE CR_REACT_EV_* bit ("replan", ...); never NULL. */
+const char *cr_react_text(int event);
+
+/* =========================================================================================
  * CYCLE (cr_cycle.c): ONE call per control cycle for a host that runs the reactions itself.
  *
  * cr_apc_cycle / cr_std_cycle = cr_sup_measure (omega_prev = the controller's last command) ->
  * cr_apc_step / cr_std_step on the checked readings -> cr_sup_wrench (w_obs) -> (APC)
- * sup->loss_armed = info.feasible. Interim design (issue 10): the supervisor's REACTIONS are not
- * in the core, so a cycle is committed only while there is nothing to react to. Before the cycle
+ * sup->loss_armed = info.feasible. Interim design (issue 10): the supervisor's REACTIONS
+ * (cr_apc_react) are not wired into this cycle yet, so a cycle is committed only while there is
+ * nothing to react to. Before the cycle
  * the controller and supervisor (structs and memory blocks) are copied into `backup`; the cycle is
  * rolled back (state exactly as before the call) and a handover code returned when:
  *   CR_CYCLE_FINDINGS  cr_sup_measure or cr_sup_wrench reported a finding (cy->findings), or

@@ -1,0 +1,129 @@
+/* cr_react_harness.c - see cr_react_harness.h. Not part of the core: it may allocate. */
+#include "cr_react_harness.h"
+
+#include <stdlib.h>
+
+static void options(const double *opt, cr_sup_options *o)
+{
+    o->enabled = (int)opt[0];
+    o->force_low = opt[1];
+    o->force_high = opt[2];
+    o->max_force_step = opt[3];
+    o->freeze_cycles = (int)opt[4];
+    o->loss_force = opt[5];
+    o->loss_time = opt[6];
+    o->encoder_speed_factor = opt[7];
+    o->encoder_tolerance = opt[8];
+    o->encoder_timeout = opt[9];
+    o->drive_speed_error = opt[10];
+    o->drive_time = opt[11];
+    o->drive_force_margin = opt[12];
+    o->wrench_time_constant = opt[13];
+    o->wrench_threshold = opt[14];
+}
+
+int crr_run(int m, int pattern, const double *a, const double *b, const double *rp, const double *RA,
+            const double *prm, const double *l0, const double *scale, const double *smax, const double *fmin,
+            const double *fmax, const double *opt, int count, const double *t, const double *poses,
+            const double *eta, const double *phi, const double *f, double *omega, double *ftar,
+            double *fmax_eff, int *plan, int *loop, int *std_mode, int *events, int *findings, int *feasible,
+            int *status)
+{
+    cr_robot robot;
+    cr_apc_params p;
+    cr_apc c;
+    cr_supervisor s;
+    cr_sup_options o;
+    cr_ctl_info info;
+    cr_react_info ri;
+    size_t csize, ssize;
+    unsigned char *cmem = NULL, *smem = NULL;
+    double *phi_c = NULL, *f_c = NULL;
+    int n, ps, k, i, rc = 0, found, w;
+    robot.m = m;
+    robot.pattern = (cr_pattern)pattern;
+    robot.frame_anchors = a;
+    robot.platform_anchors = b;
+    robot.pulley_radii = rp;
+    robot.pulley_rotations = RA;
+    p.std.dt = prm[0];
+    p.std.kv = prm[1];
+    p.std.velocity_feedforward = prm[2] != 0.0;
+    p.std.length_offsets = l0;
+    p.std.scale = scale;
+    p.std.speed_max = smax;
+    p.kp = prm[3];
+    p.ki = prm[4];
+    p.kd = prm[5];
+    p.output_limit = prm[6];
+    p.derivative_filter = prm[7];
+    p.force_margin = prm[8];
+    p.integral_leak_time = prm[9];
+    p.f_min = fmin;
+    p.f_max = fmax;
+    options(opt, &o);
+    n = cr_pattern_dof(pattern);
+    csize = cr_apc_size(m, n);
+    ssize = cr_sup_size(m);
+    if (csize == 0 || ssize == 0) {
+        return CR_INVALID_ARGUMENT;
+    }
+    /* exact sizes, one byte off alignment: out-of-bounds access shows under ASan */
+    cmem = (unsigned char *)malloc(csize + 1);
+    smem = (unsigned char *)malloc(ssize + 1);
+    phi_c = (double *)malloc((size_t)m * sizeof(double));
+    f_c = (double *)malloc((size_t)m * sizeof(double));
+    if (cmem == NULL || smem == NULL || phi_c == NULL || f_c == NULL) {
+        rc = -1;
+        goto done;
+    }
+    if (cr_apc_init(&c, cmem + 1, csize, &robot, &p) != CR_OK ||
+        cr_sup_init(&s, smem + 1, ssize, m, prm[0], smax, &o, 1) != CR_OK) {
+        rc = CR_INVALID_ARGUMENT;
+        goto done;
+    }
+    ps = c.std.ws.pose_size;
+    for (k = 0; k < count; ++k) {
+        const int km = k * m;
+        found = cr_sup_measure(&s, t[k], phi + km, c.std.omega, f + km, phi_c, f_c, NULL);
+        if (found < 0) {
+            rc = -1;
+            goto done;
+        }
+        events[k] = 0;
+        if (s.changed) {
+            if (cr_apc_react(&c, &s, t[k], &ri) != CR_OK) {
+                rc = -2;
+                goto done;
+            }
+            s.changed = 0;
+            events[k] = ri.events;
+        }
+        status[k] = (int)cr_apc_step(&c, t[k], poses + k * ps, eta[k], phi_c, f_c, omega + km, &info);
+        if (status[k] > CR_SINGULAR) {
+            rc = status[k];
+            goto done;
+        }
+        w = cr_sup_wrench(&s, t[k], c.std.w_obs, n);
+        if (w < 0) {
+            rc = -1;
+            goto done;
+        }
+        s.loss_armed = c.std_mode ? 0 : info.feasible;
+        findings[k] = found | w;
+        feasible[k] = info.feasible;
+        std_mode[k] = c.std_mode;
+        for (i = 0; i < m; ++i) {
+            ftar[km + i] = c.f_tar[i];
+            fmax_eff[km + i] = c.f_max_eff[i];
+            plan[km + i] = c.plan[i];
+            loop[km + i] = c.loop[i];
+        }
+    }
+done:
+    free(cmem);
+    free(smem);
+    free(phi_c);
+    free(f_c);
+    return rc;
+}
