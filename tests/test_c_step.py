@@ -3,8 +3,9 @@
 Software in the loop: the bundled handling scenario and the fault scenarios of
 :mod:`cablerobot.studies.faults` run in closed loop (``run_handling``) once with ``core="c"`` and
 once with ``core="python"``; every cycle's speed commands, force targets and measured forces agree
-within 1e-9 relative and the event logs are identical. Faults force the handover from C to Python
-(the reactions are Python's), so these runs also check that the state handed over is exact.
+within 1e-9 relative and the event logs are identical. APC reacts in C (``cr_apc_react``), so its fault
+runs stay in C past the findings (the events logged from the C state); STD and the cycles C cannot
+follow hand over to Python, so these runs also check that the state handed over is exact.
 Skipped without the compiled core.
 """
 
@@ -22,6 +23,9 @@ pytestmark = pytest.mark.skipif(not _ccore.available(), reason=f"C core not buil
 
 RTOL = 1e-9
 
+#: t (s) at which the recorded C controllers hand over to Python on purpose (None: never)
+FORCE_HANDOVER_AT: float | None = None
+
 
 def _recording(cls, core: str, made: list):
     class Recording(cls):
@@ -29,13 +33,18 @@ def _recording(cls, core: str, made: list):
             super().__init__(*args, core=core, **kwargs)
             self.rec: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, bool]] = []
             self.handover_t: float | None = None
+            self.in_c = 0  # cycles run in C
             made.append(self)
 
         def step(self, t, encoder_angles, measured_forces):
             was = self.core_active
+            if FORCE_HANDOVER_AT is not None and t >= FORCE_HANDOVER_AT and was:
+                self._cstep.hand_over(self)  # a handover after C's reactions (test of the masks)
+                self._cstep = None
             om = super().step(t, encoder_angles, measured_forces)
             if was and not self.core_active:
                 self.handover_t = t
+            self.in_c += int(self.core_active)
             f = np.array(measured_forces, dtype=float)
             phi = np.array(encoder_angles, dtype=float)
             self.rec.append((t, om.copy(), self.forces_target.copy(), f, self.feasible, phi))
@@ -75,23 +84,26 @@ def _compare(monkeypatch, sc, controller: str, duration: float):
         )
     assert [r[4] for r in py.rec] == [r[4] for r in cc.rec]
     assert py.events == cc.events
-    # the C path hands over exactly at the first supervisor finding (and only then)
-    first = next((e.t for e in py.events if e.kind not in QUIET_KINDS), None)
-    if first is None:
-        assert cc.core_active and cc.handover_t is None
-    else:
-        assert cc.handover_t == pytest.approx(first, abs=1e-12)
+    if controller == "std":  # STD hands over exactly at the first supervisor finding (and only then)
+        first = next((e.t for e in py.events if e.kind not in QUIET_KINDS), None)
+        if first is None:
+            assert cc.core_active and cc.handover_t is None
+        else:
+            assert cc.handover_t == pytest.approx(first, abs=1e-12)
     return py, cc
 
 
-#: events that the C path logs itself (no reaction needed)
+#: events that STD's C path logs itself (no reaction needed)
 QUIET_KINDS = {"infeasible", "feasible"}
 
 
 @pytest.mark.parametrize("controller", ["std", "apc"])
 def test_handling_short_c_equals_python(monkeypatch, controller):
-    _py, cc = _compare(monkeypatch, load_scenario("handling_short"), controller, duration=None)
+    py, cc = _compare(monkeypatch, load_scenario("handling_short"), controller, duration=None)
     assert len(cc.rec) >= 14000
+    if controller == "apc":  # the jam's findings and reactions run in C as well
+        assert any(e.kind not in QUIET_KINDS for e in py.events)
+        assert cc.in_c / len(cc.rec) >= 0.95
 
 
 #: the fault study's faults at 3 s, started at 1.0 s here to keep the runs short; the jam (11.9 s in the
@@ -107,10 +119,29 @@ def test_faults_c_equals_python(monkeypatch, fault, controller):
     sc = load_scenario("handling_short").with_changes(faults=[FAULTS[fault]])
     t0 = FAULTS[fault]["t_start"]
     long = FAULTS[fault]["kind"] == "torque_saturation"  # detected about 1.5 s after its start
-    _py, cc = _compare(monkeypatch, sc, controller, duration=t0 + (2.5 if long else 1.0))
+    py, cc = _compare(monkeypatch, sc, controller, duration=t0 + (2.5 if long else 1.0))
     assert cc.handover_t is None or cc.handover_t >= t0 - 1e-9  # nothing to react to before the fault
-    if not (long and controller == "std"):  # STD's drive follows well enough not to be flagged
-        assert cc.handover_t is not None, "the fault handed the run over to Python"
+    kinds = {e.kind for e in py.events if e.t >= t0 - 1e-9}
+    if controller == "std":
+        if not long:  # STD's drive follows well enough not to be flagged
+            assert cc.handover_t is not None, "the fault handed the run over to Python"
+        return
+    # APC: the fault is detected and reacted to in C, past the first finding
+    assert kinds - QUIET_KINDS, "the fault raised no finding"
+    first = next(e.t for e in py.events if e.kind not in QUIET_KINDS)
+    assert cc.handover_t is None or cc.handover_t > first, "handed over at the first finding"
+    share = cc.in_c / len(cc.rec)
+    if FAULTS[fault]["kind"] in ("sensor_dropout", "sensor_bias", "cable_loss"):
+        assert share >= 0.9, f"only {share:.1%} of the cycles ran in C (events {sorted(kinds)})"
+    if fault == "cable_loss":  # a handover after the re-plan on 7 cables carries the k-cable plan over
+        replan = next(e.t for e in py.events if e.kind == "replan")
+        global FORCE_HANDOVER_AT
+        FORCE_HANDOVER_AT = replan + 0.2
+        try:
+            _, late = _compare(monkeypatch, sc, controller, duration=t0 + 1.0)
+        finally:
+            FORCE_HANDOVER_AT = None
+        assert not late.core_active and late.handover_t == pytest.approx(replan + 0.2, abs=2e-3)
 
 
 @pytest.mark.slow
@@ -183,7 +214,14 @@ def test_handover_mid_run_is_exact():
             np.testing.assert_allclose(b.phi_d, a.phi_d, rtol=RTOL, atol=1e-9)
             if switched is None and not b.core_active:
                 switched = j
-        assert switched == 1000
+            if cls is ApcController and j == 1200:
+                # a handover after C's reactions: the masks and the k-cable plan move to Python
+                assert b.core_active and not b._c_memory.c.loop[3]
+                b._cstep.hand_over(b)
+                b._cstep = None
+                assert b.force_loop[3] == 0 and b.force_loop.sum() == 7 and not b.std_mode
+        # STD hands over at the sensor fault; APC reacts in C (the forced handover at 1200 aside)
+        assert switched == (1000 if cls is StdController else 1201)
         assert a.events == b.events and any(e.kind == "sensor_fault" for e in a.events)
 
 

@@ -6,12 +6,13 @@ the supervisor's checks (``cr_sup_measure``), the control law on the checked rea
 does around them stays in Python and is cheap: the reference sample, the ``infeasible`` /
 ``feasible`` events and the public scalars.
 
-Interim design (issue 10): the supervisor's REACTIONS (``ApcController._react``) exist only in
-Python. The C cycle therefore commits a cycle only while there is nothing to react to; on the first
-cycle with a finding (or a preload status the Python reference treats differently), the core rolls
-that cycle back, :meth:`CStep.hand_over` copies the whole state (laws, PID, supervisor counters,
-latches and filters) into the Python objects, and the controller runs that cycle and the rest of
-the run on the Python path.
+APC reacts in C (``cr_apc_react``: f_max cap, re-plan on k cables, STD fallback, a sensor out of
+the force loop); :meth:`CStep._log` writes the supervisor's findings and the reactions into the
+event log with the texts of the Python path. Where C cannot follow (a preload status the Python
+reference treats differently, an encoder re-reference; for STD every finding), the core rolls that
+cycle back, :meth:`CStep.hand_over` copies the whole state (laws, PID, supervisor counters, latches
+and filters, the reaction masks) into the Python objects, and the controller runs that cycle and
+the rest of the run on the Python path.
 
 The controller's public arrays (``omega``, ``phi_d``, ``observed_wrench``, ``structure_matrix``,
 ``forces_target``, ``pid.integral``) are numpy views onto the C buffers while the C path runs, so
@@ -20,6 +21,7 @@ they read the same as on the Python path without copies.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -30,6 +32,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from cablerobot.control.controllers import StdController
 
 __all__ = ["CStep"]
+
+# finding bits of cr_core.h (CR_SUP_EV_*) and reaction bits (CR_REACT_*)
+_SENSOR, _LOSS, _GLITCH, _RECOVERED, _DRIVE = 256, 512, 1024, 2048, 8192
+_ANOMALY, _NORMAL = 16384, 32768
+_EV_REDUCED, _EV_REPLAN, _EV_FALLBACK = 1, 2, 4
+_NO_REDUNDANCY = 1
 
 
 def _view(ffi: Any, ptr: Any, k: int, dtype: Any = np.float64) -> np.ndarray:
@@ -186,8 +194,85 @@ class CStep:
         py.drive_saturated[:] = _view(ffi, sup.drive_saturated, m, np.intc) != 0
         py._suspect[:] = _view(ffi, sup.suspect, m, np.intc) != 0
         if self.apc:
-            ctl.pid._started = bool(self.c.started)  # type: ignore[attr-defined]
-            ctl.infeasible_steps = int(self.c.infeasible_steps)  # type: ignore[attr-defined]
+            c = self.c
+            ctl.pid._started = bool(c.started)  # type: ignore[attr-defined]
+            ctl.infeasible_steps = int(c.infeasible_steps)  # type: ignore[attr-defined]
+            self._masks(ctl)
+            ctl._plan([int(c.idx[j]) for j in range(int(c.k))])  # type: ignore[attr-defined]
+
+    def _masks(self, ctl: Any) -> None:
+        """The reaction masks of the C controller into the Python controller's public arrays."""
+        ffi, m, c = self.ffi, self.m, self.c
+        ctl.active[:] = _view(ffi, c.plan, m, np.intc)
+        ctl.force_loop[:] = _view(ffi, c.loop, m, np.intc)
+        ctl.f_max_effective[:] = _view(ffi, c.f_max_eff, m)
+        ctl.std_mode = bool(c.std_mode)
+
+    def _log(self, ctl: Any, t: float, p: Any, q: Any) -> None:
+        """Log the committed cycle's findings and reactions as the Python path does (same order, texts)."""
+        cy, sup, m = self.cy, self.sup, self.m
+        py = ctl.supervisor
+        o = py.options
+        found = int(cy.findings)
+        fl = cy.flags
+        if found & (_GLITCH | _RECOVERED):
+            for i in range(m):
+                b = fl[i]
+                if b & _RECOVERED:
+                    why = f"reading within {o.encoder_tolerance} rad of the prediction"
+                    py.log(t, "encoder_recovered", i, why)
+                elif b & _GLITCH:
+                    v = float(p[i])
+                    what = (
+                        "non-finite"
+                        if not math.isfinite(v)
+                        else f"jump {v - cy.phi[i]:+.3f} rad in one cycle"
+                    )
+                    why = f"{what} (> {sup.max_step:.3f} rad possible); using prediction"
+                    py.log(t, "encoder_glitch", i, why)
+        if found & _DRIVE:
+            for i in range(m):
+                if fl[i] & _DRIVE:
+                    why = f"speed lags the command by {sup.speed_err[i]:+.1f} rad/s"
+                    py.log(t, "drive_saturation", i, why)
+        if found & _SENSOR:
+            for i in range(m):
+                if fl[i] & _SENSOR:
+                    why = py._why(int(sup.fflags[i]), float(q[i]))
+                    py.log(t, "sensor_fault", i, why + f"; holding {sup.f_good[i]:.1f} N")
+        if found & _LOSS:
+            for i in range(m):
+                if fl[i] & _LOSS:
+                    fm = f" (should carry >= {float(ctl.f_min[i]):.0f} N)"
+                    why = f"reads {float(q[i]):.1f} N < {o.loss_force:.4g} N for {o.loss_time:g} s{fm}"
+                    py.log(t, "cable_loss", i, why)
+        if found & _ANOMALY:
+            why = f"force part {cy.wrench_d:.0f} N off its low-pass (> {o.wrench_threshold:.4g} N)"
+            py.log(t, "wrench_anomaly", -1, why)
+        elif found & _NORMAL:
+            why = f"force part within {0.5 * o.wrench_threshold:.4g} N of its low-pass"
+            py.log(t, "wrench_normal", -1, why)
+        ri = cy.react
+        ev = int(ri.events)
+        if ev == 0:
+            return
+        c, n = self.c, self.n
+        if ev & _EV_REDUCED:
+            for i in range(m):
+                if (int(ri.reduced) >> i) & 1:
+                    why = f"f_max {ctl.f_max[i]:.0f} -> {c.f_max_eff[i]:.0f} N"
+                    py.log(t, "force_limit_reduced", i, why)
+        k = sum(int(c.plan[i]) for i in range(m))
+        if ev & _EV_REPLAN:
+            lost = int(ri.lost)
+            names = ", ".join(ctl.robot.cable_label(j) for j in range(m) if (lost >> j) & 1)
+            py.log(t, "replan", -1, f"preload on {k} cables (without {names}), redundancy {k - n}")
+        if ev & _EV_FALLBACK:
+            if int(ri.fallback) == _NO_REDUNDANCY:
+                py.log(t, "fallback_std", -1, f"{k} cables left for n = {n}: no redundancy")
+            else:
+                py.log(t, "fallback_std", -1, "no plausible force sensor left")
+        self._masks(ctl)
 
     def reset(self) -> None:
         """Forget the history in C (as the controller's ``reset``)."""
@@ -221,6 +306,10 @@ class CStep:
         ctl.target_pose = pose
         ctl.eta = eta
         if self.apc:
+            if self.cy.findings or self.cy.react.events:
+                self._log(ctl, t, p, q)
+            if self.c.std_mode:  # plain position control: no preload bookkeeping (as Python)
+                return self.omega
             info = self.info
             feasible = bool(info.feasible)
             ctl.feasible = feasible

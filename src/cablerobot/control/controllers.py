@@ -93,12 +93,12 @@ class StdController:
     core : {"python", "c"}
         ``"c"``: run each cycle as ONE call into the compiled core (``cr_std_cycle`` /
         ``cr_apc_cycle``: supervisor checks, control law, wrench check), same results as the
-        Python path. Interim design: the supervisor's reactions exist only in Python, so on the
-        first cycle with a finding (sensor fault, cable loss, encoder glitch, drive saturation,
-        wrench anomaly) or a preload status the core treats differently from Python (singular,
-        iteration cap, rho >= 3 infeasible, pose error), that cycle is rolled back in C, the
-        whole state is handed over and the controller continues on the Python path for the
-        rest of the run (``core_active`` tells which path runs). Without the compiled core:
+        Python path. APC reacts to the supervisor's findings in C too (``cr_apc_react``: sensor
+        out of the force loop, re-plan on fewer cables, STD fallback, f_max cap); STD, an encoder
+        re-reference, and a preload status the core treats differently from Python (singular,
+        iteration cap, rho >= 3 infeasible, pose error) still roll that cycle back in C, hand the
+        whole state over and continue on the Python path for the rest of the run (interim
+        design; ``core_active`` tells which path runs). Without the compiled core:
         one ``UserWarning``, Python path. Default ``"python"``.
 
     Attributes (updated by every :meth:`step`, read-only for callers)
@@ -301,8 +301,8 @@ class ApcController(StdController):
     Parameters
     ----------
     robot, reference, kv, velocity_feedforward, dt, core
-        As :class:`StdController` (``core="c"``: the compiled cycle ``cr_apc_cycle``, with the
-        handover to Python at the first supervisor finding described there).
+        As :class:`StdController` (``core="c"``: the compiled cycle ``cr_apc_cycle``, reactions
+        in C, and the remaining handovers to Python described there).
     kp : float, (rad/s)/N
         Force PID proportional gain (motor speed per newton of error).
     ki : float, (rad/s)/(N s)

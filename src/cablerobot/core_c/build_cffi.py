@@ -171,6 +171,12 @@ typedef struct cr_apc {
     double *integral;
     double *ef;
     double *ptmp;
+    double *f_max_eff;
+    int *plan;
+    int *loop;
+    int *idx;
+    int k;
+    int std_mode;
     ...;
 } cr_apc;
 
@@ -258,6 +264,17 @@ int cr_sup_measure(cr_supervisor *s, double t, const double phi_raw[], const dou
 int cr_sup_wrench(cr_supervisor *s, double t, const double w[], int nw);
 const char *cr_finding_text(int bit);
 
+typedef struct cr_react_info {
+    int events;
+    unsigned long reduced;
+    unsigned long lost;
+    int k;
+    int fallback;
+} cr_react_info;
+
+cr_status cr_apc_react(cr_apc *c, const cr_supervisor *s, double t, cr_react_info *out);
+const char *cr_react_text(int event);
+
 #define CR_CYCLE_FINDINGS ...
 #define CR_CYCLE_STATUS ...
 #define CR_CYCLE_ERROR ...
@@ -278,6 +295,8 @@ typedef struct cr_cycle {
     int findings;
     int handover;
     cr_ctl_info info;
+    cr_react_info react;
+    double wrench_d;
 } cr_cycle;
 
 size_t cr_cycle_backup_size(size_t ctl_mem_size, size_t sup_mem_size);

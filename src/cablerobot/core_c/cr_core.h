@@ -625,22 +625,27 @@ cr_status cr_apc_react(cr_apc *c, const cr_supervisor *s, double t, cr_react_inf
 const char *cr_react_text(int event);
 
 /* =========================================================================================
- * CYCLE (cr_cycle.c): ONE call per control cycle for a host that runs the reactions itself.
+ * CYCLE (cr_cycle.c): ONE call per control cycle.
  *
- * cr_apc_cycle / cr_std_cycle = cr_sup_measure (omega_prev = the controller's last command) ->
- * cr_apc_step / cr_std_step on the checked readings -> cr_sup_wrench (w_obs) -> (APC)
- * sup->loss_armed = info.feasible. Interim design (issue 10): the supervisor's REACTIONS
- * (cr_apc_react) are not wired into this cycle yet, so a cycle is committed only while there is
- * nothing to react to. Before the cycle
- * the controller and supervisor (structs and memory blocks) are copied into `backup`; the cycle is
- * rolled back (state exactly as before the call) and a handover code returned when:
- *   CR_CYCLE_FINDINGS  cr_sup_measure or cr_sup_wrench reported a finding (cy->findings), or
- *                      sup->changed is set;
- *   CR_CYCLE_STATUS    the step returned anything but CR_OK or (APC, rho <= 2) CR_INFEASIBLE
- *                      (pose errors, SINGULAR, ITERATION_CAP, rho >= 3 infeasible: where the
- *                      reference differs or raises);
- *   CR_CYCLE_ERROR     a supervisor call failed (-1).
- * The host then runs this cycle, and the rest of the run, in its reference implementation.
+ * cr_apc_cycle = cr_sup_measure (omega_prev = the controller's last command) -> (s->changed)
+ * cr_apc_react, s->changed = 0 (cy->react: its events) -> cr_apc_step on the checked readings ->
+ * cr_sup_wrench (w_obs; cy->wrench_d = the distance it compared, for the host's log text) ->
+ * sup->loss_armed = std_mode ? 0 : info.feasible. The findings of measure and wrench are in
+ * cy->findings (the per-cable bits in cy->flags); the host logs them and cy->react's events.
+ * cr_std_cycle = cr_sup_measure -> cr_std_step -> cr_sup_wrench; STD has no reactions, so it
+ * commits a cycle only while there is nothing to report.
+ * Before the cycle the controller and supervisor (structs and memory blocks) are copied into
+ * `backup`; the cycle is rolled back (state exactly as before the call, reactions included) and a
+ * handover code returned when:
+ *   CR_CYCLE_FINDINGS  STD: cr_sup_measure or cr_sup_wrench reported a finding (cy->findings), or
+ *                      sup->changed is set; APC: an encoder was re-referenced (its log text needs
+ *                      the prediction);
+ *   CR_CYCLE_STATUS    the step returned anything but CR_OK or (APC, k - n <= 2, not in STD mode)
+ *                      CR_INFEASIBLE (pose errors, SINGULAR, ITERATION_CAP, rho_k >= 3 infeasible:
+ *                      where the reference differs or raises);
+ *   CR_CYCLE_ERROR     a supervisor or reaction call failed (-1).
+ * The host then runs this cycle, and the rest of the run, in its reference implementation (with
+ * the masks plan, loop, f_max_eff, std_mode, k, idx of the controller).
  * Returns 0 (committed: omega_out written, cy->info and the controller state updated), a handover
  * code (omega_out untouched), or -1 for bad arguments (nothing done).
  * ========================================================================================= */
@@ -664,6 +669,8 @@ typedef struct cr_cycle {
     int findings;         /* out: findings of the last call */
     int handover;         /* out: 0 or the handover code of the last call */
     cr_ctl_info info;     /* out: step diagnostics of the last committed cycle */
+    cr_react_info react;  /* out (APC): what cr_apc_react did in the last call (events 0: nothing) */
+    double wrench_d;      /* out (APC): N, distance of w_obs from the wrench low-pass (before it) */
 } cr_cycle;
 
 /* Bytes of the backup block. */

@@ -1,7 +1,8 @@
 /* cr_cycle.c - one call per control cycle: supervisor checks, control law, wrench check (see the
- * CYCLE section of cr_core.h). Interim piece of issue 10: a cycle with a supervisor finding (or a
- * status the Python reference handles differently) is NOT committed: the state is restored to what
- * it was before the call and the host runs that cycle (and the reactions) itself. */
+ * CYCLE section of cr_core.h). APC reacts in C (cr_apc_react); a cycle C cannot follow (a status the
+ * Python reference handles differently, an encoder re-reference, a failed call) is NOT committed:
+ * the state is restored to what it was before the call and the host runs that cycle itself. */
+#include <math.h>
 #include <string.h>
 
 #include "cr_core.h"
@@ -59,7 +60,8 @@ int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const
     cr_apc *c;
     cr_supervisor *s;
     cr_status st;
-    int found, w;
+    int found, w, j, nw;
+    double d = 0.0;
     if (!cycle_ok(cy) || cy->apc == NULL || y_tar == NULL || phi_raw == NULL || f_raw == NULL ||
         omega_out == NULL) {
         return -1;
@@ -68,21 +70,43 @@ int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const
     s = cy->sup;
     cycle_copy(cy, 1);
     cy->handover = 0;
+    cy->react.events = 0;
+    cy->react.reduced = 0UL;
+    cy->react.lost = 0UL;
+    cy->react.k = c->k;
+    cy->react.fallback = 0;
+    cy->wrench_d = 0.0;
     found = cr_sup_measure(s, t, phi_raw, c->std.omega, f_raw, cy->phi, cy->f, cy->flags);
     cy->findings = found;
-    if (found != 0 || s->changed) {
-        return handover(cy, found < 0 ? CR_CYCLE_ERROR : CR_CYCLE_FINDINGS);
+    if (found < 0) {
+        return handover(cy, CR_CYCLE_ERROR);
+    }
+    if (found & CR_SUP_EV_ENCODER_REREFERENCED) { /* its log text needs the prediction: host */
+        return handover(cy, CR_CYCLE_FINDINGS);
+    }
+    if (s->changed) {
+        if (cr_apc_react(c, s, t, &cy->react) != CR_OK) {
+            return handover(cy, CR_CYCLE_ERROR);
+        }
+        s->changed = 0;
     }
     st = cr_apc_step(c, t, y_tar, eta, cy->phi, cy->f, omega_out, &cy->info);
-    if (!(st == CR_OK || (st == CR_INFEASIBLE && c->std.ws.rho <= 2))) {
+    if (!(st == CR_OK || (st == CR_INFEASIBLE && !c->std_mode && c->k - c->std.n <= 2))) {
         return handover(cy, CR_CYCLE_STATUS);
     }
-    w = cr_sup_wrench(s, t, c->std.w_obs, c->std.n);
-    cy->findings = w;
-    if (w != 0) {
-        return handover(cy, w < 0 ? CR_CYCLE_ERROR : CR_CYCLE_FINDINGS);
+    /* the distance the wrench check compares (for the host's log text), from w_ref before the call */
+    nw = c->std.n < 3 ? c->std.n : 3;
+    for (j = 0; j < nw; ++j) {
+        double e = c->std.w_obs[j] - s->w_ref[j];
+        d += e * e;
     }
-    s->loss_armed = cy->info.feasible;
+    cy->wrench_d = sqrt(d);
+    w = cr_sup_wrench(s, t, c->std.w_obs, c->std.n);
+    if (w < 0) {
+        return handover(cy, CR_CYCLE_ERROR);
+    }
+    cy->findings = found | w;
+    s->loss_armed = c->std_mode ? 0 : cy->info.feasible;
     return 0;
 }
 
