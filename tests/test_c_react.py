@@ -47,6 +47,8 @@ pytestmark = pytest.mark.skipif(cc.compiler() is None, reason="no C compiler (cc
 
 RTOL = 1e-9
 DT = 1e-3
+#: the reaction harness and the supervisor harness it takes the options layout from
+REACT_HARNESS = ("cr_react_harness.c", "cr_supervise_harness.c")
 #: CR_REACT_EV_* of cr_core.h
 REACT_BITS = {"force_limit_reduced": 1, "replan": 2, "fallback_std": 4}
 _D = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
@@ -62,7 +64,7 @@ def lib(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("crreact")
     try:
-        path = cc.build_harness(out, "cr_react_harness.c", "cr_react_driver.c", "crreact")
+        path = cc.build_harness(out, REACT_HARNESS, "cr_react_driver.c", "crreact")
     except subprocess.CalledProcessError as exc:  # a warning is an error: show it
         pytest.fail(f"reactions do not compile cleanly:\n{exc.stderr}")
     lib = ctypes.CDLL(str(path))
@@ -212,7 +214,7 @@ def test_reactions_under_sanitizers(tmp_path, lib, copacabana_run):
     if not cc.sanitizer_available(tmp_path):
         pytest.skip("compiler cannot build ASan + UBSan programs")
     robot, ctl, t, rec, react, found = copacabana_run
-    exe = cc.build_harness(tmp_path, "cr_react_harness.c", "cr_react_driver.c", "crreact", shared=False,
+    exe = cc.build_harness(tmp_path, REACT_HARNESS, "cr_react_driver.c", "crreact", shared=False,
                            sanitize=True)  # fmt: skip
     m, pattern, arrays, stream = _inputs(robot, ctl, t, rec)
     K = len(t)

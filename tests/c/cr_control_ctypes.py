@@ -141,15 +141,7 @@ def write_input(path: Path, robot, par, poses, eta, phi, f, *, apc: bool) -> Non
 
 def read_output(path: Path, m: int, n: int, K: int) -> dict[str, np.ndarray]:
     """The driver's output file, keys as :func:`run_control`."""
-    raw = path.read_bytes()
-    pos = 0
-
-    def take(shape, dtype):
-        nonlocal pos
-        k = int(np.prod(shape))
-        arr = np.frombuffer(raw, dtype=dtype, count=k, offset=pos).reshape(shape)
-        pos += k * np.dtype(dtype).itemsize
-        return arr
+    take = cc.BinaryReader(path.read_bytes())
 
     out = {
         "omega": take((K, m), np.float64),
@@ -160,6 +152,5 @@ def read_output(path: Path, m: int, n: int, K: int) -> dict[str, np.ndarray]:
         "feasible": take((K,), np.int32),
         "iterations": take((K,), np.int32),
     }
-    if pos != len(raw):
-        raise ValueError(f"driver output has {len(raw)} bytes, expected {pos}")
+    take.check_end()
     return out

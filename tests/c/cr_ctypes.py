@@ -32,9 +32,9 @@ def compiler() -> str | None:
     return shutil.which("cc") or shutil.which("gcc")
 
 
-def build_harness(out: Path, harness: str, driver: str, name: str, *, shared: bool = True,
-                  sanitize: bool = False, opt: str = "-O2") -> Path:
-    """Compile the core and one harness (``tests/c/<harness>``) into ``out``: ``lib<name>.so`` when
+def build_harness(out: Path, harness: str | tuple[str, ...], driver: str, name: str, *,
+                  shared: bool = True, sanitize: bool = False, opt: str = "-O2") -> Path:
+    """Compile the core and the harness file(s) (``tests/c/<harness>``) into ``out``: ``lib<name>.so`` when
     ``shared``, else the executable ``<driver stem>`` with ``tests/c/<driver>``.
 
     Raises
@@ -45,7 +45,8 @@ def build_harness(out: Path, harness: str, driver: str, name: str, *, shared: bo
     cc = compiler()
     if cc is None:
         raise RuntimeError("no C compiler (cc/gcc) found")
-    sources = [*CORE_SOURCES, HARNESS_DIR / harness]
+    harnesses = (harness,) if isinstance(harness, str) else harness
+    sources = [*CORE_SOURCES, *(HARNESS_DIR / h for h in harnesses)]
     flags = [*STRICT, opt, f"-I{CORE_DIR}", f"-I{HARNESS_DIR}"]
     if sanitize:
         flags += ["-g", *SANITIZE]
@@ -194,17 +195,27 @@ def write_input(path: Path, geo, cycles: tuple, pre: tuple) -> None:
             fh.write(_c(x).tobytes())
 
 
+class BinaryReader:
+    """The driver's output ``raw`` read in order: ``take(shape, dtype)`` gives the next array."""
+
+    def __init__(self, raw: bytes) -> None:
+        self.raw, self.pos = raw, 0
+
+    def __call__(self, shape, dtype) -> np.ndarray:
+        k = int(np.prod(shape))
+        arr = np.frombuffer(self.raw, dtype=dtype, count=k, offset=self.pos).reshape(shape)
+        self.pos += k * np.dtype(dtype).itemsize
+        return arr
+
+    def check_end(self) -> None:
+        """Raise if bytes are left over (the driver wrote another layout)."""
+        if self.pos != len(self.raw):
+            raise ValueError(f"driver output has {len(self.raw)} bytes, expected {self.pos}")
+
+
 def read_output(path: Path, m: int, n: int, nc: int, npre: int) -> tuple[dict, dict]:
     """The driver's output file: (cycle outputs, preload outputs), keys as :func:`run_cycles`."""
-    raw = path.read_bytes()
-    pos = 0
-
-    def take(shape, dtype):
-        nonlocal pos
-        k = int(np.prod(shape))
-        arr = np.frombuffer(raw, dtype=dtype, count=k, offset=pos).reshape(shape)
-        pos += k * np.dtype(dtype).itemsize
-        return arr
+    take = BinaryReader(path.read_bytes())
 
     cyc = {
         "lengths": take((nc, m), np.float64),
@@ -224,6 +235,5 @@ def read_output(path: Path, m: int, n: int, nc: int, npre: int) -> tuple[dict, d
         "cable": take((npre,), np.int32),
         "iterations": take((npre,), np.int32),
     }
-    if pos != len(raw):
-        raise ValueError(f"driver output has {len(raw)} bytes, expected {pos}")
+    take.check_end()
     return cyc, pre

@@ -1,26 +1,8 @@
 /* cr_react_harness.c - see cr_react_harness.h. Not part of the core: it may allocate. */
 #include "cr_react_harness.h"
+#include "cr_supervise_harness.h" /* crs_options_to_struct: the options vector, one layout */
 
 #include <stdlib.h>
-
-static void options(const double *opt, cr_sup_options *o)
-{
-    o->enabled = (int)opt[0];
-    o->force_low = opt[1];
-    o->force_high = opt[2];
-    o->max_force_step = opt[3];
-    o->freeze_cycles = (int)opt[4];
-    o->loss_force = opt[5];
-    o->loss_time = opt[6];
-    o->encoder_speed_factor = opt[7];
-    o->encoder_tolerance = opt[8];
-    o->encoder_timeout = opt[9];
-    o->drive_speed_error = opt[10];
-    o->drive_time = opt[11];
-    o->drive_force_margin = opt[12];
-    o->wrench_time_constant = opt[13];
-    o->wrench_threshold = opt[14];
-}
 
 int crr_run(int m, int pattern, const double *a, const double *b, const double *rp, const double *RA,
             const double *prm, const double *l0, const double *scale, const double *smax, const double *fmin,
@@ -61,7 +43,7 @@ int crr_run(int m, int pattern, const double *a, const double *b, const double *
     p.integral_leak_time = prm[9];
     p.f_min = fmin;
     p.f_max = fmax;
-    options(opt, &o);
+    crs_options_to_struct(opt, &o);
     n = cr_pattern_dof(pattern);
     csize = cr_apc_size(m, n);
     ssize = cr_sup_size(m);
