@@ -289,3 +289,27 @@ def test_names_from_the_users_file_cannot_break_out_of_comments(tmp_path):
     header = (out / "cr_robot_params.h").read_text()
     assert "#error injected" in header  # the name is kept, as text inside the comment
     _make(out)  # would stop at the "#error" (or a syntax error) if the comment had been broken
+
+
+def test_exported_files_are_the_bound_core_and_memory_bound_holds():
+    """The export ships exactly the controller sources the binding compiles, and the header's
+    fallback memory bound covers cr_apc_size / cr_std_size for every supported m and n."""
+    import runpy
+
+    from cablerobot import _ccore
+    from cablerobot.studies import export_c as ex
+
+    core = Path(cr.__file__).parent / "core_c"
+    build = runpy.run_path(str(core / "build_cffi.py"), run_name="not_main")
+    exported_c = tuple(name for name in ex.CONTROLLER_FILES if name.endswith(".c"))
+    assert exported_c == tuple(build["CORE_SOURCES"])
+    for name in ex.CONTROLLER_FILES:
+        assert (core / name).is_file(), name
+    mod = _ccore.load()
+    if mod is None:
+        pytest.skip(f"compiled core not available: {_ccore.reason()}")
+    for n in (2, 3, 6):
+        for m in range(n, 33):
+            doubles = eval(ex.MEMORY_BOUND_DOUBLES.replace("CRP_M", str(m)))  # our own constant expression
+            assert 8 * doubles >= mod.lib.cr_apc_size(m, n), (m, n)
+            assert 8 * doubles >= mod.lib.cr_std_size(m, n), (m, n)

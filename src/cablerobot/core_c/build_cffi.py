@@ -15,7 +15,7 @@ import os
 
 from cffi import FFI
 
-__all__ = ["CDEF", "CORE_SOURCES", "ffibuilder"]
+__all__ = ["CDEF", "CORE_SOURCES", "PARTS", "ffibuilder"]
 
 _HERE = os.path.dirname(os.path.abspath(__file__))
 
@@ -306,12 +306,29 @@ int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_
                  double omega_out[]);
 """
 
+#: further parts of the core, each ``<part>.c`` + ``<part>.h`` + ``<part>.cdef`` (its cffi declarations)
+PARTS = ("cr_sim", "cr_batch")
+
+
+def _parts() -> list[str]:
+    """The parts whose three files are present (a part under development may not be yet)."""
+    exts = (".c", ".h", ".cdef")
+    return [p for p in PARTS if all(os.path.exists(os.path.join(_HERE, p + e)) for e in exts)]
+
+
+def _cdef_text(part: str) -> str:
+    with open(os.path.join(_HERE, part + ".cdef"), encoding="utf-8") as fh:
+        return fh.read()
+
+
+_PRESENT = _parts()
+
 ffibuilder = FFI()
-ffibuilder.cdef(CDEF)
+ffibuilder.cdef(CDEF + "".join("\n" + _cdef_text(p) for p in _PRESENT))
 ffibuilder.set_source(
     "cablerobot._cr_core",
-    '#include "cr_core.h"',
-    sources=[_rel(os.path.join(_HERE, name)) for name in CORE_SOURCES],
+    '#include "cr_core.h"\n' + "".join(f'#include "{p}.h"\n' for p in _PRESENT),
+    sources=[_rel(os.path.join(_HERE, name)) for name in (*CORE_SOURCES, *(p + ".c" for p in _PRESENT))],
     include_dirs=[_rel(_HERE)],
     extra_compile_args=["-std=c99", "-O2"] if os.name != "nt" else [],
     libraries=["m"] if os.name != "nt" else [],

@@ -253,6 +253,44 @@ def comment_safe(text: str) -> str:
     return clean
 
 
+#: the core's files a controller needs (the plant and batch parts of the binding are left out);
+#: tests/test_export_c.py checks them against build_cffi.CORE_SOURCES
+CONTROLLER_FILES = (
+    "cr_core.h",
+    "cr_internal.h",
+    "cr_core.c",
+    "cr_kinematics.c",
+    "cr_preload.c",
+    "cr_control.c",
+    "cr_supervise.c",
+    "cr_cycle.c",
+)
+
+#: an upper bound of ``cr_apc_size(m, n) / 8`` and ``cr_std_size(m, n) / 8`` for every m <= 32
+#: (checked in tests/test_export_c.py); used where the compiled core is not installed
+MEMORY_BOUND_DOUBLES = "(6 * CRP_M * CRP_M + 64 * CRP_M + 64)"
+
+
+def _memory_lines(m: int, n: int, controller: str) -> list[str]:
+    """The ``CRP_CTL_MEM_DOUBLES`` lines: the core's own size if it is installed, else the bound."""
+    from cablerobot import _ccore
+
+    mod = _ccore.load()
+    if mod is None:
+        return [
+            "/* doubles of caller-owned controller memory: an upper bound of cr_apc_size(CRP_M, CRP_N) / 8;",
+            "   the host checks cr_apc_size() (or cr_std_size()) against it at start-up */",
+            f"#define CRP_CTL_MEM_DOUBLES {MEMORY_BOUND_DOUBLES}",
+        ]
+    size = int(mod.lib.cr_apc_size(m, n) if controller == "apc" else mod.lib.cr_std_size(m, n))
+    fn = "cr_apc_size" if controller == "apc" else "cr_std_size"
+    return [
+        f"/* doubles of caller-owned controller memory: {fn}(CRP_M, CRP_N) = {size} bytes, as the core",
+        "   of this export computes it; the host checks it again at start-up */",
+        f"#define CRP_CTL_MEM_DOUBLES {(size + 7) // 8}",
+    ]
+
+
 def _params_header(robot: Robot, p: ControllerParameters) -> str:
     m, n = robot.m, robot.n
     pattern = robot.motion_pattern
@@ -290,9 +328,7 @@ def _params_header(robot: Robot, p: ControllerParameters) -> str:
         f"#define CRP_POSE_SIZE {len(pose_names)}  /* entries of a pose y_tar */",
         f"#define CRP_PATTERN {PATTERN_ENUM[pattern]}",
         f"#define CRP_CONTROLLER_APC {1 if p.controller == 'apc' else 0} /* 1: APC, 0: STD */",
-        "/* doubles of caller-owned controller memory: an upper bound of cr_apc_size(CRP_M, CRP_N) / 8;",
-        "   the host checks cr_apc_size() (or cr_std_size()) against it at start-up */",
-        "#define CRP_CTL_MEM_DOUBLES (6 * CRP_M * CRP_M + 64 * CRP_M + 64)",
+        *_memory_lines(m, n, p.controller),
         "",
         "/* ---- geometry ---- */",
         _c_array(
@@ -430,12 +466,11 @@ def export_c(
     core, host = _templates()
     written: list[Path] = []
     sources: list[str] = []
-    for entry in sorted(core.iterdir(), key=lambda e: e.name):
-        if entry.is_file() and entry.name.startswith("cr_") and entry.name.endswith((".c", ".h")):
-            (out / entry.name).write_bytes(entry.read_bytes())
-            written.append(out / entry.name)
-            if entry.name.endswith(".c"):
-                sources.append(entry.name)
+    for name in CONTROLLER_FILES:
+        (out / name).write_bytes((core / name).read_bytes())
+        written.append(out / name)
+        if name.endswith(".c"):
+            sources.append(name)
     header = out / "cr_robot_params.h"
     header.write_text(_params_header(robot, params), encoding="utf-8")
     written.append(header)
