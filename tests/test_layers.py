@@ -13,7 +13,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "cablerobot"
 RANK = {
     "errors": 0, "_validation": 0, "data": 0, "_ccore": 0, "core_c": 0, "model": 1, "kinematics": 2,
     "statics": 3,
-    "analysis": 4, "control": 4, "simulation": 5, "studies": 6, "cli": 7,
+    "analysis": 4, "control": 4, "simulation": 5, "studies": 6, "viz": 6, "cli": 7,
 }
 
 
