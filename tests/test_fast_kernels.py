@@ -1,12 +1,22 @@
 """Fast single-pose kernels: pulley IK + A^T, QR nullspace and the fused preload chain,
-numba against plain Python/numpy and against the general batched code."""
+the C core (backend "c") against plain Python/numpy and against the general batched code;
+the backend names ("numba" a deprecated alias)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from cablerobot import PoseError, cable_lengths, gravity_wrench, load_robot, preload_forces, structure_matrix
+from cablerobot import (
+    PoseError,
+    _ccore,
+    cable_lengths,
+    gravity_wrench,
+    load_robot,
+    preload_forces,
+    structure_matrix,
+)
+from cablerobot.kinematics import fast
 from cablerobot.kinematics.fast import _PY_KERNELS, FastRobot, _ik_numpy, fast_kinematics, resolve_backend
 from cablerobot.statics import _loops
 from cablerobot.statics.exact import preload_exact
@@ -16,8 +26,8 @@ BOXES = {
     "planar4": ([-0.6, -0.6, -0.4], [0.6, 0.6, 0.4]),
     "pointmass4": ([-0.5, -0.5, 0.5], [0.5, 0.5, 2.2]),
 }
-BACKENDS = ["numpy", pytest.param("numba", marks=pytest.mark.skipif(resolve_backend("auto") != "numba",
-                                                                  reason="numba not available"))]  # fmt: skip
+BACKENDS = ["numpy", pytest.param("c", marks=pytest.mark.skipif(not _ccore.available(),
+                                                              reason="C core not built"))]  # fmt: skip
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -101,24 +111,38 @@ def test_preload_chain_equals_robot_api(backend):
     assert 5 < n_bad < 150
 
 
-def test_cold_numba_cache_is_announced_once(tmp_path, monkeypatch):
-    from types import SimpleNamespace
+def test_backend_names(monkeypatch):
+    assert resolve_backend("numpy") == "numpy"
+    assert resolve_backend("auto") == ("c" if _ccore.available() else "numpy")
+    with pytest.raises(ValueError, match="backend must be one of"):
+        resolve_backend("fortran")
+    monkeypatch.setattr(fast, "_DEPRECATED", [])
+    with pytest.warns(DeprecationWarning, match="numba"):
+        assert resolve_backend("numba") == resolve_backend("auto")
+    import warnings
 
-    from cablerobot.kinematics import fast
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        resolve_backend("numba")  # one warning per process
+    assert not hasattr(fast, "numba_available")
+    for gone in ("jit_kernels", "notice_cold_cache", "compile_notice"):
+        assert not hasattr(fast, gone)
 
-    def disp(path):
-        return SimpleNamespace(_cache=SimpleNamespace(_cache_file=SimpleNamespace(_index_path=str(path))))
 
-    warm = tmp_path / "warm.nbi"
-    warm.write_bytes(b"")
-    said = []
-    monkeypatch.setattr(fast, "compile_notice", said.append)
-    monkeypatch.setattr(fast, "_NOTICED", [])
-    assert not fast.notice_cold_cache([disp(warm)])  # every kernel cached: silent
-    assert fast.notice_cold_cache([disp(warm), disp(tmp_path / "cold.nbi")])
-    assert not fast.notice_cold_cache([disp(tmp_path / "other.nbi")])  # once per process
-    assert len(said) == 1 and "compiling" in said[0]
-    monkeypatch.setattr(fast, "_NOTICED", [])
-    assert not fast.notice_cold_cache([object()])  # not a numba dispatcher: nothing said
-    monkeypatch.setattr(fast, "compile_notice", None)
-    assert not fast.notice_cold_cache([disp(tmp_path / "cold.nbi")])  # no listener (library use)
+def test_backend_c_without_core(monkeypatch):
+    monkeypatch.setattr(_ccore, "_STATE", {"module": None, "reason": "disabled for the test"})
+    with pytest.raises(ImportError, match="disabled for the test"):
+        resolve_backend("c")
+    assert resolve_backend("auto") == "numpy"
+
+
+def test_numba_not_imported():
+    import subprocess
+    import sys
+
+    code = ("import sys, numpy as np, cablerobot as cr; r = cr.load_robot('copacabana'); "
+            "p = [0, 0, 1, 0, 0, 0]; cr.preload_forces(r, p, cr.gravity_wrench(r, p), 0.5); "
+            "cr.preload_forces(r, [[0, 0, 1, 0, 0, 0]] * 3, cr.gravity_wrench(r, p), 0.5); "
+            "print('numba' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -295,13 +295,14 @@ def test_bundled_copacabana_loads_with_paper_values():
     np.testing.assert_array_equal(r.EA, 6e5)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", "c"])
 def test_fast_kernel_agrees_near_the_swivel_axis(pointmass4, backend):
     """The single-pose fast kernel uses the same (signed) wrap angle as cable_geometry."""
-    from cablerobot.kinematics.fast import FastRobot, fast_kinematics, numba_available
+    from cablerobot import _ccore
+    from cablerobot.kinematics.fast import FastRobot, fast_kinematics
 
-    if backend == "numba" and not numba_available():
-        pytest.skip("numba not installed")
+    if backend == "c" and not _ccore.available():
+        pytest.skip("C core not built")
     eye = np.broadcast_to(np.eye(3), (4, 3, 3))
     robot = pointmass4.replace(pulley_radii=np.full(4, 0.25), pulley_rotations=eye)
     fast = FastRobot.from_robot(robot)

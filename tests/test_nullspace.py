@@ -86,12 +86,12 @@ def test_alignment_makes_basis_continuous():
     np.testing.assert_allclose(align_nullspace(A), A, atol=1e-12)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", "c"])
 def test_qr_pseudo_inverse_and_nullspace(backend):
-    from cablerobot.kinematics.fast import numba_available
+    from cablerobot import _ccore
 
-    if backend == "numba" and not numba_available():
-        pytest.skip("numba not available (or CABLEROBOT_DISABLE_NUMBA set)")
+    if backend == "c" and not _ccore.available():
+        pytest.skip("C core not built (or CABLEROBOT_DISABLE_CCORE set)")
     from cablerobot import gravity_wrench, preload_forces
     from cablerobot.statics import pseudo_inverse_and_nullspace_qr
 

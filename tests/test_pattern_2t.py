@@ -42,8 +42,8 @@ POSE_TOL = 1e-9  # m
 VSD_ANCHORS = [(0.0, 0.0), (0.47, 0.0), (0.47, 0.75), (0.0, 0.75)]
 VSD_INTERIOR = ([0.06, 0.06], [0.41, 0.69])
 RP = 0.02  # m, pulley radius of the pulley variant
-BACKENDS = ["numpy", pytest.param("numba", marks=pytest.mark.skipif(resolve_backend("auto") != "numba",
-                                                                  reason="numba not available"))]  # fmt: skip
+BACKENDS = ["numpy", pytest.param("c", marks=pytest.mark.skipif(resolve_backend("auto") != "c",
+                                                              reason="C core not built"))]  # fmt: skip
 
 
 def _frame_from_axis(axis_xy: np.ndarray) -> np.ndarray:

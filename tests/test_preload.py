@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from cablerobot import (
     PoseError,
     Robot,
+    _ccore,
     force_distribution_exists,
     gravity_wrench,
     load_robot,
@@ -18,7 +19,6 @@ from cablerobot import (
     preload_forces,
     structure_matrix,
 )
-from cablerobot.kinematics.fast import numba_available
 from cablerobot.statics import align_nullspace, preload_exact, pseudo_inverse_and_nullspace
 
 
@@ -227,11 +227,11 @@ def test_batch_equals_loop_and_eta_broadcast():
 
 
 @pytest.mark.parametrize("name", ["copacabana", "copacabana7", "spatial9", "planar10"])
-def test_numba_and_numpy_backends_agree(name):
-    if not numba_available():
-        pytest.skip("numba not available (or CABLEROBOT_DISABLE_NUMBA set)")
+def test_c_and_numpy_backends_agree(name):
+    if not _ccore.available():
+        pytest.skip("C core not built (or CABLEROBOT_DISABLE_CCORE set)")
     robot, poses, w, eta = random_case(name, np.random.default_rng(9), 150, 0.6)
-    a = preload_forces(robot, poses, w, eta, backend="numba")
+    a = preload_forces(robot, poses, w, eta, backend="c")
     b = preload_forces(robot, poses, w, eta, backend="numpy")
     np.testing.assert_array_equal(a.status, b.status)
     np.testing.assert_allclose(a.forces, b.forces, atol=1e-8)

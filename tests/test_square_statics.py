@@ -119,7 +119,7 @@ def test_nullspace_tools_with_rho_zero(name):
     P, N2 = pseudo_inverse_and_nullspace(AT)
     np.testing.assert_allclose(P, inv, atol=1e-9 * np.abs(inv).max())
     assert N2.shape == (20, robot.m, 0)
-    for backend in ("numpy", "numba"):
+    for backend in ("numpy", "auto"):
         Pq, Nq = pseudo_inverse_and_nullspace_qr(AT, backend=backend)
         np.testing.assert_allclose(Pq, inv, atol=1e-9 * np.abs(inv).max())
         assert Nq.shape == (20, robot.m, 0)
@@ -207,7 +207,7 @@ def test_batch_equals_loop_and_single_pose():
     assert empty.forces.shape == (0, 6) and empty.lam.shape == (0, 0)
 
 
-@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
 def test_low_level_kernels_route_rho_zero(backend):
     robot, poses, w = case("suspended6", 6, 40)
     AT, f_ref, inside, margin = reference(robot, poses, w)

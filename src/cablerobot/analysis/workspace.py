@@ -120,17 +120,17 @@ class WorkspaceResult:
     payload_cog : (3,) ndarray, m (platform coordinates)
     f_min, f_max : (m,) ndarray, N
         Limits used.
-    valid : (*G,) ndarray of bool
+    valid : ``(*G,)`` ndarray of bool
         Pulley kinematics defined at the pose.
-    feasible : (E, *G) ndarray of bool
+    feasible : ``(E, *G)`` ndarray of bool
         Per eta and per orientation.
-    margin : (E, *G) ndarray of float32, N
-    stiffness : (E, *G) ndarray of float32, N/m (NaN where infeasible)
-    power : (E, *G) ndarray of float32, W (NaN where infeasible)
-    forces : (E, *G, m) ndarray of float32, N (NaN where infeasible), or None if not kept
-    oracle : (*G,) ndarray of bool or None
+    margin : ``(E, *G)`` ndarray of float32, N
+    stiffness : ``(E, *G)`` ndarray of float32, N/m (NaN where infeasible)
+    power : ``(E, *G)`` ndarray of float32, W (NaN where infeasible)
+    forces : ``(E, *G, m)`` ndarray of float32, N (NaN where infeasible), or None if not kept
+    oracle : ``(*G,)`` ndarray of bool or None
         LP oracle (``force_distribution_exists``) if computed (``verify=True``).
-    oracle_margin : (*G,) ndarray of float32, N, or None
+    oracle_margin : ``(*G,)`` ndarray of float32, N, or None
         The LP's capacity margin (largest achievable smallest distance of the
         forces to their limits; negative: smallest achievable violation), NaN
         where the kinematics is invalid.
@@ -157,7 +157,7 @@ class WorkspaceResult:
 
     @property
     def total_orientation_feasible(self) -> np.ndarray:
-        """(E, *P) bool: the total orientation workspace, positions feasible at every orientation."""
+        """``(E, *P)`` bool: the total orientation workspace, positions feasible at every orientation."""
         return np.all(self.feasible, axis=1)
 
     @property
@@ -204,7 +204,15 @@ def _payload(payload_mass: float, payload_cog: Any) -> tuple[float, np.ndarray]:
 
 
 def _valid_mask(robot: Robot, poses: np.ndarray) -> np.ndarray:
-    """True where the pulley kinematics is defined (per-pose check only when the batch fails)."""
+    """True where the pulley kinematics is defined: one C batch call (``cr_batch_ik``) with the
+    compiled core, else the numpy geometry (per-pose check only when the batch fails)."""
+    from cablerobot import _ccore
+
+    if _ccore.available() and robot.m <= 32:
+        from cablerobot.kinematics.fast import FastRobot, fast_kinematics_batch
+
+        *_, code = fast_kinematics_batch(FastRobot.from_robot(robot), poses, "c", errors="mark")
+        return code == 0
     try:
         cable_geometry(robot, poses)
         return np.ones(poses.shape[0], dtype=bool)
@@ -519,8 +527,8 @@ def estimate_workspace(
         Size of the probe.
     parallel : {"threads", "processes", "sync"}
         How the workers run: local threads (the speed-up is measured by running
-        the probe in ``workers`` threads at once: compiled code that holds the GIL
-        does not scale), separate processes (a Dask cluster: assumed to scale with
+        the probe in ``workers`` threads at once: the C kernels release the GIL, the
+        numpy parts only partly), separate processes (a Dask cluster: assumed to scale with
         the workers) or one after the other.
 
     Returns
@@ -538,7 +546,7 @@ def estimate_workspace(
     probe = grid.poses_at(idx)
     kw = {"payload_mass": payload_mass, "payload_cog": payload_cog, "f_min": f_min, "f_max": f_max,
           "verify": verify, "keep_forces": keep_forces}
-    evaluate_poses(robot, probe[:8], etas, **kw)  # warm-up: numba, imports
+    evaluate_poses(robot, probe[:8], etas, **kw)  # warm-up: imports, caches
     t0 = time.perf_counter()
     evaluate_poses(robot, probe, etas, **kw)
     t1 = time.perf_counter() - t0
@@ -741,10 +749,6 @@ class _Store:
 def _run_local(robot, grid, ranges, etas, kwargs, scheduler, num_workers, progress, store) -> None:
     import dask
     from dask.callbacks import Callback
-
-    if scheduler == "threads" and ranges:
-        # compile the solver's numba kernels once here, not concurrently in every thread
-        evaluate_poses(robot, grid.flat_poses(0, 1), etas[:1], **{**kwargs, "verify": False})
 
     class _Count(Callback):
         def _posttask(self, key, result, dsk, state, worker_id):  # dask's signature

@@ -85,10 +85,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     parser = build_parser()
     args = parser.parse_args(argv)
-    if sys.stderr.isatty():  # a person waits: say so when numba compiles on a first run
-        from cablerobot.kinematics import fast
-
-        fast.compile_notice = lambda msg: print(f"cablerobot: {msg}", file=sys.stderr, flush=True)
     out = getattr(args, "out", None)
     created = missing_dirs(out) if out is not None else []
     ok = False

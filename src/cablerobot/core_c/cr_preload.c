@@ -510,6 +510,203 @@ static double relaxed_projection(cr_workspace *ws, const double *fref, const dou
     return violation(m, r, ws->N, ws->fp, lam, fmin, fmax, f);
 }
 
+/* s_k = g_k . lam - h_k of constraint k (2 i: upper limit of cable i, 2 i + 1: lower) */
+static double slack_row(const double *N, const double *fp, const double *fmin, const double *fmax, int r, int k,
+                        const double *lam)
+{
+    int i = k / 2, j;
+    double s = 0.0;
+    for (j = 0; j < r; ++j) {
+        s += N[i * r + j] * lam[j];
+    }
+    return k % 2 == 0 ? s - (fmax[i] - fp[i]) : -s - (fp[i] - fmin[i]);
+}
+
+/* a_k . a_l with a_k = (g_k, -1) (the LP's constraint normals in (lam, t)) */
+static double normal_dot(const double *N, int r, int k, int l)
+{
+    int j;
+    double s = 0.0;
+    for (j = 0; j < r; ++j) {
+        s += N[(k / 2) * r + j] * N[(l / 2) * r + j];
+    }
+    return ((k % 2) == (l % 2) ? s : -s) + 1.0;
+}
+
+/* rho >= 3, infeasible: the least largest violation t* = min t subject to g_k . lam - t <= h_k
+ * (the LP statics/exact.py solves with HiGHS) by a primal active-set (simplex) method in the
+ * rho + 1 unknowns (lam, t), Bland's rule against cycling, at most CR_MINIMAX_STEPS_PER_CABLE m
+ * steps. Starts at lam (in/out: a minimax solution on success) with t = its violation. Scratch:
+ * Q (Gram matrix, (rho + 1)^2 <= m^2), lo (direction), hi (multipliers), f2, v. Returns 0 and
+ * writes *tstar (the violation of the final lam), or 1 (cap, or a singular working set). */
+static int minimax_lp(cr_workspace *ws, const double *fmin, const double *fmax, double *lam, double *tstar)
+{
+    const int m = ws->m, r = ws->rho, K = 2 * m, cap = CR_MINIMAX_STEPS_PER_CABLE * ws->m;
+    const double *N = ws->N, *fp = ws->fp;
+    double *G = ws->Q, *d = ws->lo, *y = ws->hi, t = -HUGE_VAL;
+    int work[CR_MAX_REDUNDANCY + 1], inw[2 * CR_MAX_CABLES];
+    int q = 0, k, j, l, it, kmax = 0;
+    for (k = 0; k < K; ++k) {
+        double s = slack_row(N, fp, fmin, fmax, r, k, lam);
+        inw[k] = 0;
+        if (s > t) {
+            t = s;
+            kmax = k;
+        }
+    }
+    work[q++] = kmax;
+    inw[kmax] = 1;
+    for (it = 0; it < cap; ++it) {
+        double dd = 0.0, dt;
+        /* Gram matrix of the working set and y = (A_W A_W^T)^-1 A_W c (A_W c = -1 for every row) */
+        for (j = 0; j < q; ++j) {
+            for (l = 0; l < q; ++l) {
+                G[j * q + l] = normal_dot(N, r, work[j], work[l]);
+            }
+            y[j] = -1.0;
+        }
+        if (q <= r) {
+            if (solve_small(q, G, y) != 0) {
+                return 1;
+            }
+            /* d = -(c - A_W^T y): the steepest descent of t within the working set */
+            dt = -1.0;
+            for (j = 0; j < r; ++j) {
+                d[j] = 0.0;
+            }
+            for (l = 0; l < q; ++l) {
+                const int i = work[l] / 2;
+                const double sg = work[l] % 2 == 0 ? 1.0 : -1.0;
+                for (j = 0; j < r; ++j) {
+                    d[j] += y[l] * sg * N[i * r + j];
+                }
+                dt -= y[l];
+            }
+            for (j = 0; j < r; ++j) {
+                dd += d[j] * d[j];
+            }
+            dd += dt * dt;
+        } else {
+            dt = 0.0;
+        }
+        if (q <= r && dd > 1e-24) {
+            double best = HUGE_VAL, dn = sqrt(dd);
+            int kin = -1;
+            for (k = 0; k < K; ++k) { /* ratio test (the smallest index on ties: Bland) */
+                double ad, a, sk;
+                if (inw[k]) {
+                    continue;
+                }
+                ad = -dt;
+                for (j = 0; j < r; ++j) {
+                    ad += (k % 2 == 0 ? 1.0 : -1.0) * N[(k / 2) * r + j] * d[j];
+                }
+                if (!(ad > 1e-12 * dn)) {
+                    continue;
+                }
+                sk = slack_row(N, fp, fmin, fmax, r, k, lam) - t; /* a_k . x - h_k <= 0 */
+                a = (sk < 0.0 ? -sk : 0.0) / ad;
+                if (a < best) {
+                    best = a;
+                    kin = k;
+                }
+            }
+            if (kin < 0 || !isfinite(best)) {
+                return 1; /* unbounded: impossible for this LP (each cable bounds both ways) */
+            }
+            for (j = 0; j < r; ++j) {
+                lam[j] += best * d[j];
+            }
+            t += best * dt;
+            work[q++] = kin;
+            inw[kin] = 1;
+            continue;
+        }
+        /* stationary in the working set: multipliers mu of c + A_W^T mu = 0, A_W A_W^T mu = 1 */
+        {
+            double big = 0.0;
+            int jdrop = -1;
+            for (j = 0; j < q; ++j) {
+                for (l = 0; l < q; ++l) {
+                    G[j * q + l] = normal_dot(N, r, work[j], work[l]);
+                }
+                y[j] = 1.0;
+            }
+            if (solve_small(q, G, y) != 0) {
+                return 1;
+            }
+            for (j = 0; j < q; ++j) {
+                big = fabs(y[j]) > big ? fabs(y[j]) : big;
+            }
+            for (j = 0; j < q; ++j) { /* Bland: the smallest constraint index with mu < 0 */
+                if (y[j] < -1e-12 * (1.0 + big) && (jdrop < 0 || work[j] < work[jdrop])) {
+                    jdrop = j;
+                }
+            }
+            if (jdrop < 0) { /* optimal */
+                if (q == r + 1) { /* the vertex from its r + 1 equations (no drift of the steps) */
+                    for (j = 0; j < q; ++j) {
+                        const int kk = work[j], i = kk / 2;
+                        const double sg = kk % 2 == 0 ? 1.0 : -1.0;
+                        for (l = 0; l < r; ++l) {
+                            G[j * q + l] = sg * N[i * r + l];
+                        }
+                        G[j * q + r] = -1.0;
+                        y[j] = kk % 2 == 0 ? fmax[i] - fp[i] : fp[i] - fmin[i];
+                    }
+                    if (solve_small(q, G, y) == 0 && cr_all_finite(y, q)) {
+                        for (j = 0; j < r; ++j) {
+                            lam[j] = y[j];
+                        }
+                    }
+                }
+                *tstar = violation(m, r, N, fp, lam, fmin, fmax, ws->f2);
+                return isfinite(*tstar) ? 0 : 1;
+            }
+            inw[work[jdrop]] = 0;
+            for (j = jdrop; j < q - 1; ++j) {
+                work[j] = work[j + 1];
+            }
+            --q;
+        }
+    }
+    return 1;
+}
+
+/* rho >= 3, infeasible: the least largest violation t* = min over lam of
+ * max_i max(f_i - f_max_i, f_min_i - f_i) (the LP that statics/exact.py solves with HiGHS), by
+ * bisection on t with the dual active set on the limits widened by t as the feasibility oracle
+ * (tolerance CR_MINIMAX_TOL_SHARE tol). `hi` on entry is the violation of a known distribution
+ * (t* <= hi); 0 is a lower bound (the problem is infeasible). A feasible answer lowers hi to the
+ * violation it achieves, so hi stays an attained value, >= t*; an infeasible (or capped) one
+ * raises lo. At most CR_MINIMAX_ITER steps; stops when hi - lo <= 2 CR_MINIMAX_TOL_SHARE tol.
+ * Returns hi (t* to about 2 CR_MINIMAX_TOL_SHARE tol). Uses lo, hi, lam2, f2 of the workspace. */
+static double minimax_bisect(cr_workspace *ws, const double *fref, const double *fmin, const double *fmax,
+                             double tol, double hi)
+{
+    const int m = ws->m, r = ws->rho;
+    const double tol_o = CR_MINIMAX_TOL_SHARE * tol;
+    double lo = 0.0;
+    int k, i, it;
+    for (k = 0; k < CR_MINIMAX_ITER && hi - lo > 2.0 * tol_o; ++k) {
+        double t = 0.5 * (lo + hi);
+        for (i = 0; i < m; ++i) {
+            ws->lo[i] = fmin[i] - t;
+            ws->hi[i] = fmax[i] + t;
+        }
+        if (project_one(ws, fref, ws->lo, ws->hi, tol_o, ws->lam2, ws->f2, &it) == 0) {
+            double v = violation(m, r, ws->N, ws->fp, ws->lam2, fmin, fmax, ws->f2);
+            if (!(v < hi)) {
+                break; /* no progress (rounding at the solution) */
+            }
+            hi = v;
+        } else {
+            lo = t;
+        }
+    }
+    return hi;
+}
+
 /* A = AT^T = Q R (Householder, LAPACK's sign choice); W[:n] holds R. Returns 0, or 1 if
  * min |R_jj| <= rank_tol max |R_jj|. */
 static int householder_qr(int n, int m, const double *AT, double rank_tol, double *Q, double *W, double *v)
@@ -669,10 +866,13 @@ cr_status cr_preload(cr_workspace *ws, const double AT[], const double w_c[], co
             viol = relaxed_projection(ws, f_ref, f_min, f_max, tstar, tol, ws->lam, ws->f);
         } else {
             viol = violation(m, r, ws->N, ws->fp, ws->lam, f_min, f_max, ws->f);
-            if (st == 1) {
-                /* rho >= 3 best effort: the iterate at the proof or the unconstrained optimum
-                 * lam_0 = N^T (f_ref - f_p), whichever violates the limits less */
-                double v0;
+            if (st == 1 || st == 2) {
+                /* rho >= 3, infeasible or capped (as statics/exact.py project_preload treats both):
+                 * start from the better of the iterate and the unconstrained optimum
+                 * lam_0 = N^T (f_ref - f_p) (an upper bound of t*), then the least violation t*
+                 * (simplex; bisection should it fail) and, as for rho <= 2, the distribution nearest
+                 * f_ref among those violating the limits by at most t* (+ tol) */
+                double v0, tstar;
                 start(m, r, ws->N, ws->fp, f_ref, ws->lam2);
                 v0 = violation(m, r, ws->N, ws->fp, ws->lam2, f_min, f_max, ws->f2);
                 if (v0 < viol) {
@@ -681,6 +881,17 @@ cr_status cr_preload(cr_workspace *ws, const double AT[], const double w_c[], co
                     }
                     viol = violation(m, r, ws->N, ws->fp, ws->lam, f_min, f_max, ws->f);
                 }
+                for (j = 0; j < r; ++j) {
+                    ws->lam2[j] = ws->lam[j];
+                }
+                if (minimax_lp(ws, f_min, f_max, ws->lam2, &tstar) == 0 && tstar <= viol) {
+                    for (j = 0; j < r; ++j) {
+                        ws->lam[j] = ws->lam2[j]; /* a minimax solution (kept if the next step fails) */
+                    }
+                } else { /* not expected: bisection with the dual active set as the oracle */
+                    tstar = minimax_bisect(ws, f_ref, f_min, f_max, tol, viol);
+                }
+                viol = relaxed_projection(ws, f_ref, f_min, f_max, tstar, tol, ws->lam, ws->f);
             }
         }
     }
@@ -702,4 +913,81 @@ cr_status cr_preload(cr_workspace *ws, const double AT[], const double w_c[], co
         f_out[i] = ws->f[i];
     }
     return cr_finish(info, (cr_status)st, -1, it, viol, tol, res);
+}
+
+/* ---- internal entry points of the batch kernels (cr_batch.c; declared in cr_internal.h) ------
+ * New functions only: they call the static kernels above unchanged, on a given basis N (m x rho)
+ * and particular solution fp (copied into ws->N, ws->fp, where the kernels read them). */
+
+int cr_qr_pinv_nullspace_ws(cr_workspace *ws, const double AT[], double P[], double N[])
+{
+    const int m = ws->m, n = ws->n, r = ws->rho;
+    int i, j, c;
+    if (householder_qr(n, m, AT, ws->settings.rank_tol, ws->Q, ws->W, ws->v) != 0) {
+        return 1;
+    }
+    for (c = 0; c < n; ++c) { /* column c of P = Q_1 R^-T e_c (ws->fref, ws->f2 as scratch) */
+        for (j = 0; j < n; ++j) {
+            ws->fref[j] = j == c ? 1.0 : 0.0;
+        }
+        solve_rt(n, m, ws->W, ws->Q, ws->fref, ws->y, ws->f2);
+        for (i = 0; i < m; ++i) {
+            P[i * n + c] = ws->f2[i];
+        }
+    }
+    for (i = 0; i < m; ++i) {
+        for (j = 0; j < r; ++j) {
+            N[i * r + j] = ws->Q[i * m + n + j];
+        }
+    }
+    return 0;
+}
+
+static void take_basis(cr_workspace *ws, const double N[], const double fp[])
+{
+    int i;
+    for (i = 0; i < ws->m * ws->rho; ++i) {
+        ws->N[i] = N[i];
+    }
+    for (i = 0; i < ws->m; ++i) {
+        ws->fp[i] = fp[i];
+    }
+}
+
+int cr_project_basis(cr_workspace *ws, const double N[], const double fp[], const double fref[],
+                     const double fmin[], const double fmax[], double tol, double lam[], double f[],
+                     int *iters)
+{
+    take_basis(ws, N, fp);
+    return project_one(ws, fref, fmin, fmax, tol, lam, f, iters);
+}
+
+double cr_minimax_basis(cr_workspace *ws, const double N[], const double fp[], const double fmin[],
+                        const double fmax[], double lam[], double f[])
+{
+    return minimax_small(ws->m, ws->rho, N, fp, fmin, fmax, lam, f);
+}
+
+double cr_relaxed_basis(cr_workspace *ws, const double N[], const double fp[], const double fref[],
+                        const double fmin[], const double fmax[], double tstar, double tol, double lam[],
+                        double f[])
+{
+    take_basis(ws, N, fp);
+    return relaxed_projection(ws, fref, fmin, fmax, tstar, tol, lam, f);
+}
+
+int cr_minimax_lp_basis(cr_workspace *ws, const double N[], const double fp[], const double fmin[],
+                        const double fmax[], double lam[], double f[], double *tstar)
+{
+    int j;
+    double t;
+    take_basis(ws, N, fp);
+    for (j = 0; j < ws->rho; ++j) {
+        lam[j] = 0.0; /* start at f_p (any start is a feasible point of the LP in (lam, t)) */
+    }
+    if (minimax_lp(ws, fmin, fmax, lam, &t) != 0) {
+        return 1;
+    }
+    *tstar = violation(ws->m, ws->rho, ws->N, ws->fp, lam, fmin, fmax, f);
+    return 0;
 }

@@ -1,30 +1,35 @@
-"""Fast single-pose pulley kinematics for control loops (optional numba JIT).
+"""Fast pulley kinematics without batch overhead: one pose for control loops, or a batch in C.
 
 The control loop needs the cable lengths and the structure matrix ``A^T`` at
 one pose per cycle (1 kHz). :func:`cable_geometry` is general and batched but
-costs ~100 us for a single pose; the kernels here do the same mathematics
-(DESIGN.md 3.1, same formulas as :mod:`cablerobot.kinematics.inverse`) for one
-pose in ~1 us when numba is installed (the ``fast`` extra), or in plain numpy
-(a few tens of us) otherwise. Both give the same numbers to rounding.
+costs ~100 us for a single pose; :func:`fast_kinematics` does the same
+mathematics (DESIGN.md 3.1, same formulas as :mod:`cablerobot.kinematics.inverse`)
+for one pose in the compiled C core (``cr_ik``, ``src/cablerobot/core_c``) in a
+few microseconds, and :func:`fast_kinematics_batch` loops over a batch of poses
+inside C (``cr_batch_ik``; the GIL is released during the call). Without the
+compiled core (no C compiler at install, or ``CABLEROBOT_DISABLE_CCORE=1``) the
+readable references run instead: :func:`_ik_loops` (plain Python loops, one
+pose) and :func:`_ik_numpy` (numpy, vectorised over the cables); all give the
+same numbers to rounding.
 
-numba is imported lazily on the first call that asks for it, never at import
-time. Set the environment variable ``CABLEROBOT_DISABLE_NUMBA=1`` to force the
-numpy path everywhere.
-
-The helpers :func:`numba_available`, :func:`resolve_backend` and
-:func:`jit_kernels` are shared with the statics kernels.
+Backends (``backend=`` here and in :mod:`cablerobot.statics`): ``"auto"`` (the C
+core if available, else numpy), ``"c"`` (the C core; ImportError without it),
+``"numpy"`` (the reference). ``"numba"`` is a deprecated alias of ``"auto"``
+(numba is no longer used; one ``DeprecationWarning``).
 """
 
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Callable, Iterable, Sequence
+import threading
+import warnings
+import weakref
 from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
 
+from cablerobot import _ccore
 from cablerobot.errors import PoseError
 from cablerobot.kinematics.inverse import SWIVEL_TOL, KinematicsModel, _check_model
 from cablerobot.kinematics.poses import POSE_TEXT
@@ -33,120 +38,63 @@ from cablerobot.model.robot import Robot, cable_label
 __all__ = [
     "Backend",
     "FastRobot",
+    "c_workspace",
     "fast_kinematics",
-    "jit_kernels",
-    "notice_cold_cache",
-    "numba_available",
+    "fast_kinematics_batch",
     "resolve_backend",
 ]
 
-Backend = Literal["auto", "numba", "numpy"]
+Backend = Literal["auto", "c", "numpy", "numba"]
 
-_PATTERN_CODES = {"3R3T": 0, "1R2T": 1, "3T": 2, "2T": 3}
+_PATTERN_CODES = dict(_ccore.PATTERN_CODES)
 #: pattern code -> pose entries (for messages)
 _POSE_TEXT = {code: POSE_TEXT[name] for name, code in _PATTERN_CODES.items()}
-_NUMBA_STATE: dict[str, Any] = {}
+_BACKENDS = ("auto", "c", "numpy", "numba")
+_DEPRECATED: list[bool] = []
 
 
 # ---------------------------------------------------------------------------
 # backend selection
 # ---------------------------------------------------------------------------
-def numba_available() -> bool:
-    """True if numba can be imported and is not disabled by ``CABLEROBOT_DISABLE_NUMBA``.
+def resolve_backend(backend: str) -> Literal["c", "numpy"]:
+    """Map ``"auto"``/``"c"``/``"numpy"`` (and the deprecated ``"numba"``) to the backend that will run.
 
-    The import is attempted once, on the first call.
-    """
-    if "ok" not in _NUMBA_STATE:
-        if os.environ.get("CABLEROBOT_DISABLE_NUMBA", "").strip() not in ("", "0"):
-            _NUMBA_STATE["ok"] = False
-        else:
-            try:
-                import numba  # noqa: F401
-            except ImportError:
-                _NUMBA_STATE["ok"] = False
-            else:
-                _NUMBA_STATE["ok"] = True
-    return bool(_NUMBA_STATE["ok"])
-
-
-def resolve_backend(backend: str) -> Literal["numba", "numpy"]:
-    """Map ``"auto"``/``"numba"``/``"numpy"`` to the backend that will run.
+    Returns
+    -------
+    {"c", "numpy"}
+        ``"c"``: the compiled core's batch kernels; ``"numpy"``: the Python reference.
 
     Raises
     ------
     ValueError
-        If ``backend`` is not one of the three names.
+        If ``backend`` is not one of the names.
     ImportError
-        If ``backend="numba"`` but numba is missing (install ``cablerobot[fast]``).
+        If ``backend="c"`` but the compiled core is not available (see :func:`cablerobot._ccore.reason`).
+
+    Warns
+    -----
+    DeprecationWarning
+        Once per process for ``backend="numba"`` (an alias of ``"auto"``: numba is no longer used).
     """
-    if backend not in ("auto", "numba", "numpy"):
-        raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {backend!r}")
+    if backend == "auto":
+        return "c" if _ccore.available() else "numpy"
     if backend == "numpy":
         return "numpy"
-    if numba_available():
-        return "numba"
+    if backend == "c":
+        if not _ccore.available():
+            raise ImportError(f"backend='c' needs the compiled C core: {_ccore.reason()}")
+        return "c"
     if backend == "numba":
-        raise ImportError("backend='numba' needs numba: install the extra `pip install cablerobot[fast]`")
-    return "numpy"
-
-
-def jit_kernels(namespace: dict[str, Any], names: Sequence[str]) -> dict[str, Callable[..., Any]]:
-    """Compile plain-Python loop kernels with ``numba.njit(cache=True)``.
-
-    Kernels are compiled in the order given (callees first) and rebound in
-    ``namespace`` (the module globals) so that numba resolves calls between
-    kernels to compiled functions.
-
-    Parameters
-    ----------
-    namespace : dict
-        The ``globals()`` of the module that defines the kernels.
-    names : sequence of str
-        Kernel names, callees before callers.
-
-    Returns
-    -------
-    dict
-        Name -> compiled dispatcher.
-    """
-    import numba
-
-    out = {}
-    for name in names:
-        func = namespace[name]
-        disp = func if hasattr(func, "py_func") else numba.njit(cache=True)(func)
-        namespace[name] = disp
-        out[name] = disp
-    notice_cold_cache(out.values())
-    return out
-
-
-#: called (once per process) with a one-line message when kernels are about to be compiled because
-#: numba's cache lacks some of them; ``None``: say nothing. The CLI sets it when stderr is a terminal,
-#: so that a first command does not sit silent for the compile.
-compile_notice: Callable[[str], None] | None = None
-_NOTICED: list[bool] = []
-
-
-def notice_cold_cache(dispatchers: Iterable[Any]) -> bool:
-    """Tell :data:`compile_notice` (once) if any of ``dispatchers`` has no numba cache index yet.
-
-    Returns
-    -------
-    bool
-        True if the notice was given now.
-    """
-    if compile_notice is None or _NOTICED:
-        return False
-    try:
-        cold = any(not os.path.exists(d._cache._cache_file._index_path) for d in dispatchers)
-    except AttributeError:  # not a caching numba dispatcher (or numba's internals moved): say nothing
-        return False
-    if cold:
-        _NOTICED.append(True)
-        compile_notice("compiling the numerical kernels (numba, first use only: up to a minute; cached "
-                       "afterwards)")
-    return cold
+        if not _DEPRECATED:
+            _DEPRECATED.append(True)
+            warnings.warn(
+                "backend='numba' is deprecated: numba is no longer used; it means backend='auto' (the "
+                "compiled C core when available)",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+        return "c" if _ccore.available() else "numpy"
+    raise ValueError(f"backend must be one of {', '.join(map(repr, _BACKENDS))}, got {backend!r}")
 
 
 # ---------------------------------------------------------------------------
@@ -190,7 +138,7 @@ class FastRobot:
         rp = np.array(robot.pulley_radii, dtype=np.float64)
         if model == "standard":
             rp = np.zeros_like(rp)
-        # own writeable copies: one numba signature (read-only arrays would compile another)
+        # own contiguous float64 copies (the C core reads them through pointers)
         return cls(
             frame_anchors=np.array(robot.frame_anchors, dtype=np.float64, order="C"),
             platform_anchors=np.array(robot.platform_anchors, dtype=np.float64, order="C"),
@@ -209,10 +157,13 @@ class FastRobot:
 
 
 # ---------------------------------------------------------------------------
-# loop kernel (numba-compilable; also runs as plain Python)
+# reference loop kernel (plain Python; the C core's cr_ik is its port)
 # ---------------------------------------------------------------------------
-def _ik_loops(pose6, a, b, rp, RA, pattern, swivel_tol, lengths, AT):  # pragma: no cover - jitted
-    """Pulley IK and A^T at one full pose; returns 0 or an error code ``1000 * kind + cable``."""
+def _ik_loops(pose6, a, b, rp, RA, pattern, swivel_tol, lengths, AT):
+    """Pulley IK and A^T at one full pose; returns 0 or an error code ``1000 * kind + cable``.
+
+    The readable reference of ``cr_ik`` (``core_c/cr_kinematics.c``), one cable at a time.
+    """
     m = a.shape[0]
     ca, cb, cc = math.cos(pose6[3]), math.cos(pose6[4]), math.cos(pose6[5])
     sa, sb, sc = math.sin(pose6[3]), math.sin(pose6[4]), math.sin(pose6[5])
@@ -293,15 +244,90 @@ def _ik_loops(pose6, a, b, rp, RA, pattern, swivel_tol, lengths, AT):  # pragma:
 
 
 _KERNELS = ("_ik_loops",)
-#: backend name -> IK kernel (resolved once)
-_IK: dict[str, Callable[..., Any]] = {}
 _PY_KERNELS = {name: globals()[name] for name in _KERNELS}
 
 
-def _numba_kernels() -> dict[str, Callable[..., Any]]:
-    if "kernels" not in _NUMBA_STATE:
-        _NUMBA_STATE["kernels"] = jit_kernels(globals(), _KERNELS)
-    return _NUMBA_STATE["kernels"]
+# ---------------------------------------------------------------------------
+# the compiled core (cr_ik, cr_batch_ik)
+# ---------------------------------------------------------------------------
+def c_workspace(
+    m: int,
+    pattern: int,
+    frame_anchors: np.ndarray | None = None,
+    platform_anchors: np.ndarray | None = None,
+    pulley_radii: np.ndarray | None = None,
+    pulley_rotations: np.ndarray | None = None,
+) -> Any:
+    """A C workspace (``cr_workspace``) for ``m`` cables and motion pattern code ``pattern``.
+
+    Without geometry (zero anchors, standard model) it serves the statics kernels, which use only
+    its sizes ``m``, ``n`` and scratch memory. The returned cffi object keeps its memory alive.
+
+    Raises
+    ------
+    ValueError
+        If the core refuses the sizes or the geometry (e.g. ``m > CR_MAX_CABLES``).
+    """
+    core = _ccore.load()
+    if core is None:  # pragma: no cover - callers check _ccore.available() first
+        raise ImportError(f"the compiled C core is not available: {_ccore.reason()}")
+    ffi, lib = core.ffi, core.lib
+    n = lib.cr_pattern_dof(int(pattern))
+    size = lib.cr_workspace_size(int(m), n)
+    if size == 0:
+        raise ValueError(f"m = {m}, n = {n} outside the C core's range (n <= m <= {lib.CR_MAX_CABLES})")
+    zeros = np.zeros((m, 3))
+    a = np.ascontiguousarray(zeros if frame_anchors is None else frame_anchors, dtype=np.float64)
+    b = np.ascontiguousarray(zeros if platform_anchors is None else platform_anchors, dtype=np.float64)
+    rp = ffi.NULL if pulley_radii is None else ffi.from_buffer("double[]", np.ascontiguousarray(pulley_radii,
+                                                                                                 np.float64))
+    RA = ffi.NULL if pulley_rotations is None else ffi.from_buffer(
+        "double[]", np.ascontiguousarray(pulley_rotations, np.float64))
+    robot = ffi.new("cr_robot *", [int(m), int(pattern), ffi.from_buffer("double[]", a),
+                                   ffi.from_buffer("double[]", b), rp, RA])
+    mem = ffi.new("unsigned char[]", size)
+    ws = ffi.gc(ffi.new("cr_workspace *"), lambda _ws, _mem=mem: None)  # the destructor keeps mem alive
+    if lib.cr_workspace_init(ws, mem, size, robot) != 0:
+        raise ValueError(f"the C core refused the geometry of {m} cables (non-finite or negative values)")
+    return ws
+
+
+#: per thread: FastRobot -> its C workspace and info struct (a workspace serves one call at a time)
+_LOCAL = threading.local()
+
+
+def _robot_ws(robot: FastRobot) -> tuple[Any, Any]:
+    """This thread's ``(workspace, cr_info)`` for ``robot`` (created on first use)."""
+    last = getattr(_LOCAL, "last", None)
+    if last is not None and last[0] is robot:
+        return last[1]
+    cache = getattr(_LOCAL, "ws", None)
+    if cache is None:
+        cache = _LOCAL.ws = weakref.WeakKeyDictionary()
+    pair = cache.get(robot)
+    if pair is None:
+        ws = c_workspace(robot.m, robot.pattern, robot.frame_anchors, robot.platform_anchors,
+                         robot.pulley_radii, robot.pulley_rotations)
+        pair = cache[robot] = (ws, _ccore.load().ffi.new("cr_info *"))
+    _LOCAL.last = (robot, pair)
+    return pair
+
+
+#: cr_status of a pose error -> error kind of the reference kernels (1000 * kind + cable)
+_C_KIND = {11: 1, 12: 2, 13: 3}
+_C_INVALID = 20
+
+
+def _ik_c(robot: FastRobot, pose: np.ndarray, lengths: np.ndarray, AT: np.ndarray) -> int:
+    """``cr_ik`` at one pose (in the robot's convention); 0 or ``1000 * kind + cable`` (kind 4: the
+    pose is non-finite or its lengths overflow)."""
+    core = _ccore.load()
+    fb = core.ffi.from_buffer
+    ws, info = _robot_ws(robot)
+    st = core.lib.cr_ik(ws, fb("double[]", pose), fb("double[]", lengths), fb("double[]", AT), info)
+    if st == 0:
+        return 0
+    return 1000 * _C_KIND.get(st, 4) + max(int(info.cable), 0)
 
 
 # ---------------------------------------------------------------------------
@@ -366,6 +392,27 @@ _IK_WHY = {
 }
 
 
+def _pose_error(robot: FastRobot, code: int, pose: np.ndarray, where: str = "") -> PoseError:
+    kind, cable = divmod(int(code), 1000)
+    text = np.array2string(np.asarray(pose, dtype=float), precision=6)
+    if kind == 4:
+        return PoseError(f"pose{where} {text} is non-finite or too large for the kinematics "
+                         "(lengths overflow)")
+    return PoseError(f"{robot.cable_label(cable)}: {_IK_WHY[kind]} at pose{where} {text}")
+
+
+def _writable(x: np.ndarray) -> bool:
+    return type(x) is np.ndarray and x.dtype == np.float64 and x.flags.c_contiguous and x.flags.writeable
+
+
+def _pose6(robot: FastRobot, pose: np.ndarray) -> np.ndarray:
+    if robot.pattern == 0:
+        return pose if pose.flags.c_contiguous and pose.flags.writeable else np.array(pose)
+    pose6 = np.zeros(6)
+    pose6[list(robot.pose_indices)] = pose
+    return pose6
+
+
 def fast_kinematics(
     robot: FastRobot,
     pose: np.ndarray,
@@ -385,8 +432,9 @@ def fast_kinematics(
         From :meth:`FastRobot.from_robot` (the kinematic model is chosen there).
     pose : (pose_size,) array_like
         One pose in the robot's convention.
-    backend : {"auto", "numba", "numpy"}
-        ``"auto"`` uses numba when available.
+    backend : {"auto", "c", "numpy"}
+        ``"auto"``: the C core (``cr_ik``) when available, else the numpy reference
+        (``"numba"``: deprecated alias of ``"auto"``).
     out : (lengths (m,), AT (n, m)) ndarrays, optional
         Preallocated float64 outputs (written in place and returned).
 
@@ -398,7 +446,8 @@ def fast_kinematics(
     Raises
     ------
     PoseError
-        Platform anchor inside a pulley, on its swivel axis or at the frame anchor.
+        Platform anchor inside a pulley, on its swivel axis or at the frame anchor (names the
+        cable); with the C core also a non-finite pose.
 
     Examples
     --------
@@ -416,35 +465,90 @@ def fast_kinematics(
             f"Expected `pose` with shape ({len(robot.pose_indices)},) ({_POSE_TEXT[robot.pattern]}), "
             f"got {pose.shape}"
         )
-    if robot.pattern == 0:
-        pose6 = pose if pose.flags.c_contiguous and pose.flags.writeable else np.array(pose)
-    else:
-        pose6 = np.zeros(6)
-        pose6[list(robot.pose_indices)] = pose
     if out is None:
         lengths, AT = np.empty(robot.m), np.empty((robot.n, robot.m))
     else:
         lengths, AT = out
-    kern = _IK.get(backend)
-    if kern is None:
-        kern = _IK.setdefault(
-            backend, _numba_kernels()["_ik_loops"] if resolve_backend(backend) == "numba" else _ik_numpy
-        )
-    code = kern(
-        pose6,
-        robot.frame_anchors,
-        robot.platform_anchors,
-        robot.pulley_radii,
-        robot.pulley_rotations,
-        robot.pattern,
-        SWIVEL_TOL,
-        lengths,
-        AT,
-    )
+    if resolve_backend(backend) == "c":
+        p = pose if pose.flags.c_contiguous else np.ascontiguousarray(pose)
+        if _writable(lengths) and _writable(AT):
+            code = _ik_c(robot, p, lengths, AT)
+        else:  # outputs the core cannot write through a pointer: go through own buffers
+            lb, ab = np.empty(robot.m), np.empty((robot.n, robot.m))
+            code = _ik_c(robot, p, lb, ab)
+            if not code:
+                lengths[...], AT[...] = lb, ab
+    else:
+        code = _ik_numpy(_pose6(robot, pose), robot.frame_anchors, robot.platform_anchors, robot.pulley_radii,
+                         robot.pulley_rotations, robot.pattern, SWIVEL_TOL, lengths, AT)
     if code:
-        kind, cable = divmod(int(code), 1000)
-        raise PoseError(
-            f"{robot.cable_label(cable)}: {_IK_WHY[kind]} at pose "
-            f"{np.array2string(pose, precision=6)}"
-        )
+        raise _pose_error(robot, code, pose)
     return lengths, AT
+
+
+def fast_kinematics_batch(
+    robot: FastRobot,
+    poses: np.ndarray,
+    backend: Backend = "auto",
+    *,
+    errors: Literal["raise", "mark"] = "raise",
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cable lengths and structure matrices at a batch of poses, looped inside C (``cr_batch_ik``).
+
+    Parameters
+    ----------
+    robot : FastRobot
+    poses : (..., pose_size) array_like
+        Poses in the robot's convention (m, rad).
+    backend : {"auto", "c", "numpy"}
+        ``"numpy"`` (or no C core): :func:`_ik_numpy` pose by pose (the reference).
+    errors : {"raise", "mark"}
+        ``"raise"``: a PoseError for the first invalid pose (names the batch index and the cable);
+        ``"mark"``: return its code instead (lengths and ``A^T`` of that pose are zero).
+
+    Returns
+    -------
+    lengths : (..., m) ndarray, m
+    AT : (..., n, m) ndarray
+    code : (...) ndarray of int
+        0, or ``1000 * kind + cable`` (0-based row): kind 1 swivel axis, 2 inside the pulley,
+        3 at the frame anchor, 4 non-finite pose or overflow (C core only).
+
+    Raises
+    ------
+    PoseError
+        Wrong pose shape; with ``errors="raise"`` an invalid pose.
+    """
+    poses = np.asarray(poses, dtype=np.float64)
+    ps = len(robot.pose_indices)
+    if poses.ndim == 0 or poses.shape[-1] != ps:
+        raise PoseError(
+            f"Expected `poses` with shape (..., {ps}) ({_POSE_TEXT[robot.pattern]}), got {poses.shape}"
+        )
+    batch = poses.shape[:-1]
+    flat = np.ascontiguousarray(poses.reshape(-1, ps))
+    B, m, n = flat.shape[0], robot.m, robot.n
+    lengths, AT = np.zeros((B, m)), np.zeros((B, n, m))
+    code = np.zeros(B, dtype=np.int64)
+    if resolve_backend(backend) == "c":
+        core = _ccore.load()
+        ffi = core.ffi
+        status, cable = np.empty(B, dtype=np.intc), np.empty(B, dtype=np.intc)
+        bad = core.lib.cr_batch_ik(_robot_ws(robot)[0], B, ffi.from_buffer("double[]", flat),
+                                   ffi.from_buffer("double[]", lengths), ffi.from_buffer("double[]", AT),
+                                   ffi.from_buffer("int[]", status), ffi.from_buffer("int[]", cable))
+        if bad:
+            kind = np.vectorize(lambda s: _C_KIND.get(int(s), 4), otypes=[np.int64])(status)
+            code = np.where(status != 0, 1000 * kind + np.maximum(cable, 0), 0)
+    else:
+        for i in range(B):
+            c = _ik_numpy(_pose6(robot, flat[i]), robot.frame_anchors, robot.platform_anchors,
+                          robot.pulley_radii, robot.pulley_rotations, robot.pattern, SWIVEL_TOL,
+                          lengths[i], AT[i])
+            if c:
+                lengths[i], AT[i], code[i] = 0.0, 0.0, c
+    if errors == "raise" and code.any():
+        i = int(np.flatnonzero(code)[0])
+        idx = np.unravel_index(i, batch) if batch else ()
+        raise _pose_error(robot, int(code[i]), flat[i], f" at batch index {tuple(int(k) for k in idx)}")
+    return lengths.reshape(*batch, m), AT.reshape(*batch, n, m), code.reshape(batch)

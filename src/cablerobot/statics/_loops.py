@@ -1,4 +1,9 @@
-"""Loop kernels of the exact preload solver (numba-compilable, also plain Python).
+"""Loop kernels of the exact preload solver: the readable plain-Python reference.
+
+The compiled implementation is the C core (``core_c/cr_preload.c``, a line-by-line port, and
+the batch loops of ``core_c/cr_batch.c``); these functions run where it is not available
+(``backend="numpy"`` for rho >= 3, where no vectorised version exists) and serve as the
+reference the tests compare it with.
 
 Problem (DESIGN.md 3.3), with ``N`` (m x rho) orthonormal and ``f_p`` a
 particular solution of ``A^T f = w_c``::
@@ -31,7 +36,7 @@ EPS_NORMAL = 1e-28
 EPS_PARALLEL = 1e-12
 
 
-def _violation(N, fp, lam, fmin, fmax, f):  # pragma: no cover - jitted
+def _violation(N, fp, lam, fmin, fmax, f):
     """Write ``f = fp + N lam`` and return the largest limit violation (may be negative)."""
     m, r = N.shape
     worst = -np.inf
@@ -46,7 +51,7 @@ def _violation(N, fp, lam, fmin, fmax, f):  # pragma: no cover - jitted
     return worst
 
 
-def _start(N, fp, fref, lam):  # pragma: no cover - jitted
+def _start(N, fp, fref, lam):
     m, r = N.shape
     for j in range(r):
         s = 0.0
@@ -55,7 +60,7 @@ def _start(N, fp, fref, lam):  # pragma: no cover - jitted
         lam[j] = s
 
 
-def _halfplane(N, fp, fmin, fmax, k):  # pragma: no cover - jitted
+def _halfplane(N, fp, fmin, fmax, k):
     """Constraint ``k`` of the rho = 2 polygon as ``g . lam <= h``: even ``k`` the upper limit of
     cable ``k // 2``, odd ``k`` its lower limit. Returns ``(g0, g1, h)``."""
     i = k // 2
@@ -64,7 +69,7 @@ def _halfplane(N, fp, fmin, fmax, k):  # pragma: no cover - jitted
     return -N[i, 0], -N[i, 1], fp[i] - fmin[i]
 
 
-def _keep_nearest(N, fp, fmin, fmax, tol, lam, f, l0, l1, best, b0, b1):  # pragma: no cover - jitted
+def _keep_nearest(N, fp, fmin, fmax, tol, lam, f, l0, l1, best, b0, b1):
     """``(best, b0, b1)`` updated with candidate ``lam`` if it is feasible and nearer to ``(l0, l1)``."""
     if _violation(N, fp, lam, fmin, fmax, f) <= tol:
         d = (lam[0] - l0) ** 2 + (lam[1] - l1) ** 2
@@ -73,7 +78,7 @@ def _keep_nearest(N, fp, fmin, fmax, tol, lam, f, l0, l1, best, b0, b1):  # prag
     return best, b0, b1
 
 
-def project_interval(N, fp, fref, fmin, fmax, tol, lam, f):  # pragma: no cover - jitted
+def project_interval(N, fp, fref, fmin, fmax, tol, lam, f):
     """rho = 1: clip ``lam_0`` to the interval of admissible ``lam``."""
     m = N.shape[0]
     _start(N, fp, fref, lam)
@@ -97,7 +102,7 @@ def project_interval(N, fp, fref, fmin, fmax, tol, lam, f):  # pragma: no cover 
     return (0 if v <= tol else 1), 1
 
 
-def project_polygon(N, fp, fref, fmin, fmax, tol, lam, f):  # pragma: no cover - jitted
+def project_polygon(N, fp, fref, fmin, fmax, tol, lam, f):
     """rho = 2: exact projection onto the polygon (interior, edges, then vertices).
 
     The projection lies in the relative interior of one face (interior, an
@@ -154,7 +159,7 @@ def project_polygon(N, fp, fref, fmin, fmax, tol, lam, f):  # pragma: no cover -
     return 1, 2
 
 
-def project_dual(N, fp, fref, fmin, fmax, tol, lam, f, max_iter):  # pragma: no cover - jitted
+def project_dual(N, fp, fref, fmin, fmax, tol, lam, f, max_iter):
     """Any rho: Goldfarb-Idnani dual active-set method for ``H = I``.
 
     Starts at the unconstrained minimiser ``lam_0`` and adds the most violated
@@ -230,7 +235,9 @@ def project_dual(N, fp, fref, fmin, fmax, tol, lam, f, max_iter):  # pragma: no 
             for j in range(r):
                 sp += npv[j] * lam[j]
             t2 = np.inf
-            if zz > 1e-14 * nn and nn > EPS_NORMAL:
+            # na < r: a full active set has no room for another constraint (z is zero to rounding
+            # then; as the C core: without the guard a rounding-level z overran `active`)
+            if zz > 1e-14 * nn and nn > EPS_NORMAL and na < r:
                 t2 = max(sp, 0.0) / zz
             t1 = np.inf
             jdrop = -1
@@ -268,7 +275,7 @@ def project_dual(N, fp, fref, fmin, fmax, tol, lam, f, max_iter):  # pragma: no 
     return 2, it
 
 
-def project_one(N, fp, fref, fmin, fmax, tol, lam, f, max_iter):  # pragma: no cover - jitted
+def project_one(N, fp, fref, fmin, fmax, tol, lam, f, max_iter):
     """Dispatch on rho: interval, polygon or dual active set."""
     r = N.shape[1]
     if r == 1:
@@ -278,7 +285,7 @@ def project_one(N, fp, fref, fmin, fmax, tol, lam, f, max_iter):  # pragma: no c
     return project_dual(N, fp, fref, fmin, fmax, tol, lam, f, max_iter)
 
 
-def project_batch(N, fp, fref, fmin, fmax, tol, max_iter, lam, f, status, iters):  # pragma: no cover
+def project_batch(N, fp, fref, fmin, fmax, tol, max_iter, lam, f, status, iters):
     """:func:`project_one` over a flat batch (leading axis)."""
     for b in range(N.shape[0]):
         st, it = project_one(N[b], fp[b], fref[b], fmin[b], fmax[b], tol, lam[b], f[b], max_iter)
@@ -286,7 +293,7 @@ def project_batch(N, fp, fref, fmin, fmax, tol, max_iter, lam, f, status, iters)
         iters[b] = it
 
 
-def minimax_small(N, fp, fmin, fmax, lam, f):  # pragma: no cover - jitted
+def minimax_small(N, fp, fmin, fmax, lam, f):
     """rho <= 2: ``lam`` minimising the largest limit violation (vertex enumeration).
 
     The minimum of the convex piecewise-linear ``T(lam) = max_k (g_k . lam - h_k)``
@@ -346,13 +353,13 @@ def minimax_small(N, fp, fmin, fmax, lam, f):  # pragma: no cover - jitted
     return _violation(N, fp, lam, fmin, fmax, f)
 
 
-def minimax_batch(N, fp, fmin, fmax, lam, f, tstar):  # pragma: no cover - jitted
+def minimax_batch(N, fp, fmin, fmax, lam, f, tstar):
     """:func:`minimax_small` over a flat batch."""
     for b in range(N.shape[0]):
         tstar[b] = minimax_small(N[b], fp[b], fmin[b], fmax[b], lam[b], f[b])
 
 
-def _householder_qr(AT, rank_tol, Q, W):  # pragma: no cover - jitted
+def _householder_qr(AT, rank_tol, Q, W):
     """``A = AT^T = Q R`` (Householder, LAPACK's sign choice); ``W[:n]`` holds ``R``.
 
     Returns 0, or 1 if ``min |R_jj| <= rank_tol * max |R_jj|`` (rank deficient).
@@ -405,7 +412,7 @@ def _householder_qr(AT, rank_tol, Q, W):  # pragma: no cover - jitted
     return 0
 
 
-def _solve_rt(W, Q, w, n, m, fp):  # pragma: no cover - jitted
+def _solve_rt(W, Q, w, n, m, fp):
     """``fp = Q_1 R^-T w`` (forward substitution with ``R^T``)."""
     y = np.empty(n)
     for j in range(n):
@@ -420,7 +427,7 @@ def _solve_rt(W, Q, w, n, m, fp):  # pragma: no cover - jitted
         fp[i] = s
 
 
-def qr_particular_nullspace(AT, w, rank_tol, N, fp):  # pragma: no cover - jitted
+def qr_particular_nullspace(AT, w, rank_tol, N, fp):
     """Householder QR of ``A = AT^T``: orthonormal ``N = Q[:, n:]`` and ``fp = Q_1 R^-T w``.
 
     ``fp`` is the minimum-norm solution of ``A^T f = w``. Returns 0, or 1 if
@@ -438,7 +445,7 @@ def qr_particular_nullspace(AT, w, rank_tol, N, fp):  # pragma: no cover - jitte
     return 0
 
 
-def qr_pinv_nullspace(AT, rank_tol, P, N):  # pragma: no cover - jitted
+def qr_pinv_nullspace(AT, rank_tol, P, N):
     """``P = Q_1 R^-T`` (``= A^{T+}``, ``(m, n)``) and ``N = Q_2`` from one Householder QR.
 
     Returns 0, or 1 if rank deficient.
@@ -462,13 +469,13 @@ def qr_pinv_nullspace(AT, rank_tol, P, N):  # pragma: no cover - jitted
     return 0
 
 
-def qr_pinv_nullspace_batch(AT, rank_tol, P, N, bad):  # pragma: no cover - jitted
+def qr_pinv_nullspace_batch(AT, rank_tol, P, N, bad):
     """:func:`qr_pinv_nullspace` over a flat batch; ``bad[b] = 1`` marks rank deficiency."""
     for b in range(AT.shape[0]):
         bad[b] = qr_pinv_nullspace(AT[b], rank_tol, P[b], N[b])
 
 
-def preload_chain(AT, w, fref, fmin, fmax, rank_tol, rtol, max_iter, N, fp, lam, f):  # pragma: no cover
+def preload_chain(AT, w, fref, fmin, fmax, rank_tol, rtol, max_iter, N, fp, lam, f):
     """One pose: QR nullspace, particular solution and the exact projection.
 
     ``tol = rtol * max(1, |f_min|, |f_max|)``. Returns ``(status, iterations,
@@ -489,7 +496,7 @@ def preload_chain(AT, w, fref, fmin, fmax, rank_tol, rtol, max_iter, N, fp, lam,
     return st, it, _violation(N, fp, lam, fmin, fmax, f)
 
 
-def relaxed_projection(N, fp, fref, fmin, fmax, tstar, tol, max_iter, lam, f):  # pragma: no cover
+def relaxed_projection(N, fp, fref, fmin, fmax, tstar, tol, max_iter, lam, f):
     """Among distributions whose largest violation is ``tstar``, the one nearest ``f_ref``.
 
     Projects onto the limits widened by ``tstar`` (plus ``tol``); ``lam`` on
@@ -510,7 +517,7 @@ def relaxed_projection(N, fp, fref, fmin, fmax, tstar, tol, max_iter, lam, f):  
     return _violation(N, fp, lam, fmin, fmax, f)
 
 
-def relaxed_batch(N, fp, fref, fmin, fmax, tstar, tol, max_iter, lam, f, viol):  # pragma: no cover
+def relaxed_batch(N, fp, fref, fmin, fmax, tstar, tol, max_iter, lam, f, viol):
     """:func:`relaxed_projection` over a flat batch."""
     for b in range(N.shape[0]):
         viol[b] = relaxed_projection(
@@ -518,7 +525,7 @@ def relaxed_batch(N, fp, fref, fmin, fmax, tstar, tol, max_iter, lam, f, viol): 
         )
 
 
-def balance_residual(AT, f, w):  # pragma: no cover - jitted
+def balance_residual(AT, f, w):
     """``|A^T f - w|_inf``."""
     r = 0.0
     for k in range(AT.shape[0]):

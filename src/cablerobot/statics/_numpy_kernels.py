@@ -1,7 +1,8 @@
 """Vectorised numpy versions of the rho <= 2 kernels of :mod:`cablerobot.statics._loops`.
 
-Same candidates in the same order, so the same results to rounding; used when
-numba is unavailable (or ``backend="numpy"``). rho >= 3 runs the loop kernel
+Same candidates in the same order, so the same results to rounding (and the
+same as the C core's ``cr_batch_project`` / ``cr_batch_minimax``); used without
+the compiled core (or with ``backend="numpy"``). rho >= 3 runs the loop kernel
 as plain Python (slow, exact).
 """
 

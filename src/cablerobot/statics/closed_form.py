@@ -83,8 +83,9 @@ def closed_form_forces(
         Relative feasibility tolerance (times ``max(1, |f_min|, |f_max|)``).
     rank_tol : float
         Relative rank tolerance of ``A^T`` (also of the reduced matrices in ICF).
-    backend : {"auto", "numba", "numpy"}
-        Backend of the QR pseudo-inverse.
+    backend : {"auto", "c", "numpy"}
+        Backend of the QR pseudo-inverse (``"auto"``: the C core's batch kernel when available;
+        ``"numba"``: deprecated alias of ``"auto"``).
 
     Returns
     -------

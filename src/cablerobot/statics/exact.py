@@ -8,12 +8,19 @@ both call these. The problem (DESIGN.md 3.3) is the Euclidean projection of
   edges, vertices); rho >= 3: Goldfarb-Idnani dual active-set method. All are
   exact (finite, no iteration tolerance).
 * No distribution (empty polytope): the forces with the smallest largest limit
-  violation ``t*`` (rho <= 2: vertex enumeration; rho >= 3: an LP with
-  HiGHS), and among those the one nearest ``f_ref``.
+  violation ``t*`` (rho <= 2: vertex enumeration; rho >= 3: an LP, solved by
+  the C core's simplex or, on the reference path, HiGHS), and among those the
+  one nearest ``f_ref``.
 * rho = 0 (``m = n``, no redundancy): the polytope is a point, ``f = f_p =
   A^{-T} w_c`` is the only distribution; optimal iff inside the limits, else
   (provably) infeasible. Routed around the compiled kernels (nothing to solve);
   ``f_ref`` has no effect.
+
+Implementations: the compiled C core's batch kernels (``core_c/cr_batch.c``, through
+:mod:`cablerobot.statics._cbatch`; one call per batch, looped in C) when it is available
+(``backend="auto"`` or ``"c"``), else the Python reference: the vectorised numpy kernels of
+:mod:`cablerobot.statics._numpy_kernels` for rho <= 2 and the plain-Python loops of
+:mod:`cablerobot.statics._loops` for rho >= 3 (with HiGHS for the least-violation LP).
 
 Feasibility tolerance: a distribution counts as feasible when no force lies
 more than ``rtol * max(1, |f_min|, |f_max|)`` newtons outside its limits.
@@ -26,11 +33,10 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from cablerobot.kinematics.fast import Backend, resolve_backend
-from cablerobot.statics._jit import kernels
+from cablerobot.statics import _cbatch, _loops
 from cablerobot.statics._numpy_kernels import minimax_batch_numpy, project_batch_numpy
 from cablerobot.statics.nullspace import (
     RANK_TOL,
-    pseudo_inverse_and_nullspace,
     pseudo_inverse_and_nullspace_qr,
 )
 
@@ -47,13 +53,8 @@ FEAS_RTOL = 1e-9
 #: relative residual of ``A^T f = w_c`` above which a single-pose QR-kernel answer is redone with the SVD
 BALANCE_RTOL = 1e-9
 
-#: backend name -> resolved backend, and the compiled chain (cached for the per-cycle path)
-_RESOLVED: dict[str, str] = {}
-_CHAIN: dict[str, Any] = {}
-
-
-def _kernels(backend: str) -> dict[str, Any]:
-    return kernels(backend)
+#: the plain-Python reference kernels (rho >= 3 without the C core)
+_PY = _loops.PY_KERNELS
 
 
 class ExactPreload(NamedTuple):
@@ -120,6 +121,10 @@ def minimax_forces(
     N : (B, m, rho) ndarray
         Orthonormal nullspace bases (``rho = 0``: ``f_p`` is the only distribution).
     f_p, f_min, f_max : (B, m) ndarray, N
+    backend : {"auto", "c", "numpy"}
+        rho <= 2: vertex enumeration, in C (``cr_batch_minimax``) or its numpy reference;
+        rho >= 3: the LP, by the C core's simplex (``cr_batch_minimax``) or HiGHS (reference,
+        and where the simplex fails).
 
     Returns
     -------
@@ -132,16 +137,15 @@ def minimax_forces(
     if r == 0:  # no redundancy: the only distribution is f_p
         f = np.array(f_p, dtype=float)
         return np.empty((B, 0)), f, np.maximum(f - f_max, f_min - f).max(-1)
+    use_c = resolve_backend(backend) == "c" and _cbatch.supports(m, m - r)
     if r <= 2:
-        if resolve_backend(backend) == "numba":
-            k = _kernels("numba")
-            lam, f, t = np.empty((B, r)), np.empty((B, m)), np.empty(B)
-            k["minimax_batch"](N, f_p, f_min, f_max, lam, f, t)
-            return lam, f, t
-        return minimax_batch_numpy(N, f_p, f_min, f_max)
-    lam = np.empty((B, r))
-    t = np.empty(B)
-    for b in range(B):
+        return _cbatch.minimax(N, f_p, f_min, f_max) if use_c else minimax_batch_numpy(N, f_p, f_min, f_max)
+    if use_c:  # the core's simplex; HiGHS only where it fails (not expected)
+        lam, _, t = _cbatch.minimax(N, f_p, f_min, f_max)
+        todo = np.flatnonzero(~np.isfinite(t))
+    else:
+        lam, t, todo = np.empty((B, r)), np.empty(B), range(B)
+    for b in todo:
         lam[b], t[b] = _minimax_lp(N[b], f_p[b], f_min[b], f_max[b])
     f = f_p + np.einsum("bmr,br->bm", N, lam)
     return lam, f, np.maximum(f - f_max, f_min - f).max(-1)
@@ -149,19 +153,13 @@ def minimax_forces(
 
 def _vec(x: Any, m: int) -> np.ndarray:
     """``x`` as a contiguous float64 ``(m,)`` array without copying when it already is one."""
-    if (
-        type(x) is np.ndarray
-        and x.dtype == np.float64
-        and x.shape == (m,)
-        and x.flags.c_contiguous
-        and x.flags.writeable
-    ):
+    if type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (m,) and x.flags.c_contiguous:
         return x
     return np.array(np.broadcast_to(np.asarray(x, dtype=np.float64), (m,)), order="C")
 
 
 def _flat(*arrays: np.ndarray) -> list[np.ndarray]:
-    """Contiguous, writeable float64 arrays (one numba signature for all inputs)."""
+    """Contiguous, writeable float64 arrays (what the kernels write into / read through pointers)."""
     return [
         a if a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable else np.array(a, np.float64)
         for a in map(np.asarray, arrays)
@@ -192,7 +190,9 @@ def project_preload(
         Reference forces and limits (broadcast against the batch).
     rtol : float
         Relative feasibility tolerance (see module docstring).
-    backend : {"auto", "numba", "numpy"}
+    backend : {"auto", "c", "numpy"}
+        ``"auto"``: the C core's batch kernels when available, else the Python reference
+        (``"numba"``: deprecated alias of ``"auto"``).
     max_iter : int, optional
         Active-set step limit for rho >= 3 (default ``20 m``).
 
@@ -221,11 +221,13 @@ def project_preload(
             np.zeros(batch, dtype=np.int64),
             viol.reshape(batch),
         )
-    if be == "numba" or r >= 3:
-        k = _kernels(be)
+    use_c = be == "c" and _cbatch.supports(m, m - r, max_iter)
+    if use_c:
+        lam, f, status, iters = _cbatch.project(Nf, fp, fref, fmin, fmax, tol, max_iter)
+    elif r >= 3:
         lam, f = np.empty((B, r)), np.empty((B, m))
         status, iters = np.empty(B, dtype=np.int64), np.empty(B, dtype=np.int64)
-        k["project_batch"](Nf, fp, fref, fmin, fmax, tol, max_iter, lam, f, status, iters)
+        _PY["project_batch"](Nf, fp, fref, fmin, fmax, tol, max_iter, lam, f, status, iters)
     else:
         lam, f, status, iters = project_batch_numpy(Nf, fp, fref, fmin, fmax, tol)
     viol = np.maximum(f - fmax, fmin - f).max(axis=-1)
@@ -236,16 +238,16 @@ def project_preload(
         # (e.g. once per pose for several eta)
         key = np.concatenate([Nb.reshape(bad.size, -1), fpb, lob, hib], axis=1)
         _, first, inv = np.unique(key, axis=0, return_index=True, return_inverse=True)
-        lam_u, _, t_u = minimax_forces(Nb[first], fpb[first], lob[first], hib[first], backend=backend)
+        lam_u, _, t_u = minimax_forces(Nb[first], fpb[first], lob[first], hib[first],
+                                       backend=be if use_c else "numpy")
         inv = inv.reshape(-1)
         lam_b, tstar = np.ascontiguousarray(lam_u[inv]), np.ascontiguousarray(t_u[inv])
         # among the minimax distributions, the one nearest f_ref
-        k = _kernels(be)
-        f_b = np.empty_like(fpb)
-        vb = np.empty(bad.size)
-        lam_b = np.ascontiguousarray(lam_b)
-        if be == "numba" or r >= 3:
-            k["relaxed_batch"](Nb, fpb, frb, lob, hib, tstar, tol, max_iter, lam_b, f_b, vb)
+        if use_c:
+            lam_b, f_b, vb = _cbatch.relaxed(Nb, fpb, frb, lob, hib, tstar, tol, max_iter, lam_b)
+        elif r >= 3:
+            f_b, vb = np.empty_like(fpb), np.empty(bad.size)
+            _PY["relaxed_batch"](Nb, fpb, frb, lob, hib, tstar, tol, max_iter, lam_b, f_b, vb)
         else:
             lam2, _, st2, _ = project_batch_numpy(
                 Nb, fpb, frb, lob - (tstar + tol)[:, None], hib + (tstar + tol)[:, None], tol
@@ -264,20 +266,6 @@ def project_preload(
     )
 
 
-def _unbalanced(AT: np.ndarray, f: np.ndarray, w_c: np.ndarray, f_max: np.ndarray, residual=None) -> bool:
-    """``|A^T f - w_c|_inf > BALANCE_RTOL (1 + |w_c|_inf + |f_max|_inf)``, relative to the problem's
-    scale, not to ``f`` (a rank-deficient ``A^T`` gives huge forces with a small relative residual).
-    ``residual`` is an optional compiled ``|A^T f - w_c|_inf`` (the per-cycle path)."""
-    if residual is not None:
-        r = residual(AT, f, w_c)
-        if r <= BALANCE_RTOL:  # cheap accept: the scale is at least 1
-            return False
-    else:
-        r = float(np.abs(AT @ f - w_c).max())
-    scale = 1.0 + float(np.abs(w_c).max()) + float(np.abs(f_max).max())
-    return bool(r > BALANCE_RTOL * scale)
-
-
 def preload_exact(
     AT: np.ndarray,
     w_c: np.ndarray,
@@ -291,11 +279,15 @@ def preload_exact(
 ) -> ExactPreload:
     """Exact preload forces from ``A^T`` and ``w_c`` on plain arrays (control-loop API).
 
-    One pose ``AT (n, m)`` runs the fused kernel (Householder QR nullspace,
-    particular solution, projection; ~1-3 us with numba). A batch
-    ``(..., n, m)`` uses the batched QR and :func:`project_preload`. Inputs are not
-    validated beyond shapes: the caller guarantees finite values and
-    ``f_min < f_max`` (use :func:`cablerobot.preload_forces` for checked input).
+    One pose ``AT (n, m)`` runs the C core's fused ``cr_preload`` (Householder QR nullspace,
+    particular solution, projection) when available; a batch ``(..., n, m)`` (or the numpy
+    backend) uses the batched QR (:func:`pseudo_inverse_and_nullspace_qr`) and
+    :func:`project_preload`. Both give the same result: a QR answer that misses
+    ``A^T f = w_c`` by more than ``BALANCE_RTOL (1 + |w_c| + |f_max|)`` is redone on the batch
+    path (whose SVD check raises or solves it), and an infeasible problem gets the least-violation
+    distribution nearest ``f_ref`` (rho >= 3: the core's simplex for the LP that the reference
+    solves with HiGHS). Inputs are not validated beyond shapes: the caller guarantees
+    finite values and ``f_min < f_max`` (use :func:`cablerobot.preload_forces` for checked input).
 
     Parameters
     ----------
@@ -308,7 +300,8 @@ def preload_exact(
         Relative rank tolerance for ``A^T``.
     rtol : float
         Relative feasibility tolerance.
-    backend : {"auto", "numba", "numpy"}
+    backend : {"auto", "c", "numpy"}
+        As :func:`project_preload`.
 
     Returns
     -------
@@ -341,39 +334,18 @@ def preload_exact(
         and np.ndim(f_min) <= 1
         and np.ndim(f_max) <= 1
     ):
-        be = _RESOLVED.get(backend) or _RESOLVED.setdefault(backend, resolve_backend(backend))
         n, m = AT.shape
-        if be == "numba":
-            chain = _CHAIN.get("k") or _CHAIN.setdefault("k", kernels("numba")["preload_chain"])
-            N, fp, lam, f = np.empty((m, m - n)), np.empty(m), np.empty(m - n), np.empty(m)
-            fref, fmin, fmax = _vec(f_ref, m), _vec(f_min, m), _vec(f_max, m)
-            st, it, v = chain(
-                AT if AT.flags.c_contiguous and AT.flags.writeable else np.array(AT),
-                _vec(w_c, n),
-                fref,
-                fmin,
-                fmax,
-                rank_tol,
-                rtol,
-                20 * m,
-                N,
-                fp,
-                lam,
-                f,
-            )
-            if st == 3:
-                # the SVD path raises the descriptive error
-                pseudo_inverse_and_nullspace(AT, rank_tol)
-            elif _unbalanced(AT, f, wv := _vec(w_c, n), fmax, _CHAIN.get("r") or _CHAIN.setdefault(
-                    "r", kernels("numba")["balance_residual"])):
-                # the QR rank test passed an A^T the SVD calls rank deficient (fuzzing, poses 1e9 m away):
-                # the SVD path raises or solves it accurately
-                one = preload_exact(AT[None], wv[None], fref[None], fmin[None],
-                                    fmax[None], rank_tol=rank_tol, rtol=rtol, backend="numpy")
-                return ExactPreload(*(x[0] for x in one))
-            if st == 1 and m - n >= 3:
-                return project_preload(N, fp, fref, fmin, fmax, rtol=rtol, backend=be)
-            return ExactPreload(f, lam, np.int64(st), np.int64(it), np.float64(v))
+        if resolve_backend(backend) == "c" and _cbatch.supports(m, n):
+            fref, fmin, fmax, wv = _vec(f_ref, m), _vec(f_min, m), _vec(f_max, m), _vec(w_c, n)
+            st, it, v, f, lam = _cbatch.preload_one(AT if AT.flags.c_contiguous else np.ascontiguousarray(AT),
+                                                    wv, fref, fmin, fmax, rank_tol, rtol, BALANCE_RTOL)
+            if st <= 2:  # optimal, infeasible (least violation nearest f_ref, any rho) or capped
+                return ExactPreload(f, lam, np.int64(st), np.int64(it), np.float64(v))
+            # singular (rank, or a QR answer that misses the balance) or refused input: the batch path
+            # raises the descriptive error or solves it with the SVD
+            one = preload_exact(AT[None], wv[None], fref[None], fmin[None], fmax[None], rank_tol=rank_tol,
+                                rtol=rtol, backend="numpy")
+            return ExactPreload(*(x[0] for x in one))
     pinv, N = pseudo_inverse_and_nullspace_qr(AT, rank_tol, backend)
     fp = (pinv @ np.asarray(w_c, dtype=float)[..., None])[..., 0]
     return project_preload(N, fp, f_ref, f_min, f_max, rtol=rtol, backend=backend)

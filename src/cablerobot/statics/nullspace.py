@@ -139,9 +139,26 @@ def pseudo_inverse_and_nullspace_qr(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``A^{T+}`` ``(..., m, n)`` and an orthonormal ``N`` ``(..., m, rho)`` from a Householder QR.
 
-    Faster than the SVD for batches (numba kernel or numpy's batched QR; both
-    use LAPACK's reflector signs). ``N`` spans the same nullspace as
-    :func:`nullspace` but is a different orthonormal basis.
+    Faster than the SVD for batches: the C core's batch kernel
+    (``cr_batch_pinv_nullspace``, one call for the batch) or numpy's batched QR
+    (``backend="numpy"``, or no C core); both use LAPACK's reflector signs. ``N``
+    spans the same nullspace as :func:`nullspace` but is a different orthonormal basis.
+
+    Parameters
+    ----------
+    AT : (..., n, m) array_like
+        Structure matrices, ``m >= n``.
+    rank_tol : float
+        Relative rank tolerance (as in :func:`nullspace`).
+    backend : {"auto", "c", "numpy"}
+        ``"auto"``: the C core when available (``"numba"``: deprecated alias of ``"auto"``).
+
+    Returns
+    -------
+    pinv : (..., m, n) ndarray
+        ``A^{T+}``.
+    N : (..., m, rho) ndarray
+        Orthonormal basis of ``ker A^T``.
 
     Raises
     ------
@@ -156,15 +173,12 @@ def pseudo_inverse_and_nullspace_qr(
         raise ValueError(f"rank_tol must be >= 0, got {rank_tol!r}")
     n, m = AT.shape[-2:]
     batch = AT.shape[:-2]
-    if resolve_backend(backend) == "numba":
-        from cablerobot.statics._jit import kernels
+    from cablerobot.statics import _cbatch
 
+    if resolve_backend(backend) == "c" and _cbatch.supports(m, n):
         B = int(np.prod(batch))
-        flat = np.array(AT.reshape(B, n, m), dtype=np.float64, order="C")
-        P, N = np.empty((B, m, n)), np.empty((B, m, m - n))
-        bad = np.zeros(B, dtype=np.int64)
-        kernels("numba")["qr_pinv_nullspace_batch"](flat, float(rank_tol), P, N, bad)
-        bad = bad.reshape(batch).astype(bool)
+        P, N, bad = _cbatch.pinv_nullspace(AT.reshape(B, n, m), rank_tol)
+        bad = bad.reshape(batch)
         P, N = P.reshape(*batch, m, n), N.reshape(*batch, m, m - n)
     else:
         Q, R = np.linalg.qr(np.swapaxes(AT, -1, -2), mode="complete")

@@ -10,12 +10,12 @@ checks finiteness, ``eta`` and the geometry and returns a status that is mapped 
 package's errors and flags.
 
 Without the compiled core (no C compiler at install, or ``CABLEROBOT_DISABLE_CCORE=1``) the
-planners call the numpy/numba functions instead: same results, one ``UserWarning`` on first use.
+planners call the numpy reference functions instead: same results, one ``UserWarning`` on first use.
 
-Where the core and :func:`~cablerobot.preload_forces` differ (documented in ``cr_core.h``): for an
-infeasible problem with redundancy ``rho >= 3`` the status and flag agree but the best-effort forces
-do not (Python solves a least-violation LP); a QR solution that misses ``A^T f = w_c`` is refused as
-singular by the core where Python retries with an SVD.
+Where the core and :func:`~cablerobot.preload_forces` differ (documented in ``cr_core.h``): a QR
+solution that misses ``A^T f = w_c`` is refused as singular by the core where Python retries with
+an SVD. (An infeasible ``rho >= 3`` problem gets the least-violation distribution on both: the
+core's simplex, Python's LP.)
 """
 
 from __future__ import annotations
@@ -178,7 +178,7 @@ class PreloadPlanner:
     Attributes
     ----------
     compiled : bool
-        True if calls go to the compiled C core, False on the numpy/numba fallback.
+        True if calls go to the compiled C core, False on the numpy fallback.
 
     Raises
     ------

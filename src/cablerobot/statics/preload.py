@@ -135,8 +135,9 @@ def preload_forces(
         Relative rank tolerance for ``A^T``: rank deficient if
         ``min |R_jj| <= rank_tol max |R_jj|`` in its QR (which implies the SVD
         criterion of :func:`cablerobot.nullspace`).
-    backend : {"auto", "numba", "numpy"}
-        Kernel backend (nullspace and exact method).
+    backend : {"auto", "c", "numpy"}
+        Kernel backend (nullspace and exact method): ``"auto"`` the C core's batch kernels when
+        available, else the numpy/Python reference (``"numba"``: deprecated alias of ``"auto"``).
 
     Returns
     -------
