@@ -9,8 +9,8 @@ temporary folder, then times ``cr_preload_cycle`` (pulley IK + ``A^T`` + QR null
 solution + exact preload) per cycle with ``clock_gettime`` inside C along a recorded path of poses
 (the poses of ``benchmarks/preload.py``: half the paper's vertical path, half random interior
 poses; copacabana, gravity wrench). Beside it, in the same process and on the same poses, the
-Python chain of ``benchmarks/preload.py`` (``fast_kinematics`` + ``preload_exact``; numba if
-installed, and numpy). Prints a markdown table: median, p99, p99.9 in us and the ratio of the
+Python chain of ``benchmarks/preload.py`` (``fast_kinematics`` + ``preload_exact``; on the C
+batch kernels, and numpy). Prints a markdown table: median, p99, p99.9 in us and the ratio of the
 medians to the C core.
 
 Second table (issue 10, second piece): the controller step. ``cr_apc_step`` / ``cr_std_step``
@@ -18,8 +18,8 @@ Second table (issue 10, second piece): the controller step. ``cr_apc_step`` / ``
 timed inside C cycle by cycle along a 1 kHz reference on copacabana (a smooth loop around the
 home pose with eta stepping 0.1 / 0.9 / 0.3, synthetic encoder and force readings), beside
 ``ApcController.step`` / ``StdController.step`` called from Python on the same inputs (with the
-supervisor as users get it, and disabled as in the C core), and the opt-in compiled cycle
-``ApcController(..., core="c")`` / ``StdController(..., core="c")`` (one cffi call per step into
+supervisor as users get it, and disabled as in the C core; ``core="python"``), and the default
+compiled cycle ``ApcController(..., core="auto")`` / ``StdController(...)`` (one cffi call per step into
 ``cr_apc_cycle`` / ``cr_std_cycle``, supervisor on; needs the compiled ``cablerobot._cr_core``).
 """
 
@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from cablerobot import _ccore, gravity_wrench, load_robot
-from cablerobot.kinematics.fast import FastRobot, fast_kinematics, numba_available
+from cablerobot.kinematics.fast import FastRobot, fast_kinematics
 from cablerobot.statics.exact import preload_exact
 
 HERE = Path(__file__).resolve().parent
@@ -138,16 +138,17 @@ def control_table(robot, cycles: int, repeats: int) -> list[tuple]:
     for kind, cls in (("apc", ApcController), ("std", StdController)):
         kw = {"force_margin": 10.0} if kind == "apc" else {}
         for label, sup in (("supervisor on", None), ("supervisor off", off)):
-            us = time_python_steps(cls(robot, inp["ref"], supervision=sup, **kw), inp, max(1, repeats // 5))
-            rows.append((f"Python `{cls.__name__}.step` ({label})", len(us), *_stats(us)))
-    if _ccore.available():  # the opt-in compiled cycle (one cffi call per step) beside the Python path
+            ctl = cls(robot, inp["ref"], supervision=sup, core="python", **kw)  # the numpy reference
+            us = time_python_steps(ctl, inp, max(1, repeats // 5))
+            rows.append((f'Python `{cls.__name__}.step`, `core="python"` ({label})', len(us), *_stats(us)))
+    if _ccore.available():  # the compiled cycle (the default, one cffi call per step) beside the Python path
         for kind, cls in (("apc", ApcController), ("std", StdController)):
             kw = {"force_margin": 10.0} if kind == "apc" else {}
             f_min = robot.f_min if kind == "apc" else None
             # the synthetic readings do not follow the commands: without a loosened drive check the
-            # supervisor flags every drive as saturated within 15 cycles (and core="c" hands over)
+            # supervisor flags every drive as saturated within 15 cycles
             sup = SupervisorOptions.for_robot(robot, planned_f_min=f_min, drive_speed_error=1e3)
-            for core in ("python", "c"):
+            for core in ("python", "auto"):
                 us, share = time_fresh_steps(
                     lambda c=core, s=sup, k=cls, a=kw: k(robot, inp["ref"], supervision=s, core=c, **a),
                     inp,
@@ -179,7 +180,7 @@ def time_fresh_steps(make, inp, repeats: int) -> tuple[np.ndarray, float]:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=2000, help="poses on the recorded path")
-    parser.add_argument("--repeats", type=int, default=5, help="timed passes over the path (C and numba)")
+    parser.add_argument("--repeats", type=int, default=5, help="timed passes over the path")
     parser.add_argument("--eta", type=float, default=0.2)
     parser.add_argument("--cycles", type=int, default=3000, help="controller steps on the 1 kHz reference")
     args = parser.parse_args(argv)
@@ -210,9 +211,8 @@ def main(argv: list[str] | None = None) -> int:
         name = f"C core, rho = 3 (copacabana + cable 4 again), eta = {args.eta:g}"
         rows.append((name, len(ns), med, p99, p999, int(np.sum(st == 0)), st))
     ref_status = None
-    backends = (["numba"] if numba_available() else []) + ["numpy"]
-    for be in backends:
-        reps = args.repeats if be == "numba" else 1
+    for be in ("c", "numpy"):
+        reps = args.repeats if be == "c" else 1
         us, st = time_python_chain(robot, poses, w, args.eta, be, reps)
         med, p99, p999 = _stats(us)
         name = f"Python chain fast_kinematics + preload_exact ({be})"
@@ -220,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
         ref_status = st if ref_status is None else ref_status
     same = bool(np.array_equal(rows[0][6], ref_status))
     print(
-        f"## C real-time core: per-cycle chain (copacabana, {len(poses)} poses, numba: {numba_available()})\n"
+        f"## C real-time core: per-cycle chain (copacabana, {len(poses)} poses)\n"
     )
     ref = c_med[args.eta]
     head = f"median / C core at eta = {args.eta:g}"

@@ -152,9 +152,10 @@ def _controller(kind: str, robot: cr.Robot, ref: SampledReference, **kw):
             robot,
             ref,
             supervision=sup,
+            core="python",  # the numpy reference (the default runs the compiled core)
             **{k: v for k, v in kw.items() if k in ("kv", "velocity_feedforward")},
         )
-    return ApcController(robot, ref, supervision=sup, **kw)
+    return ApcController(robot, ref, supervision=sup, core="python", **kw)
 
 
 VARIANTS = {

@@ -333,6 +333,7 @@ def test_invalid_arguments_are_refused(lib):
 #: external symbols the core may use: libm, and the mem* functions a compiler emits for loops
 #: (which even a freestanding C implementation must provide)
 ALLOWED_IMPORTS = {"acos", "atan2", "cos", "sin", "sincos", "hypot", "sqrt", "fmod", "fabs", "exp"}
+ALLOWED_IMPORTS |= {"nearbyint"}
 ALLOWED_IMPORTS |= {"memcpy", "memmove", "memset", "__stack_chk_fail"}
 
 

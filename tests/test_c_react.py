@@ -86,7 +86,7 @@ def _scenario(robot_name: str, faults: dict, cycles: int, y1: np.ndarray):
     poses = y0 + (y1 - y0) * (3 * s**2 - 2 * s**3)
     eta = 0.3 + 0.4 * np.clip((t - 0.3) / 0.4, 0.0, 1.0)
     ref = SampledReference(0.0, DT, poses, eta)
-    ctl = ApcController(robot, ref, force_margin=10.0)
+    ctl = ApcController(robot, ref, force_margin=10.0, core="python")  # the numpy reference
     ends = []
     for y in (poses[0], poses[-1]):
         w = cr.gravity_wrench(robot, y)

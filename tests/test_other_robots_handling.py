@@ -417,7 +417,7 @@ def test_scaled_supervisor_thresholds_print_rounded():
     y = np.array([0.0, 0.0, 1.2, 0.0, 0.0, 0.0])
     ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
     phi = motor_angles_from_lengths(strong, cable_lengths(strong, y))
-    ctl = ApcController(strong, ref)
+    ctl = ApcController(strong, ref, core="python")  # drives the Python supervisor's wrench check directly
     rng = np.random.default_rng(3)
     for k in range(60):
         f = np.full(8, 200.0) + rng.normal(0.0, 0.3, 8)
@@ -430,39 +430,38 @@ def test_scaled_supervisor_thresholds_print_rounded():
     assert any("(> 185.1 N)" in r for r in texts), texts
 
 
-def test_redundancy_three_step_factorises_once_and_matches_preload_exact(monkeypatch):
-    # rho >= 3 took preload_exact (one QR) plus a second QR for the integral's projection every cycle
+@pytest.mark.parametrize("core", ["python", "c"])
+def test_redundancy_three_step_factorises_once_and_matches_preload_exact(monkeypatch, core):
+    # rho >= 3 took preload_exact (one QR) plus a second QR for the integral's projection every cycle;
+    # the Python reference now makes one LAPACK QR per cycle, the C core one Householder QR
     import importlib
 
+    from cablerobot import _ccore
+
+    if core == "c" and not _ccore.available():
+        pytest.skip(f"compiled core not available: {_ccore.reason()}")
     exact = importlib.import_module("cablerobot.statics.exact")
-    nullspace = importlib.import_module("cablerobot.statics.nullspace")
 
     robot = _box9()
     y = np.array([0.0, 0.0, 1.2, 0.02, 0.0, 0.05])
     ref = SampledReference(0.0, 1e-3, y[None, :], np.array([0.5]))
-    ctl = ApcController(robot, ref, supervision=SupervisorOptions(enabled=False))
+    ctl = ApcController(robot, ref, supervision=SupervisorOptions(enabled=False), core=core)
     phi = motor_angles_from_lengths(robot, cable_lengths(robot, y))
     calls = {"n": 0}
+    qr = np.linalg.qr
 
-    def counted(fn):
-        def wrapper(*a, **k):
-            calls["n"] += 1
-            return fn(*a, **k)
+    def counted(*a, **k):
+        calls["n"] += 1
+        return qr(*a, **k)
 
-        return wrapper
-
-    monkeypatch.setattr(exact, "preload_exact", counted(exact.preload_exact))
-    qr = nullspace.pseudo_inverse_and_nullspace_qr
-    monkeypatch.setattr(nullspace, "pseudo_inverse_and_nullspace_qr", counted(qr))
-    if ctl._chain is not None:
-        ctl._chain = counted(ctl._chain)
+    monkeypatch.setattr(np.linalg, "qr", counted)
     AT = structure_matrix(robot, y)
     fmin, fmax = robot.f_min.astype(float), robot.f_max.astype(float)
     fref = 0.5 * (fmin + fmax)
     for k, f in enumerate([np.linspace(150.0, 350.0, 9), np.linspace(1500.0, 3000.0, 9)]):  # feasible, not
         calls["n"] = 0
         ctl.step(k * 1e-3, phi, f)
-        assert calls["n"] == 1  # one factorisation of A^T per cycle
+        assert calls["n"] == (1 if core == "python" else 0)  # one factorisation of A^T per cycle
         want = exact.preload_exact(AT, AT @ f, fref, fmin, fmax)
         np.testing.assert_allclose(ctl.forces_target, np.clip(want.forces, fmin, fmax), atol=1e-6)
         assert ctl.feasible == (k == 0)

@@ -16,12 +16,12 @@ int crr_run(int m, int pattern, const double *a, const double *b, const double *
     cr_apc c;
     cr_supervisor s;
     cr_sup_options o;
-    cr_ctl_info info;
-    cr_react_info ri;
+    cr_cycle cy;
     size_t csize, ssize;
     unsigned char *cmem = NULL, *smem = NULL;
     double *phi_c = NULL, *f_c = NULL;
-    int n, ps, k, i, rc = 0, found, w;
+    int *flags = NULL;
+    int n, ps, k, i, rc = 0, r;
     robot.m = m;
     robot.pattern = (cr_pattern)pattern;
     robot.frame_anchors = a;
@@ -55,7 +55,8 @@ int crr_run(int m, int pattern, const double *a, const double *b, const double *
     smem = (unsigned char *)malloc(ssize + 1);
     phi_c = (double *)malloc((size_t)m * sizeof(double));
     f_c = (double *)malloc((size_t)m * sizeof(double));
-    if (cmem == NULL || smem == NULL || phi_c == NULL || f_c == NULL) {
+    flags = (int *)malloc((size_t)m * sizeof(int));
+    if (cmem == NULL || smem == NULL || phi_c == NULL || f_c == NULL || flags == NULL) {
         rc = -1;
         goto done;
     }
@@ -65,36 +66,30 @@ int crr_run(int m, int pattern, const double *a, const double *b, const double *
         goto done;
     }
     ps = c.std.ws.pose_size;
-    for (k = 0; k < count; ++k) {
+    cy.apc = &c;
+    cy.std = &c.std;
+    cy.sup = &s;
+    cy.phi = phi_c;
+    cy.f = f_c;
+    cy.flags = flags;
+    for (k = 0; k < count; ++k) { /* one cr_apc_cycle per cycle: measure, react, step, wrench */
         const int km = k * m;
-        found = cr_sup_measure(&s, t[k], phi + km, c.std.omega, f + km, phi_c, f_c, NULL);
-        if (found < 0) {
-            rc = -1;
+        r = cr_apc_cycle(&cy, t[k], poses + k * ps, eta[k], phi + km, f + km, omega + km);
+        if (r < 0) {
+            rc = r == CR_CYCLE_STATUS || r == CR_CYCLE_STATUS_LOG ? (int)cy.info.status : -1;
             goto done;
         }
-        events[k] = 0;
-        if (s.changed) {
-            if (cr_apc_react(&c, &s, t[k], &ri) != CR_OK) {
-                rc = -2;
-                goto done;
-            }
-            s.changed = 0;
-            events[k] = ri.events;
-        }
-        status[k] = (int)cr_apc_step(&c, t[k], poses + k * ps, eta[k], phi_c, f_c, omega + km, &info);
-        if (status[k] > CR_SINGULAR) {
-            rc = status[k];
-            goto done;
-        }
-        w = cr_sup_wrench(&s, t[k], c.std.w_obs, n);
-        if (w < 0) {
-            rc = -1;
-            goto done;
-        }
-        s.loss_armed = c.std_mode ? 0 : info.feasible;
-        findings[k] = found | w;
-        feasible[k] = info.feasible;
+        events[k] = cy.react.events;
+        status[k] = (int)cy.info.status;
+        findings[k] = cy.findings;
+        feasible[k] = cy.info.feasible;
         std_mode[k] = c.std_mode;
+        if (((r & CR_CYCLE_LOG) != 0) != (cy.findings != 0 || cy.react.events != 0) ||
+            ((r & CR_CYCLE_STD_MODE) != 0) != (c.std_mode != 0) ||
+            ((r & CR_CYCLE_FLAGGED) != 0) != (!c.std_mode && !cy.info.feasible)) {
+            rc = -3; /* the return mask disagrees with the outputs */
+            goto done;
+        }
         for (i = 0; i < m; ++i) {
             ftar[km + i] = c.f_tar[i];
             fmax_eff[km + i] = c.f_max_eff[i];
@@ -107,5 +102,6 @@ done:
     free(smem);
     free(phi_c);
     free(f_c);
+    free(flags);
     return rc;
 }

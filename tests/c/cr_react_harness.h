@@ -1,14 +1,17 @@
 /* cr_react_harness.h - batch runner of the APC cycle with the supervisor and its reactions (tests only).
  *
  * crr_run runs `count` cycles on one APC controller and one supervisor (detect_loss = 1), each
+ * ONE cr_apc_cycle call (cr_cycle.c), i.e.
  *   found = cr_sup_measure(...); if (changed) { cr_apc_react(...); changed = 0; }
  *   cr_apc_step(...); cr_sup_wrench(...); loss_armed = std_mode ? 0 : feasible;
+ * and checks the cycle's return mask against its outputs (-3 if they disagree).
  * Inputs: the geometry (as cr_robot), prm[10] = [dt, kv, velocity_feedforward, kp, ki, kd,
  * output_limit, derivative_filter, force_margin, integral_leak_time], drive data and limits (m,),
  * opt[15] = the cr_sup_options fields in order, t (count,), poses (count, pose_size), eta (count,),
  * raw readings phi, f (count, m). Outputs per cycle: omega, ftar, fmax_eff (count, m), plan, loop
  * (count, m) 0/1, std_mode, events (CR_REACT_EV_* of the reaction, 0 without one), findings (of
- * cr_sup_measure | cr_sup_wrench), feasible, status (count,). Returns 0, or a cr_status / -1. */
+ * cr_sup_measure | cr_sup_wrench), feasible, status (count,). Returns 0, or a cr_status (a pose
+ * error of the step) / -1 / -3. */
 #ifndef CR_REACT_HARNESS_H
 #define CR_REACT_HARNESS_H
 

@@ -1,18 +1,20 @@
-"""The opt-in compiled cycle of ``StdController(core="c")`` / ``ApcController(core="c")``.
+"""The compiled cycle of ``StdController`` / ``ApcController`` (``core="auto"`` or ``"c"``).
 
 One cffi call per control cycle into ``cr_apc_cycle`` / ``cr_std_cycle`` (``core_c/cr_cycle.c``):
-the supervisor's checks (``cr_sup_measure``), the control law on the checked readings
-(``cr_apc_step`` / ``cr_std_step``) and the wrench check (``cr_sup_wrench``). What the Python step
-does around them stays in Python and is cheap: the reference sample, the ``infeasible`` /
-``feasible`` events and the public scalars.
+the supervisor's checks (``cr_sup_measure``), APC's reactions (``cr_apc_react``: f_max cap, re-plan
+on k cables, STD fallback, a sensor out of the force loop), the control law on the checked
+readings (``cr_apc_step`` / ``cr_std_step``) and the wrench check (``cr_sup_wrench``). Every cycle
+runs in C, whatever the supervisor finds and whatever the preload status (optimal, infeasible,
+iteration cap, singular). What the Python step does around the call stays in Python and is cheap:
+the reference sample, the event log (:meth:`CStep._log` writes the supervisor's findings and the
+reactions from the C flags with the texts of the Python path), the ``infeasible`` / ``feasible``
+events and the public scalars. A pose error raises :class:`~cablerobot.errors.PoseError` as the
+Python path does.
 
-APC reacts in C (``cr_apc_react``: f_max cap, re-plan on k cables, STD fallback, a sensor out of
-the force loop); :meth:`CStep._log` writes the supervisor's findings and the reactions into the
-event log with the texts of the Python path. Where C cannot follow (a preload status the Python
-reference treats differently, an encoder re-reference; for STD every finding), the core rolls that
-cycle back, :meth:`CStep.hand_over` copies the whole state (laws, PID, supervisor counters, latches
-and filters, the reaction masks) into the Python objects, and the controller runs that cycle and
-the rest of the run on the Python path.
+:meth:`CStep.hand_over` copies the whole state (laws, PID, supervisor counters, latches and
+filters, the reaction masks) into the Python objects; it is the last resort for a call C cannot
+take (inputs of the wrong size, checked before the call, so the state is exact) and lets the
+controller continue on the Python path.
 
 The controller's public arrays (``omega``, ``phi_d``, ``observed_wrench``, ``structure_matrix``,
 ``forces_target``, ``pid.integral``) are numpy views onto the C buffers while the C path runs, so
@@ -34,10 +36,15 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["CStep"]
 
 # finding bits of cr_core.h (CR_SUP_EV_*) and reaction bits (CR_REACT_*)
-_SENSOR, _LOSS, _GLITCH, _RECOVERED, _DRIVE = 256, 512, 1024, 2048, 8192
+_SENSOR, _LOSS, _GLITCH, _RECOVERED, _REREF, _DRIVE = 256, 512, 1024, 2048, 4096, 8192
 _ANOMALY, _NORMAL = 16384, 32768
 _EV_REDUCED, _EV_REPLAN, _EV_FALLBACK = 1, 2, 4
 _NO_REDUNDANCY = 1
+_SINGULAR = 3  # CR_SINGULAR
+# return values of cr_apc_cycle / cr_std_cycle: committed (>= 0, a mask) or not (< 0)
+_LOG, _FLAGGED, _STD_MODE = 1, 2, 4  # CR_CYCLE_LOG, CR_CYCLE_FLAGGED, CR_CYCLE_STD_MODE
+_CYCLE_STATUS, _CYCLE_STATUS_LOG = -2, -3  # a pose error (or bad argument) of the step
+_NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
 
 
 def _view(ffi: Any, ptr: Any, k: int, dtype: Any = np.float64) -> np.ndarray:
@@ -126,19 +133,18 @@ class CStep:
         if self.apc:
             cy.apc = self.c
         cy.std = self.s
-        cy.ctl_mem, cy.ctl_mem_size = self.cmem, size
-        cy.sup, cy.sup_mem, cy.sup_mem_size = self.sup, self.smem, ssize
-        bsize = lib.cr_cycle_backup_size(size, ssize)
-        self.backup = ffi.new("unsigned char[]", bsize)
-        cy.backup, cy.backup_size = self.backup, bsize
+        cy.sup = self.sup
         self.scratch = ffi.new("double[]", 2 * m)
         self.iflags = ffi.new("int[]", m)
         cy.phi, cy.f, cy.flags = self.scratch, self.scratch + m, self.iflags
         self.cy = cy
         self.info = cy.info
         self.m, self.n = m, n
+        self._shape = (m,)
         self.from_buffer = ffi.from_buffer
-        self.cycle = lib.cr_apc_cycle if self.apc else lib.cr_std_cycle
+        self.s_omega = self.s.omega
+        self._bind(ctl.reference)
+        self.cycle = lib.cr_apc_cycle_ref if self.apc else lib.cr_std_cycle_ref
         # the controller's arrays become views onto the C buffers: the controller keeps this
         # object (and with it the C memory) for its whole life, also after a handover
         ctl._c_memory = self
@@ -156,13 +162,16 @@ class CStep:
             ctl.pid._ef = _view(ffi, self.c.ef, m)  # type: ignore[attr-defined]
 
     def hand_over(self, ctl: StdController) -> None:
-        """Copy the C state (as it was before the rolled-back cycle) into the Python objects.
+        """Copy the C state (between two cycles) into the Python objects.
 
         The controller's arrays stay views onto the C buffers (the C objects live as long as the
         controller holds this object); only the state the Python path keeps elsewhere is copied.
         """
         ffi, m = self.ffi, self.m
         s, sup = self.s, self.sup
+        last = self.target()
+        if last is not None:
+            ctl._target_pose, ctl._eta = last
         ctl._have_prev = bool(s.have_prev)
         ctl._omega_prev[:] = ctl.omega
         ctl._phi_prev[:] = _view(ffi, sup.phi_prev, m)
@@ -215,12 +224,16 @@ class CStep:
         o = py.options
         found = int(cy.findings)
         fl = cy.flags
-        if found & (_GLITCH | _RECOVERED):
+        if found & (_GLITCH | _RECOVERED | _REREF):
             for i in range(m):
                 b = fl[i]
                 if b & _RECOVERED:
                     why = f"reading within {o.encoder_tolerance} rad of the prediction"
                     py.log(t, "encoder_recovered", i, why)
+                elif b & _REREF:
+                    off = cy.enc_offset[i]
+                    why = f"{off:+.3f} rad off the prediction for {o.encoder_timeout} s; accepted"
+                    py.log(t, "encoder_rereferenced", i, why)
                 elif b & _GLITCH:
                     v = float(p[i])
                     what = (
@@ -254,6 +267,8 @@ class CStep:
             py.log(t, "wrench_normal", -1, why)
         ri = cy.react
         ev = int(ri.events)
+        if self.apc and found & (_SENSOR | _LOSS | _DRIVE):  # a reaction ran (it may change the masks only)
+            self._masks(ctl)
         if ev == 0:
             return
         c, n = self.c, self.n
@@ -281,7 +296,27 @@ class CStep:
         else:
             self.lib.cr_std_reset(self.c)
 
+    def _bind(self, ref: Any) -> None:
+        """The reference's samples as C pointers (re-bound if the controller's reference changes)."""
+        self._ref = ref
+        self._poses = np.ascontiguousarray(ref.poses, dtype=float)
+        self._pose_c = self.from_buffer("double[]", self._poses, require_writable=False)
+        self._ps = int(self._poses.shape[1])
+        self._etas = np.ascontiguousarray(ref.etas, dtype=float)
+        cy = self.cy
+        cy.ref_poses = self._pose_c
+        cy.ref_etas = self.from_buffer("double[]", self._etas, require_writable=False)
+        cy.ref_count = int(self._poses.shape[0])
+        cy.ref_t0, cy.ref_dt = float(ref.t0), float(ref.dt)
+        cy.ref_k = -1
+
+    def target(self) -> tuple[np.ndarray, float] | None:
+        """``(pose, eta)`` of the reference sample the last cycle used (None before the first)."""
+        k = self.cy.ref_k
+        return None if k < 0 else (self._poses[k], float(self._etas[k]))
+
     def _inputs(self, x: Any) -> Any:
+        """``x`` as a cffi ``double[]`` of ``m`` entries (a copy where it is not one already), or None."""
         a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
         if a.shape != (self.m,):
             return None
@@ -290,33 +325,72 @@ class CStep:
         return self.from_buffer("double[]", a)
 
     def run(self, ctl: Any, t: float, phi: Any, f: Any) -> np.ndarray | None:
-        """One cycle in C: the command (``ctl.omega``), or None after handing the state over."""
-        p, q = self._inputs(phi), self._inputs(f)
-        pose, eta = ctl.reference.target(t)
-        if p is None or q is None:  # wrong sizes: the Python path names the problem
-            r = -2
-        elif self.apc:
-            r = self.cycle(self.cy, t, self.from_buffer("double[]", pose), eta, p, q, self.s.omega)
-        else:
-            r = self.cycle(self.cy, t, self.from_buffer("double[]", pose), p, q, self.s.omega)
-        if r != 0:
-            self.hand_over(ctl)
-            ctl._cstep = None
-            return None
-        ctl.target_pose = pose
-        ctl.eta = eta
-        if self.apc:
-            if self.cy.findings or self.cy.react.events:
-                self._log(ctl, t, p, q)
-            if self.c.std_mode:  # plain position control: no preload bookkeeping (as Python)
-                return self.omega
+        """One cycle in C: the command (``ctl.omega``), or None after handing the state over.
+
+        The reference sample is taken in C as ``SampledReference.target`` does (nearest sample,
+        clamped to the ends; ``cr_apc_cycle_ref``); the controller's ``target_pose`` and ``eta``
+        read it from there (:meth:`target`).
+
+        Raises
+        ------
+        PoseError
+            The target pose is invalid for the kinematic model (as the Python path).
+        """
+        fb = self.from_buffer
+        try:  # the common case: contiguous float64 arrays of m entries (from_buffer refuses others)
+            if type(phi) is not _NDARRAY or phi.dtype is not _F64 or phi.shape != self._shape:
+                raise TypeError
+            if type(f) is not _NDARRAY or f.dtype is not _F64 or f.shape != self._shape:
+                raise TypeError
+            p, q = fb("double[]", phi), fb("double[]", f)
+        except (TypeError, ValueError, BufferError):
+            p, q = self._inputs(phi), self._inputs(f)
+            if p is None or q is None:  # wrong sizes (nothing ran in C): the Python path names the problem
+                self.hand_over(ctl)
+                ctl._cstep = None
+                return None
+        if ctl.reference is not self._ref:
+            self._bind(ctl.reference)
+        r = self.cycle(self.cy, t, p, q, self.s_omega)  # target pose and eta sampled in C
+        if r == 0:  # committed, nothing to log, feasible
+            if self.apc:
+                ctl.feasible = True
+                ctl.violation = self.info.violation
+                if ctl._infeasible_logged:
+                    ctl._note_feasible(t)
+            return self.omega
+        if r < 0:
+            self._failed(ctl, t, r, p, q)
+        if r & _LOG:
+            self._log(ctl, t, p, q)
+        if self.apc and not r & _STD_MODE:  # in STD mode: no preload bookkeeping (as Python)
             info = self.info
-            feasible = bool(info.feasible)
-            ctl.feasible = feasible
-            viol = info.violation
+            viol = info.violation if info.preload != _SINGULAR else math.inf
             ctl.violation = viol
-            if not feasible:
+            if r & _FLAGGED:
+                ctl.feasible = False
                 ctl._note_infeasible(t, viol)
-            elif ctl._infeasible_logged:
-                ctl._note_feasible(t)
+            else:
+                ctl.feasible = True
+                if ctl._infeasible_logged:
+                    ctl._note_feasible(t)
         return self.omega
+
+    def _failed(self, ctl: Any, t: float, r: int, p: Any, q: Any) -> None:
+        """A cycle C did not complete: log what the supervisor found, then raise as the Python path."""
+        from cablerobot.errors import PoseError
+
+        if r == _CYCLE_STATUS_LOG:
+            self._log(ctl, t, p, q)
+        info = self.info
+        st = int(info.status)
+        if (
+            r in (_CYCLE_STATUS, _CYCLE_STATUS_LOG) and st in (11, 12, 13) and int(info.cable) >= 0
+        ):  # CR_POSE_*
+            from cablerobot.kinematics.fast import _IK_WHY
+
+            where = f"{ctl.robot.cable_label(int(info.cable))}: {_IK_WHY[st - 10]}"
+            pos = np.array2string(np.asarray(ctl.target_pose), precision=6)
+            raise PoseError(f"controller: target pose invalid: {where} at pose {pos}")
+        text = self.ffi.string(self.lib.cr_status_text(st)).decode()
+        raise RuntimeError(f"C core: control cycle failed at t = {t:.6g} s (code {r}, {text})")

@@ -1,10 +1,14 @@
-"""Single-pose pulley kinematics kernels for the 1 kHz loop (numba if available).
+"""Reference kernels of the control loop in plain Python / numpy (no numba).
 
-These work on plain arrays of one robot (``a`` frame anchors ``(m, 3)``, ``b``
-platform anchors ``(m, 3)``, ``RA`` pulley frames ``(m, 3, 3)``, ``rp`` pulley
-radii ``(m,)``) and write into caller-owned buffers, so a control step does not
-allocate. They follow DESIGN.md section 3.1 exactly (same formulas as
-:func:`cablerobot.kinematics.cable_geometry`, which the tests compare against).
+The compiled C core (``core_c/``) runs the controllers; these are the readable reference and the
+fallback without a compiler. They work on plain arrays of one robot (``a`` frame anchors
+``(m, 3)``, ``b`` platform anchors ``(m, 3)``, ``RA`` pulley frames ``(m, 3, 3)``, ``rp`` pulley
+radii ``(m,)``) and write into caller-owned buffers. The per-cable checks and the PID are
+vectorised over the cables (numpy); the single-pose geometry (:func:`pulley_geometry`,
+:func:`euler_matrix`, :func:`matrix_euler`, :func:`ik_structure`) stays as scalar loops that the
+plant's kernel compiles (``simulation/_plant_kernel.py``). They follow DESIGN.md section 3.1
+exactly (same formulas as :func:`cablerobot.kinematics.cable_geometry`, which the tests compare
+against).
 """
 
 from __future__ import annotations
@@ -12,8 +16,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-
-from cablerobot.control._jit import compiled
 
 __all__ = [
     "check_encoders",
@@ -23,11 +25,11 @@ __all__ = [
     "fk_gauss_newton",
     "guard_command",
     "ik_structure",
+    "ik_structure_np",
     "kernels",
     "loss_check",
     "matrix_euler",
     "pid_update",
-    "position_step",
     "project_nullspace",
     "pulley_geometry",
     "wrench_check",
@@ -159,6 +161,45 @@ def ik_structure(pose, a, b, RA, rp, R, l, u, rb, AT) -> int:
     return bad
 
 
+def ik_structure_np(y, a, b, RA, rp, l, AT) -> int:
+    """Vectorised :func:`ik_structure` at one spatial pose ``y`` (6,) (same formulas and checks).
+
+    Writes ``l`` (m,) and ``AT`` (6, m); returns -1, or the first cable whose geometry is
+    undefined (then ``l``, ``AT`` are not written).
+    """
+    R = np.empty((3, 3))
+    euler_matrix(y[3], y[4], y[5], R)
+    rb = b @ R.T
+    p = y[:3] + rb
+    d = p - a
+    v = np.einsum("mji,mj->mi", RA, d)
+    has = rp > 0.0
+    rho = np.hypot(v[:, 0], v[:, 1])
+    rho_s = np.where(has, rho, 1.0)
+    BM = np.sqrt((rho - rp) ** 2 + v[:, 2] ** 2)
+    plain = np.sqrt(np.einsum("mi,mi->m", d, d))
+    bad = np.where(has, (rho < 1e-12) | (BM <= rp), plain <= 0.0)
+    if bad.any():
+        return int(np.argmax(bad))
+    BMs = np.where(has, BM, 1.0)
+    lf = np.sqrt(np.maximum(BMs * BMs - rp * rp, 0.0))
+    c1, s1 = lf / BMs, rp / BMs
+    c2, s2 = v[:, 2] / BMs, (rho - rp) / BMs
+    cb, sb = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
+    beta = np.mod(np.arctan2(sb, cb), 2.0 * math.pi)
+    loc_r = rp * (1.0 - cb)
+    loc = np.stack([v[:, 0] / rho_s * loc_r, v[:, 1] / rho_s * loc_r, rp * sb], axis=-1)
+    C = a + np.einsum("mij,mj->mi", RA, loc)
+    lfs = np.where(has, lf, 1.0)
+    u = np.where(has[:, None], (C - p) / lfs[:, None], -d / np.where(has, 1.0, plain)[:, None])
+    l[:] = np.where(has, lf + rp * beta, plain)
+    AT[:3] = u.T
+    AT[3] = rb[:, 1] * u[:, 2] - rb[:, 2] * u[:, 1]
+    AT[4] = rb[:, 2] * u[:, 0] - rb[:, 0] * u[:, 2]
+    AT[5] = rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]
+    return -1
+
+
 def fk_gauss_newton(lengths, guess, a, b, RA, rp, iterations, tol, out) -> float:
     """Forward kinematics by Gauss-Newton from a warm start (spatial robots).
 
@@ -168,84 +209,60 @@ def fk_gauss_newton(lengths, guess, a, b, RA, rp, iterations, tol, out) -> float
     largest length residual (m); returns ``inf`` if the geometry became invalid.
     """
     m = a.shape[0]
-    R = np.empty((3, 3))
     l = np.empty(m)
-    u = np.empty((m, 3))
-    rb = np.empty((m, 3))
     AT = np.empty((6, m))
-    J = np.empty((m, 6))
-    y = guess.copy()
-    resid = np.empty(m)
+    y = np.array(guess, dtype=float)
     for _it in range(iterations):
-        if ik_structure(y, a, b, RA, rp, R, l, u, rb, AT) >= 0:
+        if ik_structure_np(y, a, b, RA, rp, l, AT) >= 0:
             out[:] = y
             return np.inf
-        be = y[4]
-        ga = y[5]
+        be, ga = y[4], y[5]
         # E columns: Rz Ry e_x, Rz e_y, e_z
-        e00 = math.cos(ga) * math.cos(be)
-        e10 = math.sin(ga) * math.cos(be)
-        e20 = -math.sin(be)
-        e01 = -math.sin(ga)
-        e11 = math.cos(ga)
-        for i in range(m):
-            resid[i] = l[i] - lengths[i]
-            J[i, 0] = -AT[0, i]
-            J[i, 1] = -AT[1, i]
-            J[i, 2] = -AT[2, i]
-            J[i, 3] = -(AT[3, i] * e00 + AT[4, i] * e10 + AT[5, i] * e20)
-            J[i, 4] = -(AT[3, i] * e01 + AT[4, i] * e11)
-            J[i, 5] = -AT[5, i]
-        JTJ = J.T @ J
-        g = J.T @ resid
-        step = np.linalg.solve(JTJ, g)
+        E = np.array(
+            [
+                [math.cos(ga) * math.cos(be), -math.sin(ga), 0.0],
+                [math.sin(ga) * math.cos(be), math.cos(ga), 0.0],
+                [-math.sin(be), 0.0, 1.0],
+            ]
+        )
+        J = np.empty((m, 6))
+        J[:, :3] = -AT[:3].T
+        J[:, 3:] = -(AT[3:].T @ E)
+        resid = l - lengths
+        step = np.linalg.solve(J.T @ J, J.T @ resid)
         y -= step
         if np.max(np.abs(step)) < tol:
             break
-    ik_structure(y, a, b, RA, rp, R, l, u, rb, AT)
+    if ik_structure_np(y, a, b, RA, rp, l, AT) >= 0:
+        out[:] = y
+        return np.inf
     out[:] = y
-    return np.max(np.abs(l - lengths))
-
-
-
-
-def position_step(pose, a, b, RA, rp, l0, scale, kv, phi, R, l, u, rb, AT, phi_d, omega) -> int:
-    """IK, ``A^T`` and the position law ``omega = Kv (phi_d - phi)`` at one spatial pose.
-
-    ``phi_d = (l - l_0) scale`` with ``scale = i_G / R_D``. Writes ``R``, ``l``,
-    ``u``, ``rb``, ``AT``, ``phi_d`` and ``omega``; returns the status of
-    :func:`pulley_geometry`.
-    """
-    bad = ik_structure(pose, a, b, RA, rp, R, l, u, rb, AT)
-    for i in range(a.shape[0]):
-        phi_d[i] = (l[i] - l0[i]) * scale[i]
-        omega[i] = kv * (phi_d[i] - phi[i])
-    return bad
+    return float(np.max(np.abs(l - lengths)))
 
 
 def pid_update(error, kp, ki, kd, dt, alpha, lim, integral, ef, started, active, u) -> None:
     """One step of the per-cable force PID (see :class:`cablerobot.control.ForcePID`).
 
-    Cables with ``active[i] == 0`` get ``u[i] = 0`` and keep their states.
+    Cables with ``active[i] == 0`` get ``u[i] = 0`` and keep their states. The integral
+    ``I += Ki dt e`` is taken only where it does not push ``u`` further beyond ``lim`` in the
+    direction of ``e`` (anti-windup); the derivative acts on the error low-passed by ``alpha``.
     """
-    for i in range(error.shape[0]):
-        if active[i] == 0:
-            u[i] = 0.0
-            continue
-        e = error[i]
-        ui = kp * e
-        if kd > 0.0:
-            if not started:
-                ef[i] = e
-            d = (e - ef[i]) * alpha
-            ui += d * (kd / dt)
-            ef[i] += d
-        tmp = integral[i] + ki * dt * e
-        u_try = ui + tmp
-        if not ((u_try > lim and e > 0.0) or (u_try < -lim and e < 0.0)):
-            integral[i] = tmp
-        ui += integral[i]
-        u[i] = min(lim, max(-lim, ui))
+    act = active != 0
+    e = error
+    ui = kp * e
+    if kd > 0.0:
+        if not started:
+            np.copyto(ef, e, where=act)
+        d = (e - ef) * alpha
+        ui = ui + d * (kd / dt)
+        ef += np.where(act, d, 0.0)
+    tmp = integral + ki * dt * e
+    u_try = ui + tmp
+    block = ((u_try > lim) & (e > 0.0)) | ((u_try < -lim) & (e < 0.0))
+    np.copyto(integral, tmp, where=act & ~block)
+    ui = ui + integral
+    np.minimum(lim, np.maximum(-lim, ui), out=u)
+    u[~act] = 0.0
 
 
 def project_nullspace(N, idx, full, loop, v, tmp, keep) -> None:
@@ -264,24 +281,11 @@ def project_nullspace(N, idx, full, loop, v, tmp, keep) -> None:
     component stands in for the velocity feed-forward, so it decays with a time
     constant instead of being cut every cycle.
     """
-    k = N.shape[0]
-    rho = N.shape[1]
-    for i in range(k):
-        j = i if full else idx[i]
-        if loop[j] == 0:
-            v[j] = 0.0
-    for c in range(rho):
-        s = 0.0
-        for i in range(k):
-            j = i if full else idx[i]
-            s += N[i, c] * v[j]
-        tmp[c] = s
-    for i in range(k):
-        j = i if full else idx[i]
-        s = 0.0
-        for c in range(rho):
-            s += N[i, c] * tmp[c]
-        v[j] = s + keep * (v[j] - s)
+    sel = slice(None) if full else idx
+    va = np.where(loop[sel] == 0, 0.0, v[sel])
+    np.dot(N.T, va, out=tmp)
+    s = N @ tmp
+    v[sel] = s + keep * (va - s)
 
 
 def check_forces(f, f_prev, same, lo, hi, max_jump, freeze_n, flags) -> int:
@@ -292,30 +296,18 @@ def check_forces(f, f_prev, same, lo, hi, max_jump, freeze_n, flags) -> int:
     same value for ``freeze_n`` readings in a row (``same`` counts them).
     Updates ``f_prev`` and ``same``; returns the number of flagged cables.
     """
-    count = 0
-    for i in range(f.shape[0]):
-        fl = 0
-        v = f[i]
-        if not math.isfinite(v):
-            fl = 1
-        else:
-            if v < lo or v > hi:
-                fl |= 2
-            p = f_prev[i]
-            if math.isfinite(p):
-                if abs(v - p) > max_jump:
-                    fl |= 4
-                if v == p:
-                    same[i] += 1
-                    if same[i] >= freeze_n:
-                        fl |= 8
-                else:
-                    same[i] = 0
-            f_prev[i] = v
-        flags[i] = fl
-        if fl != 0:
-            count += 1
-    return count
+    fin = np.isfinite(f)
+    with np.errstate(invalid="ignore"):
+        both = fin & np.isfinite(f_prev)
+        rng = fin & ((f < lo) | (f > hi))
+        jump = both & (np.abs(f - f_prev) > max_jump)
+        eq = both & (f == f_prev)
+    same[eq] += 1
+    same[both & ~eq] = 0
+    frozen = eq & (same >= freeze_n)
+    flags[:] = (~fin) * 1 + rng * 2 + jump * 4 + frozen * 8
+    np.copyto(f_prev, f, where=fin)
+    return int(np.count_nonzero(flags))
 
 
 def check_encoders(phi, phi_prev, max_step, flags) -> int:
@@ -324,63 +316,46 @@ def check_encoders(phi, phi_prev, max_step, flags) -> int:
     Sets ``flags[i]`` to 1 for those (else 0), copies ``phi`` into ``phi_prev``
     and returns the count.
     """
-    count = 0
-    for i in range(phi.shape[0]):
-        v = phi[i]
-        if not math.isfinite(v) or abs(v - phi_prev[i]) > max_step:
-            flags[i] = 1
-            count += 1
-        else:
-            flags[i] = 0
-        phi_prev[i] = v
-    return count
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isfinite(phi) | (np.abs(phi - phi_prev) > max_step)
+    flags[:] = bad
+    phi_prev[:] = phi
+    return int(np.count_nonzero(bad))
 
 
 def drive_check(phi, phi_prev, omega_prev, dt, a, thr, err, sat, cable_ok, enc_ok) -> int:
     """Low-pass ``err`` of (command - encoder speed); count of drives newly beyond ``thr`` (rad/s)."""
-    count = 0
-    for i in range(phi.shape[0]):
-        e = (1.0 - a) * err[i] + a * (omega_prev[i] - (phi[i] - phi_prev[i]) / dt)
-        err[i] = e
-        if abs(e) > thr and not sat[i] and cable_ok[i] == 1 and enc_ok[i]:
-            count += 1
-    return count
+    err[:] = (1.0 - a) * err + a * (omega_prev - (phi - phi_prev) / dt)
+    return int(np.count_nonzero((np.abs(err) > thr) & ~sat & (cable_ok == 1) & enc_ok))
 
 
 def loss_check(f, loss_force, cable_ok, low, need) -> int:
     """Count cycles of finite readings below ``loss_force``; number of cables that reached ``need``."""
-    count = 0
-    for i in range(f.shape[0]):
-        v = f[i]
-        if cable_ok[i] == 1 and math.isfinite(v) and v < loss_force:
-            low[i] += 1
-            if low[i] >= need:
-                count += 1
-        else:
-            low[i] = 0
-    return count
+    with np.errstate(invalid="ignore"):
+        cond = (cable_ok == 1) & np.isfinite(f) & (f < loss_force)
+    low[cond] += 1
+    low[~cond] = 0
+    return int(np.count_nonzero(cond & (low >= need)))
 
 
 def wrench_check(w, w_ref, a) -> float:
     """Distance of the force part of ``w`` from ``w_ref`` (3,), then low-pass ``w_ref`` by ``a``."""
     d = 0.0
     for j in range(3):
-        d += (w[j] - w_ref[j]) ** 2
-        w_ref[j] += a * (w[j] - w_ref[j])
+        e = float(w[j]) - float(w_ref[j])
+        d += e * e
+        w_ref[j] += a * e
     return math.sqrt(d)
 
 
 def guard_command(om, speed_max, out_prev) -> int:
     """Replace non-finite commands by 0, clip to ``speed_max``, copy to ``out_prev``; count of non-finite."""
-    bad = 0
-    for i in range(om.shape[0]):
-        v = om[i]
-        if not math.isfinite(v):
-            v = 0.0
-            bad += 1
-        v = min(speed_max[i], max(-speed_max[i], v))
-        om[i] = v
-        out_prev[i] = v
+    fin = np.isfinite(om)
+    bad = int(om.size - np.count_nonzero(fin))
+    if bad:
+        om[~fin] = 0.0
+    np.minimum(speed_max, np.maximum(-speed_max, om), out=om)
+    out_prev[:] = om
     return bad
 
 
@@ -389,8 +364,8 @@ _NAMES = (
     "matrix_euler",
     "pulley_geometry",
     "ik_structure",
+    "ik_structure_np",
     "fk_gauss_newton",
-    "position_step",
     "pid_update",
     "project_nullspace",
     "check_forces",
@@ -403,5 +378,5 @@ _NAMES = (
 
 
 def kernels() -> dict:
-    """The kernels of this module, compiled with numba when available (see :mod:`._jit`)."""
-    return compiled(globals(), _NAMES)
+    """Name -> function of this module's kernels (plain Python / numpy; no compilation)."""
+    return {name: globals()[name] for name in _NAMES}

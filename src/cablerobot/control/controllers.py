@@ -31,6 +31,14 @@ the encoders and force sensors every cycle and records its reactions in
 loop, a lost cable leaves the preload plan (re-planned on the remaining
 ``m - 1`` cables; without redundancy APC runs as STD), a saturated drive caps
 its cable's ``f_max``.
+
+Where it runs (issue 10): by default (``core="auto"``) each ``step`` is ONE call into the compiled
+C core (``core_c/cr_cycle.c``: supervisor checks, reactions, control law, wrench check; one state
+struct per controller), with the same commands, force targets and events as the Python path
+within 1e-9 relative, every cycle, faults and infeasible or singular cycles included. Without
+the compiled core (no C compiler at install, or ``CABLEROBOT_DISABLE_CCORE=1``) the controllers
+run the Python path written here (numpy; the readable reference), with one ``UserWarning``.
+``core="python"`` forces the reference, ``core="c"`` requires the core.
 """
 
 from __future__ import annotations
@@ -90,20 +98,19 @@ class StdController:
     supervision : SupervisorOptions, optional
         Thresholds of the measurement checks (default:
         :meth:`SupervisorOptions.for_robot`, the defaults scaled to the robot's force limits).
-    core : {"python", "c"}
-        ``"c"``: run each cycle as ONE call into the compiled core (``cr_std_cycle`` /
-        ``cr_apc_cycle``: supervisor checks, control law, wrench check), same results as the
-        Python path. APC reacts to the supervisor's findings in C too (``cr_apc_react``: sensor
-        out of the force loop, re-plan on fewer cables, STD fallback, f_max cap); STD, an encoder
-        re-reference, and a preload status the core treats differently from Python (singular,
-        iteration cap, rho >= 3 infeasible, pose error) still roll that cycle back in C, hand the
-        whole state over and continue on the Python path for the rest of the run (interim
-        design; ``core_active`` tells which path runs). Without the compiled core:
-        one ``UserWarning``, Python path. Default ``"python"``.
+    core : {"auto", "c", "python"}
+        ``"auto"`` (default): run each cycle as ONE call into the compiled core
+        (``cr_std_cycle`` / ``cr_apc_cycle``: supervisor checks, APC's reactions, control law,
+        wrench check; same commands, force targets and events as the Python path) when it is
+        built, else the Python path with one ``UserWarning``
+        (:func:`cablerobot._ccore.warn_fallback`). ``"c"``: the compiled core, a
+        :class:`~cablerobot.errors.ModelError` if it is not available. ``"python"``: the
+        numpy reference. ``core_active`` tells which path runs.
 
-    Attributes (updated by every :meth:`step`, read-only for callers)
+    Attributes
     ----------
     target_pose, phi_d, observed_wrench, eta
+        Updated by every :meth:`step`, as every attribute below; read-only for callers.
     events : list of ControlEvent
         Reactions to implausible measurements and faults (see
         :mod:`cablerobot.control.supervision`).
@@ -136,10 +143,10 @@ class StdController:
         velocity_feedforward: bool = False,
         dt: float | None = None,
         supervision: SupervisorOptions | None = None,
-        core: str = "python",
+        core: str = "auto",
     ) -> None:
-        if core not in ("python", "c"):
-            raise ModelError(f"core must be 'python' or 'c', got {core!r}")
+        if core not in ("auto", "c", "python"):
+            raise ModelError(f"core must be 'auto', 'c' or 'python', got {core!r}")
         self._cstep: _CStep | None = None
         if not (np.isfinite(kv) and kv >= 0.0):
             raise ModelError(f"kv must be finite and >= 0, got {kv!r}")
@@ -179,33 +186,66 @@ class StdController:
         self._guard = _kernels()["guard_command"]
         self._spatial = robot.motion_pattern == "3R3T"
         if self._spatial:
-            self._pos_kernel = _kernels()["position_step"]
+            self._ik = _kernels()["ik_structure_np"]
             self._a = np.ascontiguousarray(robot.frame_anchors, dtype=float)
             self._b = np.ascontiguousarray(robot.platform_anchors, dtype=float)
             self._RA = np.ascontiguousarray(robot.pulley_rotations, dtype=float)
             self._rp = np.ascontiguousarray(robot.pulley_radii, dtype=float)
-            self._R = np.empty((3, 3))
-            self._u = np.empty((m, 3))
-            self._rb = np.empty((m, 3))
         if self.name == "std":
             self._use_core(core)
 
     def _use_core(self, core: str) -> None:
-        """Set up the compiled cycle for ``core="c"`` (at the end of the constructor)."""
-        if core != "c":
+        """Set up the compiled cycle for ``core="auto"`` / ``"c"`` (at the end of the constructor)."""
+        if core == "python":
             return
         from cablerobot import _ccore
 
         if not _ccore.available():
-            _ccore.warn_fallback(f"{type(self).__name__}(core='c')", stacklevel=4)
+            name = type(self).__name__
+            if core == "c":
+                raise ModelError(
+                    f"{name}(core='c'): the compiled C core is not available ({_ccore.reason()}); "
+                    "use core='auto' or core='python'"
+                )
+            _ccore.warn_fallback(name, stacklevel=4)
             return
         from cablerobot.control._cstep import CStep
 
         self._cstep = CStep(self)
 
     @property
+    def target_pose(self) -> np.ndarray:
+        """Target pose of the last step (``pose_size``,), the reference sample (read-only view)."""
+        cs = self._cstep
+        if cs is not None:
+            last = cs.target()
+            if last is not None:
+                return last[0]
+        return self._target_pose
+
+    @target_pose.setter
+    def target_pose(self, value: np.ndarray) -> None:
+        self._target_pose = value
+
+    @property
+    def eta(self) -> float:
+        """Preload parameter of the last step (the reference sample)."""
+        cs = self._cstep
+        if cs is not None:
+            last = cs.target()
+            if last is not None:
+                return last[1]
+        return self._eta
+
+    @eta.setter
+    def eta(self, value: float) -> None:
+        self._eta = float(value)
+
+    @property
     def core_active(self) -> bool:
-        """True while the cycles run in the compiled core (``core="c"``, no handover yet)."""
+        """True while the cycles run in the compiled core (``core="auto"`` with the core built, or
+        ``"c"``); False on the Python path (``core="python"``, no core, or after a handover for
+        inputs of the wrong size)."""
         return self._cstep is not None
 
     @property
@@ -242,20 +282,21 @@ class StdController:
         pose, eta = self.reference.target(t)
         self.target_pose = pose
         self.eta = eta
-        if self._spatial:
-            bad = self._pos_kernel(
-                pose, self._a, self._b, self._RA, self._rp, self._l0, self._scale, self.kv, phi,
-                self._R, self._lengths, self._u, self._rb, self._AT, self.phi_d, self.omega,
-            )  # fmt: skip
-            if bad >= 0:
-                label = self.robot.cable_label(bad)
-                raise PoseError(f"controller: {label} geometry invalid at target {pose}")
+        if self._spatial:  # the vectorised pulley IK (numpy); its thresholds as pulley_geometry
+            bad = self._ik(pose, self._a, self._b, self._RA, self._rp, self._lengths, self._AT) >= 0
         else:
-            fast_kinematics(self._fast, pose, out=(self._lengths, self._AT))
-            np.subtract(self._lengths, self._l0, out=self.phi_d)
-            self.phi_d *= self._scale
-            np.subtract(self.phi_d, phi, out=self.omega)
-            self.omega *= self.kv
+            bad = False
+        if bad or not self._spatial:
+            try:
+                fast_kinematics(self._fast, pose, "numpy", out=(self._lengths, self._AT))
+            except PoseError as exc:
+                raise PoseError(f"controller: target pose invalid: {exc}") from None
+            if bad:
+                raise PoseError(f"controller: target pose invalid: geometry undefined at pose {pose}")
+        np.subtract(self._lengths, self._l0, out=self.phi_d)
+        self.phi_d *= self._scale
+        np.subtract(self.phi_d, phi, out=self.omega)
+        self.omega *= self.kv
         if self.velocity_feedforward:
             if self._have_prev:
                 self.omega += (self.phi_d - self._phi_d_prev) / self.dt
@@ -301,8 +342,7 @@ class ApcController(StdController):
     Parameters
     ----------
     robot, reference, kv, velocity_feedforward, dt, core
-        As :class:`StdController` (``core="c"``: the compiled cycle ``cr_apc_cycle``, reactions
-        in C, and the remaining handovers to Python described there).
+        As :class:`StdController` (compiled cycle ``cr_apc_cycle``, reactions in C).
     kp : float, (rad/s)/N
         Force PID proportional gain (motor speed per newton of error).
     ki : float, (rad/s)/(N s)
@@ -379,7 +419,7 @@ class ApcController(StdController):
         supervision: SupervisorOptions | None = None,
         force_margin: float = 0.0,
         integral_leak_time: float = 1.0,
-        core: str = "python",
+        core: str = "auto",
     ) -> None:
         if robot.m <= robot.n:
             raise ModelError(apc_redundancy_message(robot))
@@ -427,9 +467,6 @@ class ApcController(StdController):
 
     def _plan(self, idx: list[int]) -> None:
         """Buffers of the preload solver for the planned cables ``idx``."""
-        from cablerobot.kinematics.fast import resolve_backend
-        from cablerobot.statics._jit import kernels as statics_kernels
-
         n = self.n
         k = len(idx)
         self._idx = np.asarray(idx, dtype=np.int64)
@@ -445,37 +482,63 @@ class ApcController(StdController):
         self._N = np.empty((k, max(k - n, 0)))
         self._fp, self._lam, self._fa = np.empty(k), np.empty(max(k - n, 0)), np.empty(k)
         self._ptmp = np.empty(max(k - n, 0))
-        numba = resolve_backend("auto") == "numba"
-        self._chain = statics_kernels("numba")["preload_chain"] if numba else None
+        self._balance_scale = 1.0 + float(np.abs(self._fmax_a).max())
+        self._max_iter = 20 * k  # active-set steps for rho >= 3 (as the C core's max_dual_iter)
+        from cablerobot.statics.exact import FEAS_RTOL
+
+        bound = max(1.0, float(np.abs(self._fmin_a).max()), float(np.abs(self._fmax_a).max()))
+        self._tol = FEAS_RTOL * bound  # the feasibility tolerance of project_preload
 
     def _solve(self, AT: np.ndarray, w: np.ndarray, fref: np.ndarray) -> tuple[np.ndarray | None, int, float]:
         """Exact preload for the planned cables: ``(forces or None, status, violation)``.
 
-        One Householder QR per cycle; its nullspace basis stays in ``self._N`` for
-        the integral's projection. The steps are :func:`~cablerobot.statics.exact.preload_exact`'s
-        (fused kernel, then the general minimax for an infeasible ``rho >= 3``).
+        The numpy reference of the core's ``cr_preload``: one Householder QR per cycle
+        (:func:`~cablerobot.statics.nullspace.pseudo_inverse_and_nullspace_qr`; its nullspace
+        basis stays in ``self._N`` for the integral's projection), then
+        :func:`~cablerobot.statics.exact.project_preload` (an infeasible or capped ``rho >= 3``
+        gets the least-violation distribution nearest ``f_ref``), with one check the C core makes
+        too: a distribution that misses ``A^T f = w`` by more than
+        ``BALANCE_RTOL (1 + |w|_inf + |f_max|_inf)`` counts as a singular pose (status 3, no
+        forces; :func:`~cablerobot.statics.exact.preload_exact` would retry with an SVD), and the
+        controller keeps its last target.
         """
+        from cablerobot.statics._numpy_kernels import project_batch_numpy
         from cablerobot.statics.exact import FEAS_RTOL, project_preload
-        from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_qr
+        from cablerobot.statics.nullspace import RANK_TOL
 
-        k = self._fa.size
-        if self._chain is not None:
-            st, _it, v = self._chain(
-                AT, w, fref, self._fmin_a, self._fmax_a, RANK_TOL, FEAS_RTOL, 20 * k,
-                self._N, self._fp, self._lam, self._fa,
-            )  # fmt: skip
-            if st == 3:
-                return None, 3, float("inf")
-            if st != 1 or k - self.n <= 2:
-                return self._fa, int(st), float(v)
-            sol = project_preload(self._N, self._fp, fref, self._fmin_a, self._fmax_a, rtol=FEAS_RTOL)
-        else:
-            try:
-                pinv, self._N[...] = pseudo_inverse_and_nullspace_qr(AT, RANK_TOL)
-            except PoseError:
-                return None, 3, float("inf")
-            sol = project_preload(self._N, pinv @ w, fref, self._fmin_a, self._fmax_a, rtol=FEAS_RTOL)
-        return np.asarray(sol.forces), int(sol.status), float(sol.violation)
+        n = self.n
+        Q, R = np.linalg.qr(AT.T, mode="complete")  # A = Q R (LAPACK, as pseudo_inverse_and_nullspace_qr)
+        d = np.abs(np.diagonal(R))
+        if not np.isfinite(d).all() or d.min() <= RANK_TOL * d.max():
+            return None, 3, math.inf
+        self._N[...] = Q[:, n:]
+        np.dot(Q[:, :n], np.linalg.solve(R[:n].T, w), out=self._fp)  # f_p = Q_1 R^-T w = A^{T+} w
+        lo, hi = self._fmin_a, self._fmax_a
+        if self._N.shape[1] <= 2:  # project_preload's own kernel, without its batch handling
+            _lam, fb, stb, _it = project_batch_numpy(
+                self._N[None], self._fp[None], fref[None], lo[None], hi[None], self._tol
+            )
+            if int(stb[0]) == 0:
+                forces = fb[0]
+                v = float(np.maximum(forces - hi, lo - forces).max())
+                return self._checked(AT, w, forces, 0, v)
+        sol = project_preload(
+            self._N, self._fp, fref, lo, hi, rtol=FEAS_RTOL, backend="numpy", max_iter=self._max_iter
+        )  # infeasible (least violation nearest f_ref), or rho >= 3 (dual active set)
+        return self._checked(AT, w, np.asarray(sol.forces), int(sol.status), float(sol.violation))
+
+    def _checked(
+        self, AT: np.ndarray, w: np.ndarray, forces: np.ndarray, st: int, v: float
+    ) -> tuple[np.ndarray | None, int, float]:
+        """``_solve``'s result, or the singular status where it misses ``A^T f = w`` (as ``cr_preload``)."""
+        from cablerobot.statics.exact import BALANCE_RTOL
+
+        if not np.isfinite(forces).all():
+            return None, 3, math.inf
+        res = float(np.abs(AT @ forces - w).max())
+        if res > BALANCE_RTOL and res > BALANCE_RTOL * (self._balance_scale + float(np.abs(w).max())):
+            return None, 3, math.inf
+        return forces, st, v
 
     def _react(self, t: float) -> None:
         """Apply the supervisor's findings: plan cables, force loop, limits."""

@@ -2,7 +2,7 @@
 
 A :class:`Supervisor` sits between the sensors and the control law of
 :class:`~cablerobot.control.StdController` / :class:`~cablerobot.control.ApcController`.
-Every cycle it checks (in compiled kernels; the Python part runs only when a
+Every cycle it checks (vectorised numpy kernels; the per-cable Python part runs only when a
 check fires):
 
 - force sensors: non-finite value, reading outside ``[force_low, force_high]``,

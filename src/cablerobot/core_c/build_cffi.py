@@ -275,35 +275,41 @@ typedef struct cr_react_info {
 cr_status cr_apc_react(cr_apc *c, const cr_supervisor *s, double t, cr_react_info *out);
 const char *cr_react_text(int event);
 
-#define CR_CYCLE_FINDINGS ...
+#define CR_CYCLE_LOG ...
+#define CR_CYCLE_FLAGGED ...
+#define CR_CYCLE_STD_MODE ...
 #define CR_CYCLE_STATUS ...
+#define CR_CYCLE_STATUS_LOG ...
 #define CR_CYCLE_ERROR ...
 
 typedef struct cr_cycle {
     cr_apc *apc;
     cr_std *std;
-    void *ctl_mem;
-    size_t ctl_mem_size;
     cr_supervisor *sup;
-    void *sup_mem;
-    size_t sup_mem_size;
-    unsigned char *backup;
-    size_t backup_size;
     double *phi;
     double *f;
     int *flags;
     int findings;
-    int handover;
     cr_ctl_info info;
     cr_react_info react;
     double wrench_d;
+    double enc_offset[...];
+    const double *ref_poses;
+    const double *ref_etas;
+    int ref_count;
+    double ref_t0, ref_dt;
+    int ref_k;
+    ...;
 } cr_cycle;
 
-size_t cr_cycle_backup_size(size_t ctl_mem_size, size_t sup_mem_size);
 int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const double phi_raw[],
                  const double f_raw[], double omega_out[]);
 int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_raw[], const double f_raw[],
                  double omega_out[]);
+int cr_apc_cycle_ref(cr_cycle *cy, double t, const double phi_raw[], const double f_raw[],
+                     double omega_out[]);
+int cr_std_cycle_ref(cr_cycle *cy, double t, const double phi_raw[], const double f_raw[],
+                     double omega_out[]);
 """
 
 #: further parts of the core, each ``<part>.c`` + ``<part>.h`` + ``<part>.cdef`` (its cffi declarations)

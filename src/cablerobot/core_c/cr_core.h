@@ -44,18 +44,20 @@
  *                         rho = 0: the unique distribution A^{-T} w_c (as in Python);
  *                         rho = 1, 2: the distribution with the smallest largest limit violation,
  *                           and among those the one nearest f_ref (as in Python);
- *                         rho >= 3: of the active-set iterate at which infeasibility was proven
- *                           and the unconstrained optimum f_p + N N^T (f_ref - f_p), the one with
- *                           the smaller largest violation. This is NOT the least-violation
- *                           distribution: Python solves an LP with HiGHS there, which this core
- *                           does not contain, so its forces differ from Python's (the status
- *                           agrees). info.violation tells how far outside the limits it lies.
- *                           The host must treat the cycle as infeasible (clamp, hold, or stop),
- *                           never as a valid preload.
+ *                         rho >= 3: the same (as Python, which solves the minimax LP with
+ *                           HiGHS): t* from that LP by a primal active-set (simplex) method
+ *                           in (lam, t), at most CR_MINIMAX_STEPS_PER_CABLE m steps (should it
+ *                           fail: bisection, CR_MINIMAX_ITER dual active-set solves on the limits
+ *                           widened by t, t* to ~2e-3 tol), then the projection of f_ref onto
+ *                           the limits widened by t* + tol.
+ *                         info.violation tells how far outside the limits it lies. The host must
+ *                         treat the cycle as infeasible (clamp, hold, or stop), never as a valid
+ *                         preload.
  *   CR_ITERATION_CAP    the rho >= 3 active set stopped without an answer: it hit
  *                       settings.max_dual_iter (a guard against cycling) or broke down
- *                       numerically on a nearly dependent active set (a non-finite step; then
- *                       f_out = f_p + N N^T (f_ref - f_p)). Not expected. f_out is balanced and
+ *                       numerically on a nearly dependent active set (a non-finite step). Not
+ *                       expected. f_out is then the best effort of CR_INFEASIBLE (least
+ *                       violation, nearest f_ref; as Python's project_preload): balanced and
  *                       finite; check info.violation <= info.tolerance before using it.
  *   CR_SINGULAR         A^T is rank deficient (min |R_jj| <= rank_tol max |R_jj| in its QR) or
  *                       the solution misses A^T f = w_c by more than
@@ -87,6 +89,9 @@ extern "C" {
 #define CR_MAX_REDUNDANCY (CR_MAX_CABLES - CR_MIN_DOF) /* rho = m - n */
 #define CR_DUAL_ITER_PER_CABLE 20 /* default max_dual_iter = 20 m, as the Python reference */
 #define CR_MAX_DUAL_ITER (CR_DUAL_ITER_PER_CABLE * CR_MAX_CABLES) /* hard cap of max_dual_iter */
+#define CR_MINIMAX_STEPS_PER_CABLE 10 /* rho >= 3 infeasible: simplex steps for t*, per cable */
+#define CR_MINIMAX_ITER 200       /* fallback if that fails: bisection steps for t* */
+#define CR_MINIMAX_TOL_SHARE 1e-3 /* feasibility tolerance of that bisection's oracle, share of tol */
 
 /* ---- default tolerances (same names and values as the Python package) ------------------ */
 #define CR_RANK_TOL 1e-10     /* 1: statics.nullspace.RANK_TOL */
@@ -283,8 +288,7 @@ const char *cr_status_text(int status);
  *   cable; Python raises PoseError there) or CR_INVALID_ARGUMENT (NULL pointer, non-finite y_tar,
  *   eta outside [0, 1], uninitialised controller) omega_out and the controller state are left
  *   unchanged: the host keeps its previous command or stops.
- * Where C and Python differ: as cr_preload (rho >= 3 and infeasible: Python's LP best effort vs
- *   the core's balanced best effort; the flag agrees, f_tar does not).
+ * Where C and Python differ: SINGULAR reports info.violation = 0 (Python: inf).
  *
  * Memory (as the workspace): size = cr_apc_size(m, n) (or cr_std_size); the caller owns the
  * block; cr_apc_init(&c, mem, size, &robot, &params) copies robot and parameters (the arrays
@@ -447,7 +451,8 @@ cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, con
  * saturation): APC: call cr_apc_react (section REACTIONS below) before cr_apc_step of the same
  * cycle, then clear s->changed; it takes the sensor out of the force loop, re-plans on the
  * remaining cables (STD fallback without redundancy or without a sensor) and caps f_max of a
- * saturated drive. STD has nothing to react with (as StdController): clear s->changed.
+ * saturated drive. STD has nothing to react with (as StdController): it only logs the findings
+ * (s->changed may be left set or cleared; nothing in the core reads it but cr_apc_react).
  * Encoder and wrench findings need no reaction (phi_out already uses the prediction; the wrench
  * anomaly only feeds the jump judgement and the log). Passing f_out and phi_out (not the raw
  * readings) to the laws is required in every case.
@@ -630,56 +635,65 @@ const char *cr_react_text(int event);
  * cr_apc_cycle = cr_sup_measure (omega_prev = the controller's last command) -> (s->changed)
  * cr_apc_react, s->changed = 0 (cy->react: its events) -> cr_apc_step on the checked readings ->
  * cr_sup_wrench (w_obs; cy->wrench_d = the distance it compared, for the host's log text) ->
- * sup->loss_armed = std_mode ? 0 : info.feasible. The findings of measure and wrench are in
- * cy->findings (the per-cable bits in cy->flags); the host logs them and cy->react's events.
- * cr_std_cycle = cr_sup_measure -> cr_std_step -> cr_sup_wrench; STD has no reactions, so it
- * commits a cycle only while there is nothing to report.
- * Before the cycle the controller and supervisor (structs and memory blocks) are copied into
- * `backup`; the cycle is rolled back (state exactly as before the call, reactions included) and a
- * handover code returned when:
- *   CR_CYCLE_FINDINGS  STD: cr_sup_measure or cr_sup_wrench reported a finding (cy->findings), or
- *                      sup->changed is set; APC: an encoder was re-referenced (its log text needs
- *                      the prediction);
- *   CR_CYCLE_STATUS    the step returned anything but CR_OK or (APC, k - n <= 2, not in STD mode)
- *                      CR_INFEASIBLE (pose errors, SINGULAR, ITERATION_CAP, rho_k >= 3 infeasible:
- *                      where the reference differs or raises);
- *   CR_CYCLE_ERROR     a supervisor or reaction call failed (-1).
- * The host then runs this cycle, and the rest of the run, in its reference implementation (with
- * the masks plan, loop, f_max_eff, std_mode, k, idx of the controller).
- * Returns 0 (committed: omega_out written, cy->info and the controller state updated), a handover
- * code (omega_out untouched), or -1 for bad arguments (nothing done).
+ * sup->loss_armed = std_mode ? 0 : info.feasible.
+ * cr_std_cycle = cr_sup_measure -> cr_std_step -> cr_sup_wrench (STD has no reactions: the host
+ * only logs the findings; s->changed is left set, as the Python StdController leaves it).
+ * Every cycle is committed, whatever the supervisor finds and whatever the preload status
+ * (CR_OK, CR_INFEASIBLE, CR_ITERATION_CAP, CR_SINGULAR: cy->info.preload, info.feasible). The
+ * findings of measure and wrench are in cy->findings (the per-cable bits in cy->flags); the host
+ * logs them and cy->react's events in this order: encoder (per cable: glitch, recovered,
+ * re-referenced with cy->enc_offset), drive saturation, sensor fault, cable loss, wrench, then the
+ * reactions (force limit reduced, replan, fallback).
+ * Returns a value >= 0 when the cycle is committed (omega_out written, cy->info and the state
+ * updated): 0 when there is nothing to do for the host, else a mask of CR_CYCLE_LOG (findings or
+ * reactions to log), CR_CYCLE_FLAGGED (APC: the preload was flagged infeasible, info.feasible =
+ * 0) and CR_CYCLE_STD_MODE (APC runs as STD: no preload this cycle). A negative value when it
+ * is not: CR_CYCLE_STATUS (the step returned a CR_POSE_* status or CR_INVALID_ARGUMENT,
+ * cy->info.status / info.cable name it: the supervisor has checked this cycle's readings, APC
+ * reacted, the laws' state and omega_out are untouched; the Python reference raises PoseError
+ * there), CR_CYCLE_STATUS_LOG (the same, with findings or reactions to log), CR_CYCLE_ERROR (a
+ * supervisor or reaction call failed: -1 of cr_sup_measure / cr_sup_wrench, never expected
+ * with initialised structs), or -1 for bad arguments (nothing done).
  * ========================================================================================= */
-#define CR_CYCLE_FINDINGS 1
-#define CR_CYCLE_STATUS 2
-#define CR_CYCLE_ERROR 3
+#define CR_CYCLE_LOG 1
+#define CR_CYCLE_FLAGGED 2
+#define CR_CYCLE_STD_MODE 4
+#define CR_CYCLE_STATUS (-2)
+#define CR_CYCLE_STATUS_LOG (-3)
+#define CR_CYCLE_ERROR (-4)
 
 typedef struct cr_cycle {
     cr_apc *apc;          /* APC controller, or NULL for STD */
     cr_std *std;          /* STD controller (ignored when apc is set) */
-    void *ctl_mem;        /* the controller's memory block and its size */
-    size_t ctl_mem_size;
-    cr_supervisor *sup;   /* the supervisor and its memory block */
-    void *sup_mem;
-    size_t sup_mem_size;
-    unsigned char *backup; /* >= cr_cycle_backup_size(ctl_mem_size, sup_mem_size) bytes */
-    size_t backup_size;
+    cr_supervisor *sup;   /* the supervisor */
     double *phi;          /* (m,) scratch: checked angles, rad */
     double *f;            /* (m,) scratch: checked forces, N */
     int *flags;           /* (m,) scratch: supervisor flags */
     int findings;         /* out: findings of the last call */
-    int handover;         /* out: 0 or the handover code of the last call */
-    cr_ctl_info info;     /* out: step diagnostics of the last committed cycle */
+    cr_ctl_info info;     /* out: step diagnostics of the last call */
     cr_react_info react;  /* out (APC): what cr_apc_react did in the last call (events 0: nothing) */
-    double wrench_d;      /* out (APC): N, distance of w_obs from the wrench low-pass (before it) */
+    double wrench_d;      /* out: N, distance of w_obs from the wrench low-pass (before it) */
+    double enc_offset[CR_MAX_CABLES]; /* out: rad, for a cable flagged CR_SUP_EV_ENCODER_REREFERENCED
+                                         in the last call: its accepted reading minus the prediction
+                                         phi_prev + omega_prev dt (other entries: stale) */
+    /* the host's reference, for cr_apc_cycle_ref / cr_std_cycle_ref (optional; set once) */
+    const double *ref_poses; /* (ref_count, pose_size) target poses on a grid t_k = ref_t0 + k ref_dt */
+    const double *ref_etas;  /* (ref_count,) eta (APC) */
+    int ref_count;
+    double ref_t0, ref_dt;   /* s */
+    int ref_k;               /* out: the sample the last *_cycle_ref call used */
 } cr_cycle;
-
-/* Bytes of the backup block. */
-size_t cr_cycle_backup_size(size_t ctl_mem_size, size_t sup_mem_size);
 
 int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const double phi_raw[],
                  const double f_raw[], double omega_out[]);
 int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_raw[], const double f_raw[],
                  double omega_out[]);
+
+/* The same with the target pose and eta sampled from the reference in cy (the sample nearest t,
+ * index round((t - ref_t0) / ref_dt) half to even, clamped to [0, ref_count - 1], as the Python
+ * SampledReference.target; cy->ref_k tells which). -1 without a reference or for a non-finite t. */
+int cr_apc_cycle_ref(cr_cycle *cy, double t, const double phi_raw[], const double f_raw[], double omega_out[]);
+int cr_std_cycle_ref(cr_cycle *cy, double t, const double phi_raw[], const double f_raw[], double omega_out[]);
 
 #ifdef __cplusplus
 }

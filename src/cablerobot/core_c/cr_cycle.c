@@ -1,57 +1,62 @@
-/* cr_cycle.c - one call per control cycle: supervisor checks, control law, wrench check (see the
- * CYCLE section of cr_core.h). APC reacts in C (cr_apc_react); a cycle C cannot follow (a status the
- * Python reference handles differently, an encoder re-reference, a failed call) is NOT committed:
- * the state is restored to what it was before the call and the host runs that cycle itself. */
+/* cr_cycle.c - one call per control cycle: supervisor checks, reactions (APC), control law, wrench
+ * check (see the CYCLE section of cr_core.h). Every cycle is committed: findings are reported in
+ * cy->findings / cy->flags (with what the host's log text needs), never handed back. */
 #include <math.h>
-#include <string.h>
 
 #include "cr_core.h"
 
-size_t cr_cycle_backup_size(size_t ctl_mem_size, size_t sup_mem_size)
-{
-    return sizeof(cr_apc) + sizeof(cr_supervisor) + ctl_mem_size + sup_mem_size;
-}
-
 static int cycle_ok(const cr_cycle *cy)
 {
-    return cy != NULL && cy->sup != NULL && cy->ctl_mem != NULL && cy->sup_mem != NULL && cy->backup != NULL &&
-           cy->phi != NULL && cy->f != NULL && cy->flags != NULL &&
-           cy->backup_size >= cr_cycle_backup_size(cy->ctl_mem_size, cy->sup_mem_size) &&
+    return cy != NULL && cy->sup != NULL && cy->phi != NULL && cy->f != NULL && cy->flags != NULL &&
            (cy->apc != NULL || cy->std != NULL);
 }
 
-/* copy (save = 1) or restore (save = 0) controller struct + memory and supervisor struct + memory */
-static void cycle_copy(cr_cycle *cy, int save)
+/* Clear the outputs of the last call. */
+static void cycle_clear(cr_cycle *cy, int k)
 {
-    unsigned char *b = cy->backup;
-    void *ctl = cy->apc != NULL ? (void *)cy->apc : (void *)cy->std;
-    size_t ctl_size = cy->apc != NULL ? sizeof(cr_apc) : sizeof(cr_std);
-    void *parts[4];
-    size_t sizes[4];
-    int k;
-    parts[0] = ctl;
-    sizes[0] = ctl_size;
-    parts[1] = cy->ctl_mem;
-    sizes[1] = cy->ctl_mem_size;
-    parts[2] = cy->sup;
-    sizes[2] = sizeof(cr_supervisor);
-    parts[3] = cy->sup_mem;
-    sizes[3] = cy->sup_mem_size;
-    for (k = 0; k < 4; ++k) {
-        if (save) {
-            memcpy(b, parts[k], sizes[k]);
-        } else {
-            memcpy(parts[k], b, sizes[k]);
-        }
-        b += sizes[k];
-    }
+    cy->findings = 0;
+    cy->react.events = 0;
+    cy->react.reduced = 0UL;
+    cy->react.lost = 0UL;
+    cy->react.k = k;
+    cy->react.fallback = 0;
+    cy->wrench_d = 0.0;
 }
 
-static int handover(cr_cycle *cy, int why)
+/* cr_sup_measure plus, for an encoder re-referenced in this call, the accepted reading minus the
+ * prediction (cy->enc_offset, for the host's log text: the prediction is gone after the call). */
+static int measure(cr_cycle *cy, double t, const double phi_raw[], const double omega_prev[],
+                   const double f_raw[])
 {
-    cycle_copy(cy, 0);
-    cy->handover = why;
-    return why;
+    cr_supervisor *s = cy->sup;
+    double prev[CR_MAX_CABLES];
+    int i, found, glitch = s->n_glitch > 0 && s->initialised == CR_SUP_MAGIC;
+    if (glitch) { /* a re-reference needs an encoder replaced by its prediction before the call */
+        for (i = 0; i < s->m; ++i) {
+            prev[i] = s->phi_out[i];
+        }
+    }
+    found = cr_sup_measure(s, t, phi_raw, omega_prev, f_raw, cy->phi, cy->f, cy->flags);
+    if (found > 0 && (found & CR_SUP_EV_ENCODER_REREFERENCED) && glitch) {
+        for (i = 0; i < s->m; ++i) {
+            if (cy->flags[i] & CR_SUP_EV_ENCODER_REREFERENCED) {
+                cy->enc_offset[i] = phi_raw[i] - (omega_prev[i] * s->dt + prev[i]);
+            }
+        }
+    }
+    return found;
+}
+
+/* The distance the wrench check compares (for the host's log text), from w_ref before the call. */
+static double wrench_distance(const cr_supervisor *s, const double *w, int n)
+{
+    int j, nw = n < 3 ? n : 3;
+    double d = 0.0;
+    for (j = 0; j < nw; ++j) {
+        double e = w[j] - s->w_ref[j];
+        d += e * e;
+    }
+    return sqrt(d);
 }
 
 int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const double phi_raw[],
@@ -60,54 +65,38 @@ int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const
     cr_apc *c;
     cr_supervisor *s;
     cr_status st;
-    int found, w, j, nw;
-    double d = 0.0;
+    int found, w;
     if (!cycle_ok(cy) || cy->apc == NULL || y_tar == NULL || phi_raw == NULL || f_raw == NULL ||
         omega_out == NULL) {
         return -1;
     }
     c = cy->apc;
     s = cy->sup;
-    cycle_copy(cy, 1);
-    cy->handover = 0;
-    cy->react.events = 0;
-    cy->react.reduced = 0UL;
-    cy->react.lost = 0UL;
-    cy->react.k = c->k;
-    cy->react.fallback = 0;
-    cy->wrench_d = 0.0;
-    found = cr_sup_measure(s, t, phi_raw, c->std.omega, f_raw, cy->phi, cy->f, cy->flags);
-    cy->findings = found;
+    cycle_clear(cy, c->k);
+    found = measure(cy, t, phi_raw, c->std.omega, f_raw);
     if (found < 0) {
-        return handover(cy, CR_CYCLE_ERROR);
+        return CR_CYCLE_ERROR;
     }
-    if (found & CR_SUP_EV_ENCODER_REREFERENCED) { /* its log text needs the prediction: host */
-        return handover(cy, CR_CYCLE_FINDINGS);
-    }
+    cy->findings = found;
     if (s->changed) {
         if (cr_apc_react(c, s, t, &cy->react) != CR_OK) {
-            return handover(cy, CR_CYCLE_ERROR);
+            return CR_CYCLE_ERROR;
         }
         s->changed = 0;
     }
     st = cr_apc_step(c, t, y_tar, eta, cy->phi, cy->f, omega_out, &cy->info);
-    if (!(st == CR_OK || (st == CR_INFEASIBLE && !c->std_mode && c->k - c->std.n <= 2))) {
-        return handover(cy, CR_CYCLE_STATUS);
+    if (st > CR_SINGULAR) { /* pose error or bad argument: omega_out and the laws' state untouched */
+        return cy->findings != 0 || cy->react.events != 0 ? CR_CYCLE_STATUS_LOG : CR_CYCLE_STATUS;
     }
-    /* the distance the wrench check compares (for the host's log text), from w_ref before the call */
-    nw = c->std.n < 3 ? c->std.n : 3;
-    for (j = 0; j < nw; ++j) {
-        double e = c->std.w_obs[j] - s->w_ref[j];
-        d += e * e;
-    }
-    cy->wrench_d = sqrt(d);
+    cy->wrench_d = wrench_distance(s, c->std.w_obs, c->std.n);
     w = cr_sup_wrench(s, t, c->std.w_obs, c->std.n);
     if (w < 0) {
-        return handover(cy, CR_CYCLE_ERROR);
+        return CR_CYCLE_ERROR;
     }
     cy->findings = found | w;
     s->loss_armed = c->std_mode ? 0 : cy->info.feasible;
-    return 0;
+    return (cy->findings != 0 || cy->react.events != 0 ? CR_CYCLE_LOG : 0) |
+           (c->std_mode ? CR_CYCLE_STD_MODE : (cy->info.feasible ? 0 : CR_CYCLE_FLAGGED));
 }
 
 int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_raw[], const double f_raw[],
@@ -123,21 +112,60 @@ int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_
     }
     c = cy->std;
     s = cy->sup;
-    cycle_copy(cy, 1);
-    cy->handover = 0;
-    found = cr_sup_measure(s, t, phi_raw, c->omega, f_raw, cy->phi, cy->f, cy->flags);
-    cy->findings = found;
-    if (found != 0 || s->changed) {
-        return handover(cy, found < 0 ? CR_CYCLE_ERROR : CR_CYCLE_FINDINGS);
+    cycle_clear(cy, c->m);
+    found = measure(cy, t, phi_raw, c->omega, f_raw);
+    if (found < 0) {
+        return CR_CYCLE_ERROR;
     }
+    cy->findings = found;
+    /* STD has nothing to react with (as StdController): s->changed stays as the reference leaves it */
     st = cr_std_step(c, t, y_tar, cy->phi, cy->f, omega_out, &cy->info);
     if (st != CR_OK) {
-        return handover(cy, CR_CYCLE_STATUS);
+        return found != 0 ? CR_CYCLE_STATUS_LOG : CR_CYCLE_STATUS;
     }
+    cy->wrench_d = wrench_distance(s, c->w_obs, c->n);
     w = cr_sup_wrench(s, t, c->w_obs, c->n);
-    cy->findings = w;
-    if (w != 0) {
-        return handover(cy, w < 0 ? CR_CYCLE_ERROR : CR_CYCLE_FINDINGS);
+    if (w < 0) {
+        return CR_CYCLE_ERROR;
     }
-    return 0;
+    cy->findings = found | w;
+    return cy->findings != 0 ? CR_CYCLE_LOG : 0;
+}
+
+/* The reference sample nearest t (as SampledReference.index: round half to even, clamped). */
+static int ref_sample(cr_cycle *cy, double t)
+{
+    double x;
+    if (cy == NULL || cy->ref_poses == NULL || cy->ref_count < 1 || !(cy->ref_dt > 0.0) || !isfinite(t)) {
+        return -1;
+    }
+    x = nearbyint((t - cy->ref_t0) / cy->ref_dt);
+    if (!(x > 0.0)) {
+        x = 0.0;
+    }
+    if (x > (double)(cy->ref_count - 1)) {
+        x = (double)(cy->ref_count - 1);
+    }
+    cy->ref_k = (int)x;
+    return cy->ref_k;
+}
+
+int cr_apc_cycle_ref(cr_cycle *cy, double t, const double phi_raw[], const double f_raw[], double omega_out[])
+{
+    int k = ref_sample(cy, t);
+    if (k < 0 || cy->apc == NULL || cy->ref_etas == NULL) {
+        return -1;
+    }
+    return cr_apc_cycle(cy, t, cy->ref_poses + (size_t)k * (size_t)cy->apc->std.ws.pose_size, cy->ref_etas[k],
+                        phi_raw, f_raw, omega_out);
+}
+
+int cr_std_cycle_ref(cr_cycle *cy, double t, const double phi_raw[], const double f_raw[], double omega_out[])
+{
+    int k = ref_sample(cy, t);
+    if (k < 0 || cy->std == NULL) {
+        return -1;
+    }
+    return cr_std_cycle(cy, t, cy->ref_poses + (size_t)k * (size_t)cy->std->ws.pose_size, phi_raw, f_raw,
+                        omega_out);
 }
