@@ -23,6 +23,11 @@ Model (DESIGN.md section 3.7):
   bias and white noise (drawn by the caller, see
   :func:`cablerobot.simulation.run_handling`).
 
+Implementation: the compiled core (``core_c/cr_sim.c``: ``cr_sim_evaluate``,
+``cr_sim_rk4_advance``, one call per :meth:`Plant.advance`) when it is available
+(:func:`cablerobot._ccore.available`), else the numpy reference in
+:mod:`cablerobot.simulation._plant_kernel` (same formulas, same results to rounding; far slower).
+
 Integration: classical RK4 with a fixed sub-step (default 0.5 ms, two per
 1 ms control cycle). With the bundled robot the stiffest modes (cables against
 platform and motor inertia) are below ~500 rad/s, so ``omega dt <= 0.25``, well
@@ -30,7 +35,7 @@ inside RK4's stability region (limit ~2.8); energy drift is negligible and the
 closed loop agrees with 0.25 ms sub-steps to ~0.01 N and ~1e-7 m over the
 handling task (see the tests).
 
-Faults (see :mod:`cablerobot.simulation.faults`): :meth:`Plant.set_torque_limit`
+Faults (see :mod:`cablerobot.studies.faults`): :meth:`Plant.set_torque_limit`
 (a weakened drive) and :meth:`Plant.cut_cable` (a broken cable pulls nothing
 from then on).
 """
@@ -42,7 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cablerobot.control._kernels import kernels as _ctl_kernels
+from cablerobot import _ccore
 from cablerobot.errors import ModelError, PoseError
 from cablerobot.kinematics.inverse import cable_geometry, structure_matrix_from_geometry
 from cablerobot.kinematics.poses import rotation_matrix
@@ -212,6 +217,34 @@ class Plant:
     payload : Payload, optional
         The object that :meth:`attach_payload` picks up.
 
+    Attributes
+    ----------
+    x : (19 + 3 m,) ndarray
+        The state vector, world frame, SI units (layout in :mod:`cablerobot.simulation._plant_kernel`:
+        position, unit quaternion (w, x, y, z), velocity, angular velocity, motor angles, motor
+        speeds, the drives' PI integral states, the hanging object's position and velocity).
+        Read it through :meth:`pose`, :attr:`motor_angles`, :attr:`motor_speeds` and
+        :attr:`payload_position`; write it only through :meth:`set_rest`.
+    f_plat : (m,) ndarray, N
+        Cable forces at the platform anchors (what a force sensor at the platform reads).
+    f_winch : (m,) ndarray, N
+        Cable forces at the winch, after the guidance friction (what a force sensor at the
+        winch reads; the handling study's force readings).
+    tau : (m,) ndarray, N m
+        Motor torques of the drives' velocity loops (after their torque limits).
+    ldot : (m,) ndarray, m/s
+        Rates of the free cable lengths.
+    payload_attached : bool
+        True between :meth:`attach_payload` and :meth:`detach_payload`.
+    options : PlantOptions
+    payload : Payload or None
+    m : int
+        Number of cables.
+
+    ``f_plat``, ``f_winch``, ``tau`` and ``ldot`` are updated in place by :meth:`advance`,
+    :meth:`set_rest`, :meth:`attach_payload` and :meth:`detach_payload` (the values at the end of
+    the call): keep a copy to log them.
+
     Examples
     --------
     >>> import numpy as np
@@ -257,10 +290,17 @@ class Plant:
         self._omc = np.zeros(self.m)
         self._jam0 = np.zeros(3)
         self._jam1 = np.zeros(3)
-        self._pk = _plant_kernels()
-        self._ck = _ctl_kernels()
+        self._cjam0 = np.zeros(3)
+        self._dx = np.zeros_like(self.x)
+        self._c = _CPlant(self) if use_compiled() else None
+        self._pk = _plant_kernels() if self._c is None else self._c.kernels
         self._advance = self._pk["rk4_advance"]
         self._last_duration, self._last_n_sub = -1.0, 1
+
+    @property
+    def compiled(self) -> bool:
+        """True if the plant runs on the compiled core (``cr_sim.c``), False: the numpy reference."""
+        return self._c is not None
 
     # ---- set-up --------------------------------------------------------------
     @property
@@ -295,6 +335,9 @@ class Plant:
         if np.any(self.cp[:, 12] <= 0.0):
             raise ModelError("the plant needs positive motor inertias for every cable")
         self._ws, self._rk = workspace(self.cp, 19 + 3 * robot.m)
+        c = getattr(self, "_c", None)
+        if c is not None:
+            c.bind_cables(self)
 
     def _set_body(self) -> None:
         r = self._robot
@@ -393,22 +436,13 @@ class Plant:
 
     # ---- stepping ------------------------------------------------------------
     def _evaluate(self, s: float = 0.0) -> None:
-        dx = np.empty_like(self.x)
-        bad = self._pk["evaluate"](
-            self.x,
-            self._omc,
-            s,
-            self._jam1,
-            self.cp,
-            self.RA,
-            self.sp,
-            dx,
-            self.f_plat,
-            self.f_winch,
-            self.tau,
-            self.ldot,
-            self._ws,
-        )
+        if self._c is not None:
+            bad = self._c.evaluate(s)
+        else:
+            bad = self._pk["evaluate"](
+                self.x, self._omc, s, self._jam1, self.cp, self.RA, self.sp, self._dx,
+                self.f_plat, self.f_winch, self.tau, self.ldot, self._ws,
+            )  # fmt: skip
         if bad >= 0:
             raise PoseError(f"plant: {self._robot.cable_label(bad)} geometry invalid at pose {self.pose()}")
 
@@ -435,16 +469,31 @@ class Plant:
 
         Raises
         ------
+        ModelError
+            If ``duration`` is not a finite positive number.
         PoseError
-            If the platform reached a pose where the pulley geometry is undefined.
+            If the platform reached a pose where the pulley geometry is undefined (or the state
+            became non-finite).
         """
+        if not (math.isfinite(duration) and duration > 0.0):
+            raise ModelError(
+                f"Plant.advance: duration must be a finite number of seconds > 0, got {duration!r}"
+            )
         omc = self._omc
         omc[:] = omega_cmd  # clipped to the speed limits (NaN -> 0) inside the kernel
-        if duration == self._last_duration:
-            n_sub = self._last_n_sub
-        else:
-            n_sub = max(1, math.ceil(duration / self.options.substep - 1e-9))
-            self._last_duration, self._last_n_sub = duration, n_sub
+        n_sub = self._substeps(duration)
+        c = self._c
+        if c is not None:
+            if jam is None:
+                self._cjam0[:] = 0.0
+                self._jam1[:] = 0.0
+            else:
+                self._cjam0[:] = jam[0]
+                self._jam1[:] = jam[1]
+            bad = c.advance(float(load_share[0]), float(load_share[1]), duration / n_sub, n_sub)
+            if bad >= 0:
+                self._raise_advance(bad)
+            return
         if jam is None:
             j0 = j1 = self._jam0
             self._jam1[:] = 0.0
@@ -473,8 +522,20 @@ class Plant:
             self._rk,
         )
         if bad >= 0:
-            what = "state diverged" if bad >= self.m else f"{self._robot.cable_label(bad)} geometry invalid"
-            raise PoseError(f"plant: {what} at pose {self.pose()}")
+            self._raise_advance(bad)
+
+    def _substeps(self, duration: float) -> int:
+        """Number of equal RK4 sub-steps (none longer than ``options.substep``) for ``duration``."""
+        if duration == self._last_duration:
+            return self._last_n_sub
+        n_sub = max(1, math.ceil(duration / self.options.substep - 1e-9))
+        self._last_duration, self._last_n_sub = duration, n_sub
+        return n_sub
+
+    def _raise_advance(self, bad: int) -> None:
+        """The :class:`PoseError` of an integration that returned ``bad`` (a cable row or ``m``)."""
+        what = "state diverged" if bad >= self.m else f"{self._robot.cable_label(bad)} geometry invalid"
+        raise PoseError(f"plant: {what} at pose {self.pose()}")
 
     # ---- faults --------------------------------------------------------------
     def set_torque_limit(self, cable: int, torque: float | None) -> None:
@@ -510,7 +571,10 @@ class Plant:
         """True pose ``[x, y, z, alpha, beta, gamma]`` (6,)."""
         out = np.empty(6)
         out[:3] = self.x[0:3]
-        self._ck["matrix_euler"](self.rotation(), out[3:])
+        R = self.rotation()
+        out[4] = math.atan2(-R[2, 0], math.hypot(R[0, 0], R[1, 0]))
+        out[3] = math.atan2(R[2, 1], R[2, 2])
+        out[5] = math.atan2(R[1, 0], R[0, 0])
         return out
 
     @property
@@ -553,6 +617,14 @@ class Plant:
         return float(E)
 
 
+def use_compiled() -> bool:
+    """True if new plants run on the compiled core (it is available and not switched off).
+
+    Tests compare both implementations by patching this function.
+    """
+    return _ccore.available()
+
+
 def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
     """Unit quaternion ``(w, x, y, z)`` of a rotation matrix (Shepperd's method)."""
     tr = np.trace(R)
@@ -569,3 +641,121 @@ def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
         q[1 + j] = (R[j, i] + R[i, j]) / s
         q[1 + k] = (R[k, i] + R[i, k]) / s
     return q / np.linalg.norm(q)
+
+
+class _CPlant:
+    """The plant's arrays bound to the compiled core (``cr_plant`` of ``cr_sim.h``).
+
+    Holds a ``cr_plant`` struct whose pointers reference the plant's own numpy buffers (state,
+    commands, jam forces, parameters, outputs), so that :meth:`advance` is one call with four
+    scalars. ``kernels`` are C twins of the reference kernels with the same signatures.
+    """
+
+    def __init__(self, plant: Plant) -> None:
+        mod = _ccore.load()
+        assert mod is not None
+        self.ffi, self.lib = mod.ffi, mod.lib
+        ffi = self.ffi
+        self._keep: list[object] = []
+        self.s = ffi.new("cr_plant *")
+        self.s.m = plant.m
+        for name, arr in (
+            ("x", plant.x),
+            ("omc", plant._omc),
+            ("jam0", plant._cjam0),
+            ("jam1", plant._jam1),
+            ("RA", plant.RA),
+            ("sp", plant.sp),
+            ("f_plat", plant.f_plat),
+            ("f_winch", plant.f_winch),
+            ("tau", plant.tau),
+            ("ldot", plant.ldot),
+            ("dx", plant._dx),
+        ):
+            setattr(self.s, name, self._ptr(arr))
+        self.bind_cables(plant)
+        self.kernels = {"evaluate": self._evaluate_k, "rk4_advance": self._advance_k}
+
+    def _ptr(self, arr: np.ndarray) -> object:
+        assert arr.dtype == np.float64 and arr.flags.c_contiguous
+        p = self.ffi.cast("double *", self.ffi.from_buffer(arr))
+        self._keep.append(arr)
+        return p
+
+    def bind_cables(self, plant: Plant) -> None:
+        """(Re)bind ``cp`` and the work memory (``_rebuild_cables`` replaces them)."""
+        assert plant.cp.flags.c_contiguous and plant._ws.flags.c_contiguous
+        self._cp, self._work = plant.cp, plant._ws  # kept alive while bound
+        self.s.cp = self.ffi.cast("double *", self.ffi.from_buffer(plant.cp))
+        self.s.work = self.ffi.cast("void *", self.ffi.from_buffer(plant._ws))
+
+    def advance(self, s0: float, s1: float, dt: float, n_sub: int) -> int:
+        """``cr_plant_advance``: -1, a cable row, m (diverged)."""
+        r = self.lib.cr_plant_advance(self.s, s0, s1, dt, n_sub)
+        if r == -2:
+            raise ModelError(
+                f"plant: invalid arguments to the compiled integrator (dt={dt!r}, n_sub={n_sub})"
+            )
+        return int(r)
+
+    def evaluate(self, s_load: float) -> int:
+        """``cr_plant_evaluate`` (jam = the plant's ``_jam1``)."""
+        return int(self.lib.cr_plant_evaluate(self.s, s_load))
+
+    # C twins of the reference kernels (same signatures; used by tests and code that calls
+    # ``plant._pk`` directly)
+    def _d(self, arr: np.ndarray) -> object:
+        a = np.ascontiguousarray(arr, dtype=np.float64)
+        return self.ffi.cast("double *", self.ffi.from_buffer(a)), a
+
+    def _evaluate_k(self, x, omc, s_load, jam, cp, RA, sp, dx, f_plat, f_winch, tau, ldot, ws=None) -> int:
+        m = cp.shape[0]
+        ws = np.zeros(int(self.lib.cr_sim_work_size(m)) // 8) if ws is None else ws
+        outs = (dx, f_plat, f_winch, tau, ldot)
+        for o in outs:
+            assert o.dtype == np.float64 and o.flags.c_contiguous
+        keep = [self._d(v) for v in (x, omc, jam, cp, RA, sp)]
+        ptr = [k[0] for k in keep] + [self.ffi.from_buffer("double[]", o) for o in outs]
+        r = self.lib.cr_sim_evaluate(
+            m,
+            ptr[0],
+            ptr[1],
+            float(s_load),
+            ptr[2],
+            ptr[3],
+            ptr[4],
+            ptr[5],
+            *ptr[6:],
+            self.ffi.from_buffer(ws),
+        )
+        return int(r)
+
+    def _advance_k(
+        self, x, omc, s0, s1, jam0, jam1, cp, RA, sp, dt, n_sub, f_plat, f_winch, tau, ldot, ws=None, rk=None
+    ) -> int:
+        m = cp.shape[0]
+        ws = np.zeros(int(self.lib.cr_sim_work_size(m)) // 8) if ws is None else ws
+        for o in (x, omc, f_plat, f_winch, tau, ldot):
+            assert o.dtype == np.float64 and o.flags.c_contiguous
+        keep = [self._d(v) for v in (jam0, jam1, cp, RA, sp)]
+        fb = self.ffi.from_buffer
+        r = self.lib.cr_sim_rk4_advance(
+            m,
+            fb("double[]", x),
+            fb("double[]", omc),
+            float(s0),
+            float(s1),
+            keep[0][0],
+            keep[1][0],
+            keep[2][0],
+            keep[3][0],
+            keep[4][0],
+            float(dt),
+            int(n_sub),
+            fb("double[]", f_plat),
+            fb("double[]", f_winch),
+            fb("double[]", tau),
+            fb("double[]", ldot),
+            fb(ws),
+        )
+        return int(r)

@@ -12,8 +12,9 @@ from typing import Literal
 
 import numpy as np
 
+from cablerobot import _ccore
 from cablerobot.control import ApcController, ControlEvent, SampledReference, StdController
-from cablerobot.control._kernels import kernels as _ctl_kernels
+from cablerobot.control._kernels import fk_gauss_newton as _fk_reference
 from cablerobot.control.controllers import apc_redundancy_message
 from cablerobot.control.tuning import check_gains, suggest_gains
 from cablerobot.errors import ModelError, ScenarioError
@@ -147,7 +148,10 @@ def load_log(path: str | Path) -> SimulationLog:
                     kw["events"] = tuple(
                         ControlEvent(float(t), str(k), int(c), str(r))
                         for t, k, c, r in zip(
-                            z["events_t"], z["events_kind"], z["events_cable"], z["events_reason"],
+                            z["events_t"],
+                            z["events_kind"],
+                            z["events_cable"],
+                            z["events_reason"],
                             strict=True,
                         )
                     )
@@ -201,6 +205,40 @@ class _Events:
             return 0.0
         r = self.o.jam_ramp
         return self.o.jam_force * min(_smoothstep((t - a) / r), _smoothstep((b - t) / r))
+
+    def shares(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`share` at every time of ``t`` (the same numbers, computed with numpy)."""
+        out = np.zeros(t.shape)
+        if not self.has:
+            return out
+        (l0, _), (u0, _) = self.load, self.unload
+        up = (t >= l0) & (t < u0)
+        down = t >= u0
+        out[up] = _smoothstep_v((t[up] - l0) / self.o.load_ramp)
+        out[down] = 1.0 - _smoothstep_v((t[down] - u0) / self.o.unload_ramp)
+        return out
+
+    def jam_forces(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`jam_force` at every time of ``t``."""
+        if not self.has:
+            return np.zeros(t.shape)
+        return _jam_profile(t, self.jam[0], self.jam[1], self.o.jam_ramp, self.o.jam_force)
+
+
+def _smoothstep_v(x: np.ndarray) -> np.ndarray:
+    """:func:`_smoothstep` elementwise (same operations, same results)."""
+    x = np.minimum(np.maximum(x, 0.0), 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
+def _jam_profile(t: np.ndarray, a: float, b: float, ramp: float, force: float) -> np.ndarray:
+    """``force * min(smooth((t - a) / ramp), smooth((b - t) / ramp))`` inside ``[a, b]``, else 0."""
+    out = np.zeros(t.shape)
+    on = (a <= t) & (t <= b)
+    if on.any():
+        ti = t[on]
+        out[on] = force * np.minimum(_smoothstep_v((ti - a) / ramp), _smoothstep_v((b - ti) / ramp))
+    return out
 
 
 class _Faults:
@@ -288,6 +326,185 @@ class _Faults:
                 r = f.ramp
                 out += f.value * min(_smoothstep((t - a) / r), _smoothstep((b - t) / r))
         return out
+
+    def jam_forces(self, t: np.ndarray) -> np.ndarray:
+        """:meth:`jam_force` at every time of ``t`` (summed in the same order)."""
+        out = np.zeros(t.shape)
+        for f, a, b, *_ in self.jams:
+            out += _jam_profile(t, a, b, f.ramp, f.value)
+        return out
+
+
+class _EncoderFK:
+    """Forward kinematics of the logged encoder angles (controller's model), warm-started.
+
+    ``cr_sim_fk`` of the compiled core when it is available, else the numpy reference
+    :func:`cablerobot.control._kernels.fk_gauss_newton` (same iteration, 8 Gauss-Newton steps,
+    step tolerance 1e-10).
+    """
+
+    ITERATIONS = 8
+    TOL = 1e-10
+
+    def __init__(self, model: Robot, start: np.ndarray) -> None:
+        self.a = np.ascontiguousarray(model.frame_anchors, dtype=float)
+        self.b = np.ascontiguousarray(model.platform_anchors, dtype=float)
+        self.RA = np.ascontiguousarray(model.pulley_rotations, dtype=float)
+        self.rp = np.ascontiguousarray(model.pulley_radii, dtype=float)
+        self.m = model.m
+        self.pose = np.array(start, dtype=float)
+        self.out = np.empty(6)
+        self.lengths = np.empty(model.m)
+        mod = _ccore.load()
+        self._c = None
+        if mod is not None:
+            ffi, lib = mod.ffi, mod.lib
+            self.work = np.zeros(int(lib.cr_sim_fk_work_size(model.m)) // 8 + 1)
+            self.resid = ffi.new("double *")
+            ptr = [ffi.cast("double *", ffi.from_buffer(v)) for v in
+                   (self.lengths, self.pose, self.a, self.b, self.RA, self.rp, self.out)]  # fmt: skip
+            self._c = (lib.cr_sim_fk, ptr, ffi.cast("void *", ffi.from_buffer(self.work)))
+
+    def solve(self, lengths: np.ndarray) -> np.ndarray:
+        """Pose (6,) whose model lengths match ``lengths`` (m,); the next call starts from it.
+
+        Returns an internal buffer (overwritten by the next call).
+        """
+        if self._c is None:
+            _fk_reference(lengths, self.pose, self.a, self.b, self.RA, self.rp, self.ITERATIONS, self.TOL,
+                          self.out)  # fmt: skip
+        else:
+            fn, p, work = self._c
+            self.lengths[:] = lengths
+            fn(self.m, p[0], p[1], p[2], p[3], p[4], p[5], self.ITERATIONS, self.TOL, p[6], self.resid, work)
+        self.pose[:] = self.out
+        return self.out
+
+
+def _c_log(ffi, L: dict, fk: _EncoderFK, enc: np.ndarray, fmeas: np.ndarray, l0: np.ndarray,
+           c_len: np.ndarray):  # fmt: skip
+    """A ``cr_sim_log`` writing the plant-side traces of ``L`` (row 0 first) in the compiled core.
+
+    Returns the struct and the list of arrays it points into (keep it alive while the log is used).
+    """
+    lg = ffi.new("cr_sim_log *")
+    keep = []
+
+    def ptr(v: np.ndarray):
+        v = v if v.flags.c_contiguous and v.dtype == np.float64 else np.ascontiguousarray(v, dtype=np.float64)
+        keep.append(v)
+        return ffi.cast("double *", ffi.from_buffer(v))
+
+    lg.m = fk.m
+    lg.n_rows = L["t"].shape[0]
+    lg.row = 0
+    for name in ("true_pose", "encoder_pose", "forces_true", "forces_measured", "motor_angles", "omega_cmd",
+                 "motor_torques"):  # fmt: skip
+        setattr(lg, name, ptr(L[name]))
+    lg.enc, lg.fmeas, lg.l0, lg.c_len = ptr(enc), ptr(fmeas), ptr(l0), ptr(c_len)
+    lg.a, lg.b, lg.RA, lg.rp = ptr(fk.a), ptr(fk.b), ptr(fk.RA), ptr(fk.rp)
+    lg.fk_pose, lg.fk_lengths = ptr(fk.pose), ptr(fk.lengths)
+    lg.fk_iterations, lg.fk_tol = fk.ITERATIONS, fk.TOL
+    lg.fk_work = ffi.cast("void *", ffi.from_buffer(fk.work))
+    keep.append(fk.work)
+    return lg, keep
+
+
+def _compiled_loop(
+    plant, ctl, ev, fl, L, fk, enc, fmeas, bias, noise, q, dt, n_steps, log_every, shares, jams, step_times,
+    model, progress,
+) -> None:  # fmt: skip
+    """The closed loop of :func:`run_handling` with the plant, its sensors and the logging in the core.
+
+    Same cycle as the reference loop there (events, faults, sensors, ``ctl.step``, log, plant) with
+    the per-cycle work as compiled calls: ``cr_loop_cycle`` (command, jam force, RK4 sub-steps and,
+    without faults, the next cycle's quantised encoders and force readings), ``cr_loop_sense`` (the
+    readings, with faults: after the faults act on the plant) and ``cr_sim_log_sample`` (true pose,
+    encoder FK, plant-side traces); the same numbers as the reference loop with the numpy plant
+    (tests/test_c_sim.py).
+    """
+    cpl = plant._c
+    ffi, lib = cpl.ffi, cpl.lib
+    perf = time.perf_counter
+    m = plant.m
+    c_plant = cpl.s
+    c_sense, c_cycle, c_log_sample = lib.cr_loop_sense, lib.cr_loop_cycle, lib.cr_sim_log_sample
+    l0, c_len = model.length_offsets, model.drum_radii / model.gear_ratios
+    c_log, _keep = _c_log(ffi, L, fk, enc, fmeas, l0, c_len)  # _keep: the arrays c_log points into
+    has_object, faults = ev.has, fl.any
+    n_sub = plant._substeps(dt)
+    lp = ffi.new("cr_sim_loop *")
+    lp.plant = c_plant
+    lp.dt, lp.n_sub = dt / n_sub, n_sub
+    lp.q, lp.inv_q = q, 1.0 / q
+    lp.bias, lp.noise, lp.enc, lp.fmeas = (
+        ffi.cast("double *", ffi.from_buffer(v)) for v in (bias, noise, enc, fmeas)
+    )
+    lp.n_noise, lp.row = noise.shape[0], 0
+    # without faults the plant cycle reads the next cycle's sensors itself (nothing changes them in
+    # between: attaching or detaching the object keeps the motor angles and the cable forces)
+    lp.sense_after = 0 if faults else 1
+    if not faults:
+        c_sense(lp)
+    load0, unload1 = ev.load[0], ev.unload[1]
+    attached = plant.payload_attached
+    shares_l, jams_l = shares.tolist(), jams.tolist()
+    L_t, L_target, L_ftar, L_eta = L["t"], L["target_pose"], L["forces_target"], L["eta"]
+    L_w, L_feas, L_share, L_jam = L["observed_wrench"], L["feasible"], L["load_share"], L["jam_force"]
+    omega_obj, c_omega = None, None
+    infeasible_seen = 0
+    next_progress = 0
+    j = 0
+    log_left = 0
+    s_prev = 0.0
+    jf_prev = 0.0
+    for k in range(n_steps):
+        t = k * dt
+        if has_object:  # hook the object on when loading starts, off when unloading ends
+            if not attached and load0 <= t < unload1:
+                plant.attach_payload()
+                attached = True
+            elif attached and t >= unload1:
+                plant.detach_payload()
+                attached = False
+        if faults:
+            fl.update(t, plant)
+            c_sense(lp)
+            fl.sensors(fmeas, enc)
+        t1 = perf()
+        omega = ctl.step(t, enc, fmeas)
+        step_times[k] = perf() - t1
+        if not ctl.feasible:
+            infeasible_seen += 1
+        if omega is not omega_obj:  # the controller's command buffer (the same one cycle after cycle)
+            if omega.dtype != np.float64 or not omega.flags.c_contiguous or omega.shape != (m,):
+                raise ModelError(f"controller returned a command of shape {omega.shape}, {omega.dtype}")
+            omega_obj = omega
+            c_omega = ffi.cast("double *", ffi.from_buffer(omega))
+            c_log.omega = lp.omega = c_omega
+        s1 = shares_l[k]
+        jf1 = jams_l[k]
+        if log_left == 0:
+            log_left = log_every
+            L_t[j] = t
+            L_target[j] = ctl.target_pose
+            c_log_sample(c_plant, c_log)  # true pose, encoder FK, forces, angles, command, torques
+            L_ftar[j] = ctl.forces_target
+            L_eta[j] = ctl.eta
+            L_w[j] = ctl.observed_wrench
+            L_feas[j] = infeasible_seen == 0
+            infeasible_seen = 0
+            L_share[j] = s_prev
+            L_jam[j] = jf_prev
+            j += 1
+        log_left -= 1
+        bad = c_cycle(lp, s_prev, s1, -jf_prev, -jf1)
+        if bad >= 0:
+            plant._raise_advance(bad)
+        s_prev, jf_prev = s1, jf1
+        if progress is not None and k >= next_progress:
+            progress(k / n_steps)
+            next_progress += max(1, n_steps // 100)
 
 
 def _force_gains(robot: Robot, sc: Scenario, home: np.ndarray) -> tuple[float, float]:
@@ -461,12 +678,8 @@ def run_handling(
         "jam_force": np.empty(n_log),
     }
     step_times = np.empty(n_steps)
-    fk = _ctl_kernels()["fk_gauss_newton"]
-    a, b = np.ascontiguousarray(model.frame_anchors), np.ascontiguousarray(model.platform_anchors)
-    RA, rp = np.ascontiguousarray(model.pulley_rotations), np.ascontiguousarray(model.pulley_radii)
     l0, c_len = model.length_offsets, model.drum_radii / model.gear_ratios
-    fk_pose = home.astype(float).copy()
-    fk_out = np.empty(6)
+    fk = _EncoderFK(model, home)
     enc = np.empty(m)
     fmeas = np.empty(m)
     jam0 = np.zeros(3)
@@ -474,73 +687,80 @@ def run_handling(
     infeasible_seen = 0
     next_progress = 0
     perf = time.perf_counter
-    # numba compilation (or cache load) of every kernel before the clock starts
+    # compilation / cache load of every kernel of the controller before the clock starts
     ctl_probe = _controller(controller, model, ref, sc)
     ctl_probe.step(0.0, motor_angles_from_lengths(model, cable_lengths(model, home)), f0)
     gc_was_enabled = gc.isenabled()
     gc.disable()  # the loop allocates almost nothing; a collection would only add latency outliers
     t_wall0 = perf()
+    # load share and jam force at the end of every cycle (t + dt), as the scalar functions give them
+    t_next = np.arange(n_steps) * dt + dt
+    shares = ev.shares(t_next)
+    jams = ev.jam_forces(t_next)
+    if fl.jams:
+        jams += fl.jam_forces(t_next)
     j = 0
     s_prev = 0.0
     jf_prev = 0.0
     inv_q = 1.0 / q
     motor_angles, f_winch = plant.motor_angles, plant.f_winch
+    cpl = plant._c  # the plant on the compiled core (None: numpy reference)
     try:
-        for k in range(n_steps):
-            t = k * dt
-            # events: hook the object on when loading starts, off when unloading ends
-            if ev.has:
-                if not plant.payload_attached and ev.load[0] <= t < ev.unload[1]:
-                    plant.attach_payload()
-                    motor_angles = plant.motor_angles
-                elif plant.payload_attached and t >= ev.unload[1]:
-                    plant.detach_payload()
-                    motor_angles = plant.motor_angles
-            if fl.any:
-                fl.update(t, plant)
-            np.multiply(motor_angles, inv_q, out=enc)
-            np.round(enc, out=enc)
-            enc *= q
-            np.add(f_winch, bias, out=fmeas)
-            fmeas += noise[k]
-            if fl.any:
-                fl.sensors(fmeas, enc)
-            t1 = perf()
-            omega = ctl.step(t, enc, fmeas)
-            step_times[k] = perf() - t1
-            if not ctl.feasible:
-                infeasible_seen += 1
-            s1 = ev.share(t + dt) if ev.has else 0.0
-            jf1 = ev.jam_force(t + dt) if ev.has else 0.0
-            if fl.jams:
-                jf1 += fl.jam_force(t + dt)
-            if k % log_every == 0:
-                L["t"][j] = t
-                L["target_pose"][j] = ctl.target_pose
-                L["true_pose"][j] = plant.pose()
-                fk(l0 + c_len * enc, fk_pose, a, b, RA, rp, 8, 1e-10, fk_out)
-                fk_pose[:] = fk_out
-                L["encoder_pose"][j] = fk_out
-                L["forces_true"][j] = plant.f_plat
-                L["forces_measured"][j] = fmeas
-                L["forces_target"][j] = ctl.forces_target
-                L["eta"][j] = ctl.eta
-                L["observed_wrench"][j] = ctl.observed_wrench
-                L["feasible"][j] = infeasible_seen == 0
-                infeasible_seen = 0
-                L["motor_angles"][j] = enc
-                L["omega_cmd"][j] = omega
-                L["motor_torques"][j] = plant.tau
-                L["load_share"][j] = s_prev
-                L["jam_force"][j] = jf_prev
-                j += 1
-            jam0[2] = -jf_prev
-            jam1[2] = -jf1
-            plant.advance(omega, dt, (s_prev, s1), (jam0, jam1))
-            s_prev, jf_prev = s1, jf1
-            if progress is not None and k >= next_progress:
-                progress(k / n_steps)
-                next_progress += max(1, n_steps // 100)
+        if cpl is not None:
+            _compiled_loop(plant, ctl, ev, fl, L, fk, enc, fmeas, bias, noise, q, dt, n_steps, log_every,
+                           shares, jams, step_times, model, progress)  # fmt: skip
+        else:
+            for k in range(n_steps):
+                t = k * dt
+                # events: hook the object on when loading starts, off when unloading ends
+                if ev.has:
+                    if not plant.payload_attached and ev.load[0] <= t < ev.unload[1]:
+                        plant.attach_payload()
+                        motor_angles = plant.motor_angles
+                    elif plant.payload_attached and t >= ev.unload[1]:
+                        plant.detach_payload()
+                        motor_angles = plant.motor_angles
+                if fl.any:
+                    fl.update(t, plant)
+                np.multiply(motor_angles, inv_q, out=enc)
+                np.round(enc, out=enc)
+                enc *= q
+                np.add(f_winch, bias, out=fmeas)
+                fmeas += noise[k]
+                if fl.any:
+                    fl.sensors(fmeas, enc)
+                t1 = perf()
+                omega = ctl.step(t, enc, fmeas)
+                step_times[k] = perf() - t1
+                if not ctl.feasible:
+                    infeasible_seen += 1
+                s1 = float(shares[k])
+                jf1 = float(jams[k])
+                if k % log_every == 0:
+                    L["t"][j] = t
+                    L["target_pose"][j] = ctl.target_pose
+                    L["true_pose"][j] = plant.pose()
+                    L["encoder_pose"][j] = fk.solve(l0 + c_len * enc)
+                    L["forces_true"][j] = plant.f_plat
+                    L["forces_measured"][j] = fmeas
+                    L["forces_target"][j] = ctl.forces_target
+                    L["eta"][j] = ctl.eta
+                    L["observed_wrench"][j] = ctl.observed_wrench
+                    L["feasible"][j] = infeasible_seen == 0
+                    infeasible_seen = 0
+                    L["motor_angles"][j] = enc
+                    L["omega_cmd"][j] = omega
+                    L["motor_torques"][j] = plant.tau
+                    L["load_share"][j] = s_prev
+                    L["jam_force"][j] = jf_prev
+                    j += 1
+                jam0[2] = -jf_prev
+                jam1[2] = -jf1
+                plant.advance(omega, dt, (s_prev, s1), (jam0, jam1))
+                s_prev, jf_prev = s1, jf1
+                if progress is not None and k >= next_progress:
+                    progress(k / n_steps)
+                    next_progress += max(1, n_steps // 100)
     finally:
         if gc_was_enabled:
             gc.enable()
