@@ -115,9 +115,44 @@ def test_claims_undecided_without_data():
 def test_markdown_to_html_escapes_and_lists():
     text = "# A <b>\n\n1. **ok** x\n   - numbers: 3 < 4\n2. two\n\n![fig](a.png)\n\npara *it* `c`"
     out = markdown_to_html(text)
-    assert "<h1>A &lt;b&gt;</h1>" in out
-    assert "<ol><li><strong>ok</strong> x<br>numbers: 3 &lt; 4</li><li>two</li></ol>" in out
+    assert "<h1>A &lt;b&gt;</h1>" in out and "<b>" not in out  # raw HTML is escaped
+    first = out.split("<ol>\n<li>", 1)[1]
+    assert first.startswith("<strong>ok</strong> x\n<ul>\n<li>numbers: 3 &lt; 4</li>")  # nested list
+    assert "<li>two</li>" in out
     assert '<img src="a.png"' in out and "<em>it</em>" in out and "<code>c</code>" in out
+
+
+def _external_refs(page: str) -> list[str]:
+    """Every src/href of the page that is not a data URI or an in-page anchor."""
+    refs = re.findall(r"""(?:src|href)\s*=\s*["']([^"']*)["']""", page, flags=re.I)
+    return [r for r in refs if not r.startswith(("data:", "#"))]
+
+
+def test_markdown_to_html_embeds_figures_and_renders_tables(tmp_path):
+    import base64
+
+    pngs = {}
+    for k, name in enumerate(("one.png", "two words.png")):
+        pngs[name] = b"\x89PNG\r\n\x1a\n" + bytes([k]) * (50 + k)  # distinct contents
+        (tmp_path / name).write_bytes(pngs[name])
+    text = ("# R\n\n![first](one.png)\n\n| a | b |\n|---|---|\n| 1 | 2 |\n| 3 | 4 |\n\n"
+            "![second](two%20words.png)\n")
+    page = markdown_to_html(text, base=tmp_path)
+    srcs = re.findall(r'<img src="([^"]+)"', page)
+    assert [base64.b64decode(s.split(",", 1)[1]) for s in srcs] == list(pngs.values())
+    assert all(s.startswith("data:image/png;base64,") for s in srcs)
+    assert _external_refs(page) == []
+    assert page.count("<tr>") == 3 and page.count("<td>") == 4 and "<th>a</th>" in page
+    # an image that is no file of the folder stays a link, with one warning
+    with pytest.warns(UserWarning, match="missing.png"):
+        page = markdown_to_html("![x](missing.png)", base=tmp_path)
+    assert '<img src="missing.png"' in page
+
+
+def test_markdown_to_html_names_the_extra_without_markdown_it(monkeypatch):
+    monkeypatch.setitem(sys.modules, "markdown_it", None)
+    with pytest.raises(ImportError, match=r"cablerobot\[report\]"):
+        markdown_to_html("# x")
 
 
 @pytest.mark.slow
@@ -145,5 +180,38 @@ def test_reproduce_quick_writes_report_backed_by_summary(tmp_path):
     r = summary["handling"]["apc_vs_std"]["pose_error_fk"]["position_max_m"]
     assert f"ratio {r:.3g}" in claims_md
     assert re.search(r"\d+ of 4 reproduced", report)
-    for img in ("path_study.png", "handling.png", "preload_tradeoff.png"):
+    figures = ("robot.png", "path_study.png", "handling.png", "preload_tradeoff.png")
+    for img in figures:
         assert f"]({img})" in report
+    assert report.index("](robot.png)") < report.index("## Claims of the paper")  # the robot on top
+    # the HTML holds every figure of the report as a data URI, byte for byte, and fetches nothing
+    import base64
+
+    page = (out / "report.html").read_text()
+    srcs = re.findall(r'<img src="([^"]+)"', page)
+    assert [base64.b64decode(s.split(",", 1)[1]) for s in srcs] == [(out / f).read_bytes() for f in figures]
+    assert _external_refs(page) == []
+    n_tables = len(re.findall(r"^\|(?:\s*:?-+:?\s*\|)+\s*$", report, flags=re.M))  # separator rows
+    assert n_tables > 0 and page.count("<table>") == n_tables
+
+
+def test_info_out_writes_summary_with_robot_picture_on_top(tmp_path, capsys):
+    from matplotlib.image import imread
+
+    from cablerobot.cli.info import format_robot_summary
+    from cablerobot.cli.main import main
+
+    out = tmp_path / "info"
+    assert main(["info", "planar4", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    text = format_robot_summary(load_robot("planar4"))
+    assert printed.startswith(text)
+    md = (out / "info.md").read_text()
+    assert md.index("](robot.png)") < md.index(text)  # the picture on top, then the summary
+    assert (out / "info.txt").read_text() == text + "\n"
+    img = imread(out / "robot.png")
+    assert img.ndim == 3 and img.shape[0] > 200 and float(img[..., :3].std()) > 0.05  # not blank
+    # a second run needs --force, and the folder is left as it was
+    assert main(["info", "planar4", "--out", str(out)]) == 2
+    assert sorted(p.name for p in out.iterdir()) == ["info.md", "info.txt", "robot.png"]
+    assert main(["info", "planar4", "--out", str(out), "--force"]) == 0

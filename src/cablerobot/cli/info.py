@@ -1,8 +1,15 @@
-"""``cablerobot info [ROBOT]``: a summary of a robot model."""
+"""``cablerobot info [ROBOT] [--out DIR]``: a summary of a robot model.
+
+The summary goes to stdout. With ``--out`` the command also writes ``DIR/info.md`` (a picture
+of the robot on top, then the summary), ``DIR/info.txt`` (the summary) and ``DIR/robot.png``
+(:func:`cablerobot.viz.png.robot_picture`: the robot at the middle of its default path with the
+exact preload at eta = 0.5; needs matplotlib, the ``plot`` extra).
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -12,7 +19,7 @@ from cablerobot.cli._common import add_robot_argument, load_cli_robot
 if TYPE_CHECKING:
     from cablerobot.model.robot import Robot
 
-__all__ = ["format_robot_summary", "register", "run"]
+__all__ = ["format_robot_summary", "register", "run", "write_info"]
 
 _PATTERN_TEXT = {
     "3R3T": "spatial", "1R2T": "planar, x-y plane", "3T": "point mass", "2T": "point mass, x-y plane"
@@ -39,9 +46,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="summary of a robot model (sizes, anchors, pulleys, limits, mass)",
         description="Print a summary of a robot: motion pattern, m, n, redundancy, frame box, per-cable "
         "frame and platform anchors (cables numbered from 1), pulleys, force limits, platform mass and "
-        "inertia, cable and winch parameters.",
+        "inertia, cable and winch parameters. --out DIR also writes info.md with a picture of the robot "
+        "(robot.png, matplotlib) on top, and info.txt.",
     )
     add_robot_argument(p)
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="also write info.md, info.txt and a picture of the robot (robot.png) into DIR")
+    p.add_argument("--force", action="store_true", help="write into a non-empty --out folder")
     p.set_defaults(func=run)
 
 
@@ -143,7 +154,52 @@ def format_robot_summary(robot: Robot) -> str:
     return "\n".join(lines)
 
 
+def write_info(robot: Robot, out: Path, text: str | None = None) -> list[Path]:
+    """Write ``info.md`` (robot picture on top, then the summary), ``info.txt`` and ``robot.png``.
+
+    Parameters
+    ----------
+    robot : Robot
+    out : Path
+        An existing folder.
+    text : str, optional
+        The summary (default :func:`format_robot_summary`).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    from cablerobot.viz.png import robot_picture
+
+    text = format_robot_summary(robot) if text is None else text
+    name = robot.name or "robot"
+    png = robot_picture(robot, out / "robot.png")
+    md = out / "info.md"
+    md.write_text(
+        f"# {name}\n\n![{name}](robot.png)\n\nThe robot at the middle of its default path with the "
+        "exact preload at eta = 0.5 for gravity: cables numbered from 1, coloured by force (`cablerobot "
+        f"view` draws the same scene in 3-D).\n\n```text\n{text}\n```\n",
+        encoding="utf-8",
+    )
+    txt = out / "info.txt"
+    txt.write_text(text + "\n", encoding="utf-8")
+    return [md, txt, png]
+
+
 def run(args: argparse.Namespace) -> int:
+    """Print the summary (and write the ``--out`` files); returns 0."""
+    from cablerobot.cli._common import check_out_dir, prepare_out_dir
+
+    if args.out is not None:
+        check_out_dir(args.out, args.force)  # before loading, leaves nothing behind
     robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
-    print(format_robot_summary(robot))
+    text = format_robot_summary(robot)
+    print(text)
+    if args.out is not None:
+        from cablerobot.viz._deps import require_matplotlib
+
+        require_matplotlib()  # a missing extra creates no folder
+        files = write_info(robot, prepare_out_dir(args.out, args.force), text)
+        print(f"\nwrote {', '.join(str(f) for f in files)}")
     return 0

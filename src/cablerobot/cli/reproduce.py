@@ -3,8 +3,10 @@
 Runs the path study (vertical path z = 0..3 m, 1 mm steps, eta 0.2/0.5/0.8, all
 solvers), the handling task (STD and APC on the bundled scenario) and the preload
 trade-off, then writes ``report.md``, ``report.html``, ``summary.json``, the figures
-and the logs into ``--out`` (default ``reproduce-report``). ``--quick`` runs a coarse
-path (1 cm) and a short handling task (for tests and a first look).
+(a picture of the robot on top) and the logs into ``--out`` (default ``reproduce-report``).
+``report.html`` holds its figures (one file to mail; needs the ``report`` extra,
+markdown-it-py). ``--quick`` runs a coarse path (1 cm) and a short handling task (for
+tests and a first look).
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "reproduce",
         help="run the paper's studies and write a report with its claims checked",
         description="Path study (Fig. 3), handling task with STD and APC (Fig. 5) and the preload "
-                    "trade-off; writes report.md/report.html with the figures, the tables and a claims "
-                    "section, plus summary.json.",
+                    "trade-off; writes report.md/report.html with a picture of the robot, the figures, "
+                    "the tables and a claims section, plus summary.json. report.html embeds its figures "
+                    "(one file to mail).",
     )
     p.add_argument("--quick", action="store_true",
                    help="coarse path (1 cm steps) and the first 6 s of the handling task")
@@ -41,7 +44,11 @@ def run(args: argparse.Namespace) -> int:
     import time
 
     from cablerobot.cli._common import prepare_out_dir, progress
+    from cablerobot.studies.reproduce import require_markdown_it
+    from cablerobot.viz._deps import require_matplotlib
 
+    require_matplotlib()  # a missing extra fails before the long run, not after it
+    require_markdown_it()
     if args.seed is not None and args.seed < 0:  # before the long path study, and before --out
         raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     out = prepare_out_dir(args.out, args.force)

@@ -164,7 +164,7 @@ def _g_vec(v: np.ndarray) -> str:
 #: a centre of gravity farther from the platform anchors' centre than this times the platform size is suspect
 COG_RANGE_FACTOR = 2.0
 
-#: largest |z component| of a planar robot's pulley swivel axis accepted as "in the plane"
+#: largest ``|z component|`` of a planar robot's pulley swivel axis accepted as "in the plane"
 PLANAR_AXIS_TOL = 1e-6
 
 

@@ -35,7 +35,7 @@ __all__ = [
 ]
 
 FORMAT = "cablerobot-robot/1"
-#: largest entry of |R^T R - I| accepted for a pulley rotation matrix
+#: largest entry of ``|R^T R - I|`` accepted for a pulley rotation matrix
 ORTHONORMAL_TOL = 1e-6
 #: two cables whose frame anchors and platform anchors are both closer than this (m) are the same cable
 DUPLICATE_TOL = 1e-9

@@ -2,7 +2,7 @@
 
 WireX (ISW's cable robot toolbox) stores a robot as
 
-.. code-block:: xml
+.. code-block:: text
 
     <models>
       <robot name=".." motionpattern="3R3T">

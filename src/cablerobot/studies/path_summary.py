@@ -114,7 +114,7 @@ def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
     method and eta: poses computed, feasible poses, first infeasible pose, feasible ranges,
     largest jump between neighbouring feasible poses, seconds per pose), ``feasibility_limits``
     (the ends of the feasible ranges of the reference series: exact if computed), ``apc_vs_cf`` (max
-    |exact(eta=0.5) - cf| where CF is feasible) and ``solver_agreement`` (exact against
+    ``|exact(eta=0.5) - cf|`` where CF is feasible) and ``solver_agreement`` (exact against
     SLSQP/COBYLA where both are feasible).
     """
     ax = res.axis_values

@@ -8,7 +8,7 @@ whether the simulation reproduces it, from the two summaries only, so that every
 verdict in the report is backed by a number in ``summary.json``:
 
 (a) ``eta_half_equals_cf``: adaptive preload with eta = 0.5 equals the closed-form
-    method: max |f_APC(0.5) - f_CF| over the poses where CF is feasible <= ``cf_tol``
+    method: ``max |f_APC(0.5) - f_CF|`` over the poses where CF is feasible <= ``cf_tol``
     and the exact solver feasible there.
 (b) ``feasibility_limit``: along the vertical path the optimisation stops being
     feasible at one height for every eta (feasibility does not depend on eta), inside
@@ -24,9 +24,7 @@ verdict in the report is backed by a number in ``summary.json``:
 
 from __future__ import annotations
 
-import html
 import math
-import re
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field
@@ -40,6 +38,7 @@ __all__ = [
     "check_claims",
     "format_claims",
     "markdown_to_html",
+    "require_markdown_it",
     "run_reproduce",
     "write_report",
 ]
@@ -466,6 +465,7 @@ def run_reproduce(
     from cablerobot.studies.workspace import vertical_path_tradeoff
     from cablerobot.studies.workspace_plots import plot_preload_tradeoff
 
+    require_markdown_it()  # a missing extra fails here, not after the studies
     s = settings or ReproduceSettings()
     out = Path(out)
     say = log or (lambda _msg: None)
@@ -473,6 +473,10 @@ def run_reproduce(
     plt = import_pyplot()
     timing: dict[str, float] = {}
     files: list[str] = []
+    from cablerobot.viz.png import robot_picture
+
+    robot_picture(robot, out / "robot.png")
+    files.append("robot.png")
 
     say(f"[1/4] path study: vertical path z = 0..3 m, step {s.path_step:g} m")
     t0 = time.perf_counter()
@@ -541,7 +545,11 @@ def write_report(
     tradeoff_text: str,
     claims: list[ClaimCheck],
 ) -> Path:
-    """Write ``report.md`` and ``report.html`` into ``out``; returns the markdown file."""
+    """Write ``report.md`` and ``report.html`` into ``out``; returns the markdown file.
+
+    The HTML page holds its figures as data URIs (one file that can be mailed); the markdown
+    file links them by name. A ``robot.png`` listed in ``summary["files"]`` goes on top.
+    """
     s = summary["settings"]
     n_ok = sum(c.reproduced is True for c in claims)
     t = summary["timing_s"]
@@ -557,6 +565,10 @@ def write_report(
         f"Every number below is in `summary.json`. Run time: path study {t['path_study']:.1f} s, handling "
         f"{t['handling']:.1f} s, preload trade-off {t['preload_tradeoff']:.1f} s.",
         "",
+        *([f"![the robot {summary['robot']}](robot.png)", "",
+           "The robot at the middle of its default path with the exact preload at eta = 0.5 for gravity: "
+           "frame anchors and pulleys with their cable numbers, cables coloured by force (`cablerobot view` "
+           "draws the same scene in 3-D).", ""] if "robot.png" in summary.get("files", []) else []),
         f"## Claims of the paper ({n_ok} of {len(claims)} reproduced)",
         "",
         format_claims(claims),
@@ -599,87 +611,111 @@ def write_report(
     text = "\n".join(lines)
     md = out / "report.md"
     md.write_text(text, encoding="utf-8")
-    (out / "report.html").write_text(markdown_to_html(text, title="cablerobot reproduce"), encoding="utf-8")
+    page = markdown_to_html(text, title="cablerobot reproduce", base=out)
+    (out / "report.html").write_text(page, encoding="utf-8")
     return md
 
 
 # --------------------------------------------------------------------------- html
 
-_INLINE = [
-    (re.compile(r"`([^`]+)`"), r"<code>\1</code>"),
-    (re.compile(r"\*\*([^*]+)\*\*"), r"<strong>\1</strong>"),
-    (re.compile(r"(?<![\w*])\*([^*\s][^*]*)\*(?![\w*])"), r"<em>\1</em>"),
-]
+_MIME = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".gif": "image/gif",
+         ".svg": "image/svg+xml", ".webp": "image/webp"}
+
+_STYLE = ("body{font-family:sans-serif;max-width:80em;margin:2em auto;padding:0 1em;line-height:1.4}"
+          "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px}"
+          "code{background:#f3f3f3}img{max-width:100%}")
 
 
-def _inline(text: str) -> str:
-    out = html.escape(text, quote=False)
-    for pat, rep in _INLINE:
-        out = pat.sub(rep, out)
-    return out
+def require_markdown_it() -> Any:
+    """``markdown_it.MarkdownIt``, or an ImportError that names the ``report`` extra."""
+    try:
+        from markdown_it import MarkdownIt
+    except ImportError as exc:
+        raise ImportError(
+            'the HTML report needs markdown-it-py, which is not installed: pip install "cablerobot[report]" '
+            "(or pip install markdown-it-py)"
+        ) from exc
+    return MarkdownIt
 
 
-def markdown_to_html(text: str, title: str = "report") -> str:
-    """HTML for the small markdown subset the report uses.
+def _data_uri(src: str, base: Path) -> str | None:
+    """``src`` (a file name relative to ``base``) as a base64 data URI; ``None`` if it is not a local file."""
+    import base64
+    from urllib.parse import unquote, urlparse
 
-    Headings (``#``...), paragraphs, images on their own line, ``|`` tables, numbered
-    and bulleted lists (one nesting level), inline code, bold and italics.
+    if urlparse(src).scheme:  # http:, data:, ...: not a local file
+        return None
+    f = base / unquote(src)
+    mime = _MIME.get(f.suffix.lower())
+    if mime is None or not f.is_file():
+        return None
+    return f"data:{mime};base64," + base64.b64encode(f.read_bytes()).decode("ascii")
+
+
+def markdown_to_html(text: str, title: str = "report", base: str | Path | None = None) -> str:
+    """A standalone HTML page of a markdown text (CommonMark and tables, through markdown-it-py).
+
+    Raw HTML in ``text`` is escaped, not passed through. With ``base``, every image whose source
+    is a file in ``base`` is embedded as a base64 data URI, so that the one HTML file holds its
+    figures (it can be mailed); an image that cannot be embedded gives one warning.
+
+    Parameters
+    ----------
+    text : str
+        Markdown.
+    title : str
+        The page title.
+    base : str or Path, optional
+        Folder the image sources are relative to (``None``: images are left as links).
+
+    Returns
+    -------
+    str
+        The HTML page.
+
+    Raises
+    ------
+    ImportError
+        If markdown-it-py (the ``report`` extra) is not installed.
 
     Examples
     --------
     >>> body = markdown_to_html("# T\\n\\n| a | b |\\n|---|---|\\n| 1 | `x` |", "t").split("<body>")[1]
     >>> print(body.split("</body>")[0].strip())
     <h1>T</h1>
-    <table><tr><th>a</th><th>b</th></tr>
-    <tr><td>1</td><td><code>x</code></td></tr></table>
+    <table>
+    <thead>
+    <tr>
+    <th>a</th>
+    <th>b</th>
+    </tr>
+    </thead>
+    <tbody>
+    <tr>
+    <td>1</td>
+    <td><code>x</code></td>
+    </tr>
+    </tbody>
+    </table>
     """
-    body: list[str] = []
-    lines = text.split("\n")
-    i = 0
-    img = re.compile(r"^!\[([^\]]*)\]\(([^)]+)\)$")
-    while i < len(lines):
-        line = lines[i]
-        if not line.strip():
-            i += 1
-            continue
-        if m := re.match(r"^(#{1,6}) (.*)$", line):
-            level = len(m.group(1))
-            body.append(f"<h{level}>{_inline(m.group(2))}</h{level}>")
-            i += 1
-        elif m := img.match(line.strip()):
-            body.append(f'<p><img src="{html.escape(m.group(2))}" alt="{html.escape(m.group(1))}" '
-                        'style="max-width:100%"></p>')
-            i += 1
-        elif line.startswith("|"):
-            rows = []
-            while i < len(lines) and lines[i].startswith("|"):
-                rows.append(lines[i])
-                i += 1
-            cells = [[c.strip() for c in r.strip().strip("|").split("|")] for r in rows]
-            out = ["<table><tr>" + "".join(f"<th>{_inline(c)}</th>" for c in cells[0]) + "</tr>"]
-            for r in cells[2:]:
-                out.append("<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>")
-            body.append("\n".join(out) + "</table>")
-        elif re.match(r"^(\d+\.|-) ", line):
-            tag = "ol" if line[0].isdigit() else "ul"
-            items: list[str] = []
-            while i < len(lines) and (re.match(r"^(\d+\.|-) ", lines[i]) or lines[i].startswith("   ")):
-                cur = lines[i]
-                if cur.startswith("   "):
-                    sub = re.sub(r"^\s*- ", "", cur)
-                    items[-1] += f"<br>{_inline(sub)}"
+    import html
+    import warnings
+
+    md = require_markdown_it()("commonmark", {"html": False}).enable("table")
+    tokens = md.parse(text)
+    if base is not None:
+        folder = Path(base)
+        for tok in tokens:
+            for child in tok.children or ():
+                if child.type != "image":
+                    continue
+                src = str(child.attrGet("src") or "")
+                uri = _data_uri(src, folder)
+                if uri is None:
+                    warnings.warn(f"report HTML: the image {src!r} is not a figure file in {folder}; "
+                                  "left as a link", UserWarning, stacklevel=2)
                 else:
-                    items.append(_inline(re.sub(r"^(\d+\.|-) ", "", cur)))
-                i += 1
-            body.append(f"<{tag}>" + "".join(f"<li>{it}</li>" for it in items) + f"</{tag}>")
-        else:
-            para = []
-            while i < len(lines) and lines[i].strip() and not re.match(r"^(#|\||!\[|\d+\. |- )", lines[i]):
-                para.append(lines[i])
-                i += 1
-            body.append(f"<p>{_inline(' '.join(para))}</p>")
-    style = ("body{font-family:sans-serif;max-width:80em;margin:2em auto;line-height:1.4}"
-             "table{border-collapse:collapse;font-size:90%}td,th{border:1px solid #bbb;padding:2px 6px}"
-             "code{background:#f3f3f3}")
+                    child.attrSet("src", uri)
+    body = md.renderer.render(tokens, md.options, {})
     return (f"<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{html.escape(title)}</title>"
-            f"<style>{style}</style></head><body>\n" + "\n".join(body) + "\n</body></html>\n")
+            f"<style>{_STYLE}</style></head><body>\n{body}</body></html>\n")

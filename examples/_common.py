@@ -1,0 +1,23 @@
+"""Shared command line of the examples: ``--out DIR`` and ``--small`` (not an example itself)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+#: the community robot files next to the repository (``../shared/data``), if present
+SHARED_DATA = Path(
+    os.environ.get("CABLEROBOT_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
+
+
+def parse_args(doc: str, name: str) -> argparse.Namespace:
+    """``--out DIR`` (default ``example-output/NAME``), ``--small`` (or ``CABLEROBOT_EXAMPLES_SMALL=1``)."""
+    p = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    p.add_argument("--out", type=Path, default=Path("example-output") / name, help="output folder")
+    p.add_argument("--small", action="store_true", help="small sizes (a few seconds; what CI runs)")
+    args = p.parse_args()
+    args.small = args.small or os.environ.get("CABLEROBOT_EXAMPLES_SMALL", "") not in ("", "0")
+    args.out.mkdir(parents=True, exist_ok=True)
+    return args
