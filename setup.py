@@ -2,7 +2,7 @@
 
 ``cffi_modules`` builds ``cablerobot._cr_core`` (cffi API mode, the C99 sources in
 ``src/cablerobot/core_c/``) at ``pip install``. The extension is optional: without a working C
-compiler the install still succeeds with one warning, and the package uses its numpy/numba
+compiler the install still succeeds with one warning, and the package uses its numpy
 implementation instead (``cablerobot._ccore.available()`` tells which one is in use).
 """
 
@@ -41,7 +41,7 @@ def _warn(exc: BaseException) -> None:
     first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
     print(
         f"WARNING: cablerobot: the C core (cablerobot._cr_core) was not built ({first}); "
-        "the package falls back to its numpy/numba implementation",
+        "the package falls back to its numpy implementation",
         file=sys.stderr,
     )
 

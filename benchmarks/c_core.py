@@ -51,7 +51,17 @@ def _module(path: Path, name: str):
 
 cc = _module(HERE.parent / "tests" / "c" / "cr_ctypes.py", "cr_ctypes")
 ctl_c = _module(HERE.parent / "tests" / "c" / "cr_control_ctypes.py", "cr_control_ctypes")
-preload_bench = _module(HERE / "preload.py", "preload_bench")
+
+
+def _poses(k: int, rng: np.random.Generator) -> np.ndarray:
+    """Half on the paper's vertical path (interior part), half random interior poses (copacabana)."""
+    h = k // 2
+    path = np.zeros((h, 6))
+    path[:, 2] = np.linspace(0.3, 2.0, h)
+    rnd = np.column_stack(
+        [rng.uniform(-0.4, 0.4, (k - h, 2)), rng.uniform(0.5, 1.8, k - h), rng.uniform(-0.1, 0.1, (k - h, 3))]
+    )
+    return np.vstack([path, rnd])
 
 
 def _stats(us: np.ndarray) -> tuple[float, float, float]:
@@ -189,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     robot = load_robot("copacabana")
     rng = np.random.default_rng(0)
-    poses = preload_bench._poses(args.poses, rng)
+    poses = _poses(args.poses, rng)
     w = gravity_wrench(robot, poses)
     geo = cc.geometry(robot)
     fmin, fmax = np.array(robot.f_min), np.array(robot.f_max)

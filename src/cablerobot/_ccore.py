@@ -1,7 +1,7 @@
 """Loader of the compiled C core ``cablerobot._cr_core`` (built by cffi at ``pip install``).
 
 The extension is optional: ``setup.py`` skips it with one warning where no C compiler works, and
-the package then runs its numpy/numba implementation. This module imports the extension once, on
+the package then runs its numpy implementation. This module imports the extension once, on
 first use (never at package import), and tells which path is active:
 
 * :func:`available` - True if the compiled core is loaded;
@@ -58,7 +58,7 @@ def load() -> ModuleType | None:
 
 
 def available() -> bool:
-    """True if the compiled C core is loaded (False: the numpy/numba fallback is used)."""
+    """True if the compiled C core is loaded (False: the numpy fallback is used)."""
     return load() is not None
 
 
@@ -84,7 +84,7 @@ def warn_fallback(what: str, stacklevel: int = 2) -> None:
     hint = "" if ENV_DISABLE in reason() else ". Reinstall with a C compiler to build it"
     warnings.warn(
         f"{what}: the compiled C core is not available ({reason()}); "
-        f"using the slower numpy/numba implementation (same results){hint}",
+        f"using the slower numpy implementation (same results){hint}",
         UserWarning,
         stacklevel=stacklevel + 1,
     )
