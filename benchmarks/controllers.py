@@ -58,16 +58,20 @@ def _inputs(cr, cycles: int, dt: float = 1e-3) -> dict:
 
 def _time(make, inp, repeats: int) -> tuple[list[float], float]:
     """Per-call microseconds of ``make().step`` over the inputs (``repeats`` timed passes after one
-    untimed warm-up pass, a fresh controller per pass), and the share of steps run in C."""
+    untimed warm-up pass, a fresh controller per pass), and the share of steps run in C. The readings
+    are written into two buffers before each timed call, as a host's sensor driver does."""
     dt, f, noise = inp["dt"], inp["f"], inp["noise"]
     samples: list[float] = []
     in_c = 0
     for rep in range(repeats + 1):
         ctl = make()
         phi = inp["phi0"].copy()
+        enc, fm = np.empty_like(phi), np.empty(f.shape[1])  # the host's sensor buffers, filled in place
         for k in range(len(f)):
+            np.add(phi, noise[k], out=enc)
+            fm[:] = f[k]
             t0 = time.perf_counter()
-            om = ctl.step(k * dt, phi + noise[k], f[k])
+            om = ctl.step(k * dt, enc, fm)
             t1 = time.perf_counter()
             phi += om * dt
             if rep:

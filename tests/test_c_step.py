@@ -496,3 +496,23 @@ def test_core_name_checked():
     ref = SampledReference(0.0, 1e-3, np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]), np.array([0.3]))
     with pytest.raises(ModelError, match="core"):
         StdController(robot, ref, core="numba")
+
+
+@pytest.mark.parametrize("cls", [StdController, ApcController])
+def test_reused_input_buffers_equal_fresh_arrays(cls):
+    """The C path keeps the cffi pointers of the caller's last input arrays: a loop that refills the
+    same two buffers in place gets the same commands as one passing new arrays every cycle."""
+    robot = load_robot("copacabana")
+    t, poses = _loop_poses(robot, 200)
+    ref = SampledReference(0.0, 1e-3, poses, np.full(len(t), 0.5))
+    readings = _exact_readings(robot, poses, lambda j: 300.0 + 5.0 * np.sin(j + np.arange(robot.m)))
+    fresh, pinned = cls(robot, ref), cls(robot, ref)
+    phi_buf, f_buf = np.empty(robot.m), np.empty(robot.m)
+    for j in range(len(t)):
+        phi, f = readings(j, t[j])
+        want = fresh.step(t[j], phi.copy(), f.copy()).copy()
+        phi_buf[:] = phi
+        f_buf[:] = f
+        got = pinned.step(t[j], phi_buf, f_buf)
+        np.testing.assert_array_equal(got, want)
+    assert pinned.core_active and fresh.core_active

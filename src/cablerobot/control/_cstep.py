@@ -141,6 +141,8 @@ class CStep:
         self.info = cy.info
         self.m, self.n = m, n
         self._shape = (m,)
+        #: (phi array, its cffi pointer, f array, its pointer) of the last cycle's contiguous inputs
+        self._pinned: tuple[Any, Any, Any, Any] = (None, None, None, None)
         self.from_buffer = ffi.from_buffer
         self.s_omega = self.s.omega
         self._bind(ctl.reference)
@@ -338,11 +340,16 @@ class CStep:
         """
         fb = self.from_buffer
         try:  # the common case: contiguous float64 arrays of m entries (from_buffer refuses others)
-            if type(phi) is not _NDARRAY or phi.dtype is not _F64 or phi.shape != self._shape:
-                raise TypeError
-            if type(f) is not _NDARRAY or f.dtype is not _F64 or f.shape != self._shape:
-                raise TypeError
-            p, q = fb("double[]", phi), fb("double[]", f)
+            if phi is self._pinned[0] and f is self._pinned[2]:  # the caller's buffers of the last cycle
+                p, q = self._pinned[1], self._pinned[3]
+            else:
+                if type(phi) is not _NDARRAY or phi.dtype is not _F64 or phi.shape != self._shape:
+                    raise TypeError
+                if type(f) is not _NDARRAY or f.dtype is not _F64 or f.shape != self._shape:
+                    raise TypeError
+                p, q = fb("double[]", phi), fb("double[]", f)
+                # kept (with the arrays, so they stay alive and cannot be resized) for the next cycle
+                self._pinned = (phi, p, f, q)
         except (TypeError, ValueError, BufferError):
             p, q = self._inputs(phi), self._inputs(f)
             if p is None or q is None:  # wrong sizes (nothing ran in C): the Python path names the problem
