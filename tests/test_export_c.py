@@ -1,16 +1,27 @@
-"""``cablerobot export-c``: the exported core builds and its host example reproduces a Python run.
+"""``cablerobot export-c``: the exported core builds and its host example reproduces Python runs.
 
-The export of copacabana (APC) and box8 (APC and STD) is built with ``make`` under the strict
-flags (and once with AddressSanitizer + UBSan); a CSV of synthetic readings (noise, a lag, NaN
-readings and an infeasible stretch) is replayed through the host example ``main.c`` and its motor
-speed commands are compared cycle by cycle with a Python ``ApcController`` / ``StdController``
-(supervisor disabled, as the core has none yet) built with gains derived independently of the
-exporter (``run_handling``'s own ``_force_gains``). Build tests skip without a C compiler / make.
+The host example runs the whole cycle (``cr_apc_cycle`` / ``cr_std_cycle``: supervisor checks, APC's
+reactions, the law) on the raw readings. Reproduced cycle by cycle (commands within 1e-9 relative,
+the same feasible flags and the same findings and reactions as the Python event log):
+
+- logged closed-loop runs of ``run_handling`` (copacabana, handling_short, APC and STD; the
+  controller the runner builds, supervisor on, ``core="auto"``): the readings the controller got
+  and its commands are recorded every cycle and the readings replayed through the host;
+- a logged closed-loop fault run (the same with a frozen force sensor, an encoder glitch, an
+  encoder that stays off and two snapped cables injected into the readings and the plant by the
+  runner's ``[[faults]]``: every finding and reaction kind), also under AddressSanitizer + UBSan;
+- box8 (APC and STD) and planar4 (APC, motion pattern 1R2T) on synthetic readings (noise, a lag,
+  NaN readings, an infeasible stretch), against Python controllers built with gains derived
+  independently of the exporter (``run_handling``'s own ``_force_gains``).
+
+Build tests skip without a C compiler / make.
 """
 
 from __future__ import annotations
 
+import csv
 import functools
+import io
 import re
 import shutil
 import subprocess
@@ -20,11 +31,13 @@ import numpy as np
 import pytest
 
 import cablerobot as cr
+import cablerobot.simulation.runner as runner
+from cablerobot import _ccore
 from cablerobot.cli.main import main
 from cablerobot.control.controllers import ApcController, StdController
 from cablerobot.control.reference import SampledReference
 from cablerobot.control.supervision import SupervisorOptions
-from cablerobot.simulation import load_scenario
+from cablerobot.simulation import load_scenario, run_handling
 from cablerobot.simulation.runner import _force_gains
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -36,10 +49,22 @@ needs_cc = pytest.mark.skipif(CC is None or MAKE is None, reason="no C compiler 
 RTOL = 1e-9
 CYCLES = 3000
 DT = 1e-3  # handling_short's control period
+#: the event kinds of the supervisor and of APC's reactions (what the host logs; the Python-only
+#: bookkeeping events "infeasible" / "feasible" are left out)
+SUP_KINDS = {
+    "encoder_glitch", "encoder_recovered", "encoder_rereferenced", "drive_saturation", "sensor_fault",
+    "cable_loss", "wrench_anomaly", "wrench_normal", "force_limit_reduced", "replan", "fallback_std",
+}  # fmt: skip
 
 ROBOTS = {
     "copacabana": lambda: cr.load_robot("copacabana"),
     "box8": lambda: cr.load_robot(ROOT / "tests" / "data" / "box8.toml"),
+    "planar4": lambda: cr.load_robot("planar4"),
+}
+ROBOT_ARGS = {
+    "copacabana": "copacabana",
+    "box8": str(ROOT / "tests" / "data" / "box8.toml"),
+    "planar4": "planar4",
 }
 
 
@@ -48,11 +73,51 @@ def robot_named(name: str) -> cr.Robot:
     return ROBOTS[name]()
 
 
+# ---- building the export (once per robot and controller) --------------------------------------
+
+
+@pytest.fixture(scope="module")
+def build_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("export")
+
+
+_BUILT: dict[tuple[str, str, str], Path] = {}
+
+
+def _export(tmp: Path, name: str, kind: str) -> Path:
+    out = tmp / f"{name}_{kind}"
+    assert main(["export-c", ROBOT_ARGS[name], "--controller", kind, "--out", str(out)]) == 0
+    return out
+
+
+def _make(out: Path, target: str = "all") -> None:
+    res = subprocess.run([MAKE, "-C", str(out), target], capture_output=True, text=True)
+    assert res.returncode == 0, f"make {target} failed (warnings are errors):\n{res.stdout}\n{res.stderr}"
+
+
+def _built(tmp: Path, name: str, kind: str, target: str = "all") -> Path:
+    """The export of ``name`` / ``kind`` in ``tmp``, built with ``make target`` (cached per module)."""
+    key = (str(tmp), name, kind)
+    if key not in _BUILT:
+        _BUILT[key] = _export(tmp, name, kind)
+    out = _BUILT[key]
+    exe = out / ("cr_host_san" if target == "sanitize" else "cr_host")
+    if not exe.is_file():
+        _make(out, target)
+    return out
+
+
+# ---- readings --------------------------------------------------------------------------------
+
+
 def _home(robot: cr.Robot) -> np.ndarray:
     if robot.name == "copacabana":
         return np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
     a = robot.frame_anchors
-    return np.concatenate([(a.min(0) + a.max(0)) / 2, np.zeros(3)])
+    c = (a.min(0) + a.max(0)) / 2
+    if robot.motion_pattern == "1R2T":
+        return np.array([c[0], c[1], 0.0])
+    return np.concatenate([c, np.zeros(3)])
 
 
 @functools.cache
@@ -69,11 +134,15 @@ def readings(name: str) -> dict[str, np.ndarray]:
     t = np.arange(CYCLES) * DT
     s = 2 * np.pi * t / 2.5
     poses = np.repeat(_home(robot)[None, :], CYCLES, 0)
-    poses[:, 0] += 0.15 * np.sin(s)
-    poses[:, 1] += 0.1 * (1 - np.cos(s))
-    poses[:, 2] += 0.05 * np.sin(2 * s)
-    poses[:, 3] += 0.05 * np.sin(s)
-    poses[:, 5] += 0.05 * np.sin(3 * s)
+    span = 0.3 if robot.motion_pattern == "1R2T" else 1.0  # planar4 is a small robot
+    poses[:, 0] += span * 0.15 * np.sin(s)
+    poses[:, 1] += span * 0.1 * (1 - np.cos(s))
+    if robot.motion_pattern == "3R3T":
+        poses[:, 2] += 0.05 * np.sin(2 * s)
+        poses[:, 3] += 0.05 * np.sin(s)
+        poses[:, 5] += 0.05 * np.sin(3 * s)
+    else:
+        poses[:, 2] += 0.05 * np.sin(3 * s)
     eta = np.where(t < 0.9, 0.1, np.where(t < 1.8, 0.9, 0.3))
     phi_d = cr.motor_angles_from_lengths(robot, cr.cable_lengths(robot, poses))
     phi = np.vstack([np.repeat(phi_d[:1], 20, 0), phi_d[:-20]]) + rng.normal(0.0, 1e-3, phi_d.shape)
@@ -87,20 +156,36 @@ def readings(name: str) -> dict[str, np.ndarray]:
 
 
 def _python_controller(kind: str, robot: cr.Robot, ref: SampledReference):
-    """The controller ``run_handling`` builds for handling_short, supervisor off."""
+    """The controller ``run_handling`` builds for handling_short (supervisor on, its defaults)."""
     sc = load_scenario("handling_short")
     c = sc.controller
-    sup = SupervisorOptions.for_robot(robot, enabled=False)
     if kind == "std":
-        return StdController(
-            robot, ref, kv=c.kv, velocity_feedforward=c.velocity_feedforward, supervision=sup
-        )
+        return StdController(robot, ref, kv=c.kv, velocity_feedforward=c.velocity_feedforward)
     kp, ki = _force_gains(robot, sc, sc.trajectory.home())
     return ApcController(
-        robot, ref, supervision=sup, kv=c.kv, kp=kp, ki=ki, kd=c.kd, output_limit=c.output_limit,
+        robot, ref, kv=c.kv, kp=kp, ki=ki, kd=c.kd, output_limit=c.output_limit,
         f_min=c.f_min, f_max=c.f_max, velocity_feedforward=c.velocity_feedforward,
         force_margin=c.force_margin, integral_leak_time=c.integral_leak_time,
     )  # fmt: skip
+
+
+def _events(ctl) -> list[tuple[float, str, int]]:
+    """The controller's findings and reactions as ``(t, kind, 0-based cable or -1)``."""
+    return [(e.t, e.kind, e.cable) for e in ctl.events if e.kind in SUP_KINDS]
+
+
+def _step_all(ctl, r: dict[str, np.ndarray]) -> dict:
+    """Step ``ctl`` over the readings ``r``: commands, feasible flags, STD mode, events."""
+    n = r["t"].size
+    m = r["phi"].shape[1]
+    omega = np.empty((n, m))
+    feas = np.empty(n, bool)
+    std_mode = np.zeros(n, bool)
+    for k in range(n):
+        omega[k] = ctl.step(float(r["t"][k]), r["phi"][k], r["f"][k])
+        feas[k] = ctl.feasible
+        std_mode[k] = bool(getattr(ctl, "std_mode", False))
+    return {"omega": omega, "feasible": feas, "std_mode": std_mode, "events": _events(ctl), "ctl": ctl}
 
 
 def _header_value(text: str, name: str) -> float:
@@ -109,62 +194,206 @@ def _header_value(text: str, name: str) -> float:
     return float(m.group(1))
 
 
-def _export(tmp: Path, name: str, kind: str) -> Path:
-    out = tmp / f"{name}_{kind}"
-    robot_arg = "copacabana" if name == "copacabana" else str(ROOT / "tests" / "data" / "box8.toml")
-    assert main(["export-c", robot_arg, "--controller", kind, "--out", str(out)]) == 0
-    return out
+def _sup_value(text: str, name: str) -> float:
+    m = re.search(rf"o->{name} = ([^;]+);", text)
+    assert m, f"o->{name} missing in crp_fill_sup"
+    return float(m.group(1))
 
 
-def _make(out: Path, target: str = "all") -> None:
-    res = subprocess.run([MAKE, "-C", str(out), target], capture_output=True, text=True)
-    assert res.returncode == 0, f"make {target} failed (warnings are errors):\n{res.stdout}\n{res.stderr}"
-
-
-def _replay(exe: Path, name: str, tmp: Path) -> np.ndarray:
-    r = readings(name)
-    robot = robot_named(name)
+def _csv_text(r: dict[str, np.ndarray]) -> str:
+    """The host's input CSV of the readings ``r`` (header + one row per cycle, exact doubles)."""
+    m = r["phi"].shape[1]
+    ps = r["poses"].shape[1]
     rows = np.column_stack([r["t"], r["poses"], r["eta"], r["phi"], r["f"]])
-    cols = ["t", *[f"y{k}" for k in range(robot.pose_size)], "eta",
-            *[f"phi_{i + 1}" for i in range(robot.m)], *[f"f_{i + 1}" for i in range(robot.m)]]  # fmt: skip
-    src = tmp / f"{name}_samples.csv"
-    np.savetxt(src, rows, fmt="%.17g", delimiter=",", header=",".join(cols), comments="")
-    dst = tmp / f"{exe.name}_{name}_omega.csv"
-    res = subprocess.run([str(exe), str(src), str(dst)], capture_output=True, text=True, timeout=60)
+    cols = ["t", *[f"y{k}" for k in range(ps)], "eta",
+            *[f"phi_{i + 1}" for i in range(m)], *[f"f_{i + 1}" for i in range(m)]]  # fmt: skip
+    buf = io.StringIO()
+    np.savetxt(buf, rows, fmt="%.17g", delimiter=",", header=",".join(cols), comments="")
+    return buf.getvalue()
+
+
+def _replay(exe: Path, r: dict[str, np.ndarray], tmp: Path, tag: str) -> dict:
+    """Write ``r`` as the host's CSV, run ``exe`` on it: its columns and its event rows."""
+    m = r["phi"].shape[1]
+    src = tmp / f"{tag}_samples.csv"
+    src.write_text(_csv_text(r))
+    dst = tmp / f"{tag}_{exe.name}_omega.csv"
+    evf = tmp / f"{tag}_{exe.name}_events.csv"
+    res = subprocess.run(
+        [str(exe), str(src), str(dst), str(evf)], capture_output=True, text=True, timeout=120
+    )
     assert res.returncode == 0, res.stderr
     assert res.stderr == "", res.stderr  # no sanitizer report, no held cycle
     got = np.loadtxt(dst, delimiter=",", skiprows=1, ndmin=2)
-    assert got.shape == (CYCLES, 1 + robot.m + 2)
-    return got
-
-
-def _python_run(kind: str, name: str) -> tuple[np.ndarray, np.ndarray, object]:
-    r = readings(name)
-    robot = robot_named(name)
-    ctl = _python_controller(kind, robot, SampledReference(0.0, DT, r["poses"], r["eta"]))
-    omega = np.empty((CYCLES, robot.m))
-    feas = np.empty(CYCLES, bool)
-    for k in range(CYCLES):
-        omega[k] = ctl.step(k * DT, r["phi"][k], r["f"][k])
-        feas[k] = ctl.feasible
-    return omega, feas, ctl
+    assert got.shape == (r["t"].size, 1 + m + 5)
+    with evf.open(newline="") as fh:
+        rd = csv.reader(fh)
+        assert next(rd) == ["t", "event", "cable", "detail"]
+        events = [(float(t), kind, int(cable) - 1) for t, kind, cable, _detail in rd]
+    return {
+        "t": got[:, 0], "omega": got[:, 1 : 1 + m], "status": got[:, 1 + m].astype(int),
+        "feasible": got[:, 2 + m].astype(bool), "cycle": got[:, 3 + m].astype(int),
+        "findings": got[:, 4 + m].astype(int), "reactions": got[:, 5 + m].astype(int), "events": events,
+    }  # fmt: skip
 
 
 def _relerr(got: np.ndarray, want: np.ndarray) -> np.ndarray:
     return np.max(np.abs(got - want), axis=1) / np.maximum(1.0, np.max(np.abs(want), axis=1))
 
 
+def _assert_same(got: dict, want: dict, kind: str, r: dict[str, np.ndarray]) -> None:
+    """The host's run equals the Python one cycle by cycle: commands, flags, findings."""
+    np.testing.assert_array_equal(got["t"], r["t"])
+    err = _relerr(got["omega"], want["omega"])
+    assert err.max() <= RTOL, f"omega differs at cycle {int(err.argmax())}: {err.max():.2e}"
+    assert np.all(got["cycle"] >= 0), "every cycle committed"
+    assert np.all(np.isin(got["status"], [0, 1])), np.unique(got["status"])
+    std_mode = (got["cycle"] & 4) != 0
+    np.testing.assert_array_equal(std_mode, want["std_mode"])
+    # feasible: Python keeps its last value in STD mode (no preload); compare the other cycles
+    np.testing.assert_array_equal(got["feasible"][~std_mode], want["feasible"][~std_mode])
+    if kind == "apc":
+        np.testing.assert_array_equal((got["cycle"][~std_mode] & 2) != 0, ~want["feasible"][~std_mode])
+    assert got["events"] == want["events"]
+    # the masks say the same as the event rows: a cycle has findings/reactions iff it logged events
+    logged = sorted({t for t, _, _ in got["events"]})
+    np.testing.assert_array_equal(got["t"][(got["findings"] != 0) | (got["reactions"] != 0)], logged)
+    np.testing.assert_array_equal((got["cycle"] & 1) != 0, (got["findings"] != 0) | (got["reactions"] != 0))
+
+
+# ---- a logged closed-loop run of the Python controller ------------------------------------------
+
+
+class _Recorder:
+    """Wraps the controller ``run_handling`` builds: every cycle's readings, target and command."""
+
+    def __init__(self, ctl) -> None:
+        self.__dict__["_ctl"] = ctl
+        self.__dict__["rows"] = []
+
+    def step(self, t, enc, fmeas):
+        ctl = self._ctl
+        omega = ctl.step(t, enc, fmeas)
+        self.rows.append((t, ctl.target_pose.copy(), ctl.eta, enc.copy(), fmeas.copy(), omega.copy(),
+                          ctl.feasible, bool(getattr(ctl, "std_mode", False))))  # fmt: skip
+        return omega
+
+    def __getattr__(self, name):
+        return getattr(self._ctl, name)
+
+
+#: the fault run's faults (cables numbered from 1, as in a scenario file)
+FAULTS = (
+    {"kind": "sensor_dropout", "cable": 3, "t_start": 3.0, "mode": "freeze"},
+    {"kind": "encoder_glitch", "cable": 6, "t_start": 5.0, "duration": 0.04, "magnitude": 2.0},
+    {"kind": "encoder_glitch", "cable": 8, "t_start": 7.0, "magnitude": 1.5},
+    {"kind": "cable_loss", "cable": 5, "t_start": 10.0},
+    {"kind": "cable_loss", "cable": 1, "t_start": 13.5},
+)
+
+
+@functools.cache
+def logged_run(kind: str, faults: bool = False) -> dict:
+    """run_handling(copacabana, handling_short (+ FAULTS), kind) with every control cycle recorded.
+
+    The faults act on the plant and on the readings as the runner injects them: the recorded
+    readings are what the controller got (frozen force reading, encoder offsets, a snapped cable).
+    """
+    from cablerobot.simulation.scenario import FaultSpec
+
+    sc = load_scenario("handling_short")
+    if faults:
+        sc = sc.with_changes(faults=[FaultSpec(**f) for f in FAULTS])
+    made: list[_Recorder] = []
+    orig = runner._controller
+
+    def factory(*args):
+        rec = _Recorder(orig(*args))
+        made.append(rec)
+        return rec
+
+    runner._controller = factory
+    try:
+        log = run_handling("copacabana", sc, kind)
+    finally:
+        runner._controller = orig
+    rec = made[0]  # the run's controller (the second one only warms the caches up)
+    assert rec._ctl.core_active == _ccore.available()  # core="auto": the compiled cycle where built
+    cols = list(zip(*rec.rows, strict=True))
+    r = {
+        "t": np.array(cols[0]), "poses": np.array(cols[1]), "eta": np.array(cols[2]),
+        "phi": np.array(cols[3]), "f": np.array(cols[4]),
+    }  # fmt: skip
+    want = {
+        "omega": np.array(cols[5]), "feasible": np.array(cols[6]), "std_mode": np.array(cols[7]),
+        "events": _events(rec._ctl), "ctl": rec._ctl,
+    }  # fmt: skip
+    assert r["t"].size == round(14.5 / DT) and want["events"] == [
+        (e.t, e.kind, e.cable) for e in log.events if e.kind in SUP_KINDS
+    ]
+    return {"readings": r, "want": want}
+
+
 @needs_cc
-@pytest.mark.parametrize(("name", "kind"), [("copacabana", "apc"), ("box8", "apc"), ("box8", "std")])
-def test_export_builds_and_host_reproduces_python(tmp_path, name, kind):
-    out = _export(tmp_path, name, kind)
-    robot = robot_named(name)
-    for f in ("cr_core.h", "cr_control.c", "cr_robot_params.h", "main.c", "Makefile", "CMakeLists.txt",
-              "INTEGRATION.md"):  # fmt: skip
+@pytest.mark.parametrize("kind", ["apc", "std"])
+def test_host_reproduces_a_logged_closed_loop_run(build_dir, tmp_path, kind):
+    """copacabana, handling_short in closed loop (supervisor on, core auto): the host on the
+    recorded readings gives the logged commands, flags and findings every cycle."""
+    out = _built(build_dir, "copacabana", kind)
+    for f in ("cr_core.h", "cr_control.c", "cr_supervise.c", "cr_cycle.c", "cr_robot_params.h", "main.c",
+              "Makefile", "CMakeLists.txt", "INTEGRATION.md"):  # fmt: skip
         assert (out / f).is_file(), f
-    _make(out)
-    want, feas, ctl = _python_run(kind, name)
-    # the header carries the gains the Python controller uses (derived independently here)
+    run = logged_run(kind)
+    got = _replay(out / "cr_host", run["readings"], tmp_path, f"logged_{kind}")
+    _assert_same(got, run["want"], kind, run["readings"])
+    kinds = {k for _, k, _ in run["want"]["events"]}
+    assert {"wrench_anomaly", "wrench_normal"} <= kinds, "the run has findings to reproduce"
+    if kind == "apc":
+        assert got["feasible"].all() and np.all(got["status"] == 0)
+
+
+@needs_cc
+def test_host_reproduces_a_fault_run(build_dir, tmp_path):
+    """A closed-loop run with faults (frozen force sensor, encoder glitch, an encoder left off,
+    two snapped cables): the host finds what the Python supervisor found, reacts as APC did
+    (sensor out of the force loop, re-plan on 7 cables, STD fallback on 6) and commands the same
+    speeds, cycle by cycle."""
+    out = _built(build_dir, "copacabana", "apc")
+    run = logged_run("apc", True)
+    r, want = run["readings"], run["want"]
+    got = _replay(out / "cr_host", r, tmp_path, "fault")
+    _assert_same(got, want, "apc", r)
+    ev = want["events"]
+    # what was injected is what was found (cables 0-based here), soon after the injection
+    assert any(k == "sensor_fault" and c == 2 and 3.0 <= t < 3.1 for t, k, c in ev), ev
+    assert any(k == "encoder_glitch" and c == 5 and t == 5.0 for t, k, c in ev), ev
+    assert any(k == "encoder_recovered" and c == 5 and 5.04 <= t < 5.1 for t, k, c in ev), ev
+    assert any(k == "encoder_rereferenced" and c == 7 and 7.5 <= t < 7.6 for t, k, c in ev), ev
+    assert any(k == "cable_loss" and c == 4 and 10.0 <= t < 10.2 for t, k, c in ev), ev
+    assert any(k == "replan" for t, k, c in ev if t >= 10.0), ev
+    # the host's columns show them: the reaction bit at the re-plan, the sensor fault's finding bit
+    k_replan = int(np.flatnonzero(got["reactions"] & 2)[0])
+    assert got["t"][k_replan] == next(t for t, k, c in ev if k == "replan")
+    k_sensor = int(np.flatnonzero(got["findings"] & 256)[0])
+    assert got["t"][k_sensor] == next(t for t, k, c in ev if k == "sensor_fault")
+    # the second loss leaves 6 cables for n = 6: APC falls back to STD (the host's cycle bit 4)
+    t_fb = next(t for t, k, c in ev if k == "fallback_std")
+    assert any(k == "cable_loss" and c == 0 and 13.5 <= t == t_fb for t, k, c in ev), ev
+    np.testing.assert_array_equal((got["cycle"] & 4) != 0, got["t"] >= t_fb)
+    ctl = want["ctl"]
+    assert list(ctl.active) == [0, 1, 1, 1, 0, 1, 1, 1] and ctl.std_mode
+
+
+@needs_cc
+@pytest.mark.parametrize(("name", "kind"), [("box8", "apc"), ("box8", "std"), ("planar4", "apc")])
+def test_host_reproduces_python_on_other_robots(build_dir, tmp_path, name, kind):
+    out = _built(build_dir, name, kind)
+    robot = robot_named(name)
+    r = readings(name)
+    want = _step_all(_python_controller(kind, robot, SampledReference(0.0, DT, r["poses"], r["eta"])), r)
+    ctl = want["ctl"]
+    # the header carries the gains and the supervisor's thresholds the Python controller uses
+    # (derived independently here)
     head = (out / "cr_robot_params.h").read_text()
     assert _header_value(head, "kv") == ctl.kv and _header_value(head, "dt") == ctl.dt
     if kind == "apc":
@@ -172,26 +401,60 @@ def test_export_builds_and_host_reproduces_python(tmp_path, name, kind):
                          ("output_limit", ctl.pid.output_limit), ("force_margin", ctl.force_margin),
                          ("integral_leak_time", ctl.integral_leak_time)):  # fmt: skip
             assert _header_value(head, key) == val, key
-    got = _replay(out / "cr_host", name, tmp_path)
-    np.testing.assert_array_equal(got[:, 0], readings(name)["t"])
-    omega, status, cfeas = got[:, 1 : 1 + robot.m], got[:, -2], got[:, -1]
-    assert np.all(np.isin(status, [0, 1])), np.unique(status)
-    err = _relerr(omega, want)
-    assert err.max() <= RTOL, f"omega differs at cycle {int(err.argmax())}: {err.max():.2e}"
-    assert np.all(np.abs(omega) <= np.asarray(robot.motor_speed_max))
-    np.testing.assert_array_equal(cfeas.astype(bool), feas)
+    o = ctl.supervisor.options
+    for key in ("enabled", "freeze_cycles", "force_low", "force_high", "max_force_step", "loss_force",
+                "loss_time", "encoder_speed_factor", "encoder_tolerance", "encoder_timeout",
+                "drive_speed_error", "drive_time", "drive_force_margin", "wrench_time_constant",
+                "wrench_threshold"):  # fmt: skip
+        assert _sup_value(head, key) == float(getattr(o, key)), key
+    assert f"#define CRP_DETECT_LOSS {int(ctl.supervisor.detect_loss)}" in head
+    got = _replay(out / "cr_host", r, tmp_path, name)
+    _assert_same(got, want, kind, r)
+    assert np.all(np.abs(got["omega"]) <= np.asarray(robot.motor_speed_max))
+    assert want["events"], "the NaN readings are findings"
     if kind == "apc":
+        feas = want["feasible"]
         assert feas.sum() > 100 and (~feas).sum() > 100, "the samples must have both kinds of cycles"
-        assert np.any(status == 1)
+        assert np.any(got["status"] == 1)
 
 
 @needs_cc
-def test_export_sanitizers_and_cmake(tmp_path):
-    out = _export(tmp_path, "copacabana", "apc")
-    _make(out, "sanitize")
-    got = _replay(out / "cr_host_san", "copacabana", tmp_path)
-    want, _, _ = _python_run("apc", "copacabana")
-    assert _relerr(got[:, 1:9], want).max() <= RTOL
+def test_export_sanitizers_and_cmake(build_dir, tmp_path):
+    """The fault run under AddressSanitizer + UBSan (no report on stderr), the default event lines
+    on stderr, a bad row, and the CMake build."""
+    out = _built(build_dir, "copacabana", "apc", "sanitize")
+    run = logged_run("apc", True)
+    r = run["readings"]
+    got = _replay(out / "cr_host_san", r, tmp_path, "fault_san")
+    _assert_same(got, run["want"], "apc", r)
+    # without EVENTS.csv the events go to stderr, one line each, cables numbered from 1
+    src = tmp_path / "fault_san_samples.csv"
+    res = subprocess.run([str(out / "cr_host_san"), str(src), str(tmp_path / "o2.csv")], capture_output=True,
+                         text=True, timeout=120)  # fmt: skip
+    assert res.returncode == 0
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == len(got["events"])
+    assert any(ln.startswith("cr_host: t = 3.") and "cable 3: sensor_fault: " in ln for ln in lines), lines
+    assert any("cable 5: cable_loss: " in ln for ln in lines) and any(": replan: " in ln for ln in lines)
+    # an invalid target pose (cable 2's platform anchor at its frame anchor) in the middle of three
+    # cycles: the host holds the command and names the cable, as the Python controller's PoseError
+    robot = robot_named("copacabana")
+    three = {k: v[:3].copy() for k, v in r.items()}
+    three["poses"][1, :3] = robot.frame_anchors[1] - robot.platform_anchors[1]
+    three["poses"][1, 3:] = 0.0
+    exe = str(out / "cr_host_san")
+    held = subprocess.run([exe, "-", "-"], input=_csv_text(three), capture_output=True, text=True, timeout=60)
+    assert held.returncode == 0
+    rows = np.loadtxt(held.stdout.splitlines(), delimiter=",", skiprows=1, ndmin=2)
+    np.testing.assert_array_equal(rows[1, 1:9], rows[0, 1:9])  # the previous command, held
+    assert 11 <= rows[1, 9] <= 13 and rows[1, 11] in (-2, -3) and rows[2, 11] >= 0
+    ctl = _python_controller("apc", robot, SampledReference(0.0, DT, three["poses"], three["eta"]))
+    ctl.step(0.0, three["phi"][0], three["f"][0])
+    with pytest.raises(cr.PoseError) as exc:
+        ctl.step(DT, three["phi"][1], three["f"][1])
+    cable = re.search(r"cable (\d+)", held.stderr)
+    assert cable and f"cable {cable.group(1)}:" in str(exc.value), (held.stderr, str(exc.value))
+    assert len(held.stderr.strip().splitlines()) == 1 and "holding the previous command" in held.stderr
     # a bad row: one line on stderr, exit 1
     bad = tmp_path / "bad.csv"
     bad.write_text("header\n0.0,1.0,2.0\n")
@@ -232,6 +495,24 @@ def test_export_writes_exact_parameters(tmp_path):
         want = getattr(robot, key) if getattr(c, key) is None else getattr(c, key)
         np.testing.assert_array_equal(arr(key), np.broadcast_to(want, (robot.m,)))
     assert "#define CRP_M 8" in head and "#define CRP_CONTROLLER_APC 1" in head
+    # the supervisor's thresholds: the defaults scaled to box8's f_max = 800 N (not round numbers),
+    # loss_force from the f_min APC plans with (SupervisorOptions.for_robot, computed here by hand)
+    sc = max(1.0, float(np.max(robot.f_max)) / 700.0)
+    f_min = np.broadcast_to(robot.f_min if c.f_min is None else c.f_min, (robot.m,))
+    d = SupervisorOptions()
+    assert sc > 1.0
+    expected = {
+        "force_high": d.force_high * sc,
+        "force_low": d.force_low * sc,
+        "max_force_step": d.max_force_step * sc,
+        "wrench_threshold": d.wrench_threshold * sc,
+        "loss_force": min(d.loss_force, 0.3 * float(np.min(f_min))),
+        "encoder_timeout": d.encoder_timeout,
+        "freeze_cycles": d.freeze_cycles,
+    }
+    for key, want in expected.items():
+        assert _sup_value(head, key) == want, key
+    assert "#define CRP_DETECT_LOSS 1" in head and "#define CRP_SUP_MEM_DOUBLES" in head
 
 
 def _one_error_line(capsys) -> str:
@@ -293,7 +574,7 @@ def test_names_from_the_users_file_cannot_break_out_of_comments(tmp_path):
 
 def test_exported_files_are_the_bound_core_and_memory_bound_holds():
     """The export ships exactly the controller sources the binding compiles, and the header's
-    fallback memory bound covers cr_apc_size / cr_std_size for every supported m and n."""
+    memory bounds cover cr_apc_size / cr_std_size / cr_sup_size for every supported m and n."""
     import runpy
 
     from cablerobot import _ccore
@@ -313,3 +594,6 @@ def test_exported_files_are_the_bound_core_and_memory_bound_holds():
             doubles = eval(ex.MEMORY_BOUND_DOUBLES.replace("CRP_M", str(m)))  # our own constant expression
             assert 8 * doubles >= mod.lib.cr_apc_size(m, n), (m, n)
             assert 8 * doubles >= mod.lib.cr_std_size(m, n), (m, n)
+    for m in range(1, 33):  # the supervisor's bound, also for a target with 8-byte long and int
+        doubles = eval(ex.SUP_MEMORY_BOUND_DOUBLES.replace("CRP_M", str(m)))
+        assert 8 * doubles >= mod.lib.cr_sup_size(m) and 8 * doubles >= m * (10 * 8 + 2 * 8 + 7 * 8) + 8, m

@@ -1,8 +1,9 @@
 """``cablerobot export-c ROBOT --out DIR``: the C real-time core for a user's controller.
 
-Writes the core's sources, a header with the robot's parameters and the controller's gains, a host
-example (CSV of samples in, motor speed commands out), a Makefile, a CMakeLists.txt and an
-integration guide (see :mod:`cablerobot.studies.export_c`).
+Writes the core's sources, a header with the robot's parameters, the controller's gains and the
+supervisor's thresholds, a host example (CSV of raw samples in; motor speed commands, status,
+findings and reactions out; one ``cr_apc_cycle`` / ``cr_std_cycle`` per row), a Makefile, a
+CMakeLists.txt and an integration guide (see :mod:`cablerobot.studies.export_c`).
 """
 
 from __future__ import annotations
@@ -20,12 +21,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "export-c",
         help="write the C real-time core, the robot's parameters and a host example for a controller",
         description="Write into DIR the C99 real-time core (cr_core.h, cr_*.c), cr_robot_params.h (the "
-        "robot's geometry, drive data and the controller's gains and force limits as static const arrays, "
-        "generated), main.c (a host example: reads a CSV of samples t, y_tar, eta, phi, f_meas and writes "
-        "the motor speed commands), a Makefile and CMakeLists.txt (strict C99, a sanitize target) and "
+        "robot's geometry, drive data, the controller's gains and force limits and the supervisor's "
+        "thresholds, generated), main.c (a host example: reads a CSV of raw samples t, y_tar, eta, phi, "
+        "f_meas, runs one cr_apc_cycle / cr_std_cycle per row - the supervisor's checks, APC's reactions "
+        "and the control law - and writes the motor speed commands, the status and the findings and "
+        "reactions of every cycle), a Makefile and CMakeLists.txt (strict C99, a sanitize target) and "
         "INTEGRATION.md (the cycle contract; TwinCAT 3 and ros2_control). The gains come from the "
-        "scenario's [controller] section, kp and ki derived from the robot where it leaves them out, as "
-        "the handling command does. Build it with: make -C DIR",
+        "scenario's [controller] section, kp and ki derived from the robot where it leaves them out, and "
+        "the supervisor's thresholds are the controller's defaults for the robot, as the handling command "
+        "uses them. Build it with: make -C DIR",
     )
     add_robot_argument(p, optional=False)
     p.add_argument(
@@ -63,7 +67,7 @@ def run(args: argparse.Namespace) -> int:
         f"dt={p.dt:g} s, scenario {p.scenario}) to {res.out_dir}/: {len(res.files)} files"
     )
     print(
-        f"build and replay: make -C {res.out_dir} && {res.out_dir}/cr_host samples.csv omega.csv "
+        f"build and replay: make -C {res.out_dir} && {res.out_dir}/cr_host samples.csv omega.csv events.csv "
         f"(see {res.out_dir}/INTEGRATION.md)"
     )
     return 0

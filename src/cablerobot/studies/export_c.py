@@ -1,15 +1,19 @@
 """Export the C real-time core for a user's controller (``cablerobot export-c``, issue 10 item 5).
 
 :func:`export_c` writes into a folder the core's sources and header (``cablerobot/core_c``), a
-generated ``cr_robot_params.h`` with the robot's geometry, drive data and the controller's gains
-and limits as ``static const`` C99 arrays, a host example ``main.c`` (CSV in, motor speeds out, one
-``cr_apc_step`` / ``cr_std_step`` per row), a ``Makefile``, a ``CMakeLists.txt`` and
-``INTEGRATION.md`` (the cycle contract and how to wrap it into TwinCAT 3 or ros2_control).
+generated ``cr_robot_params.h`` with the robot's geometry, drive data, the controller's gains and
+limits and the supervisor's thresholds as ``static const`` C99 data, a host example ``main.c`` (CSV
+in, motor speeds, status, findings and reactions out; one ``cr_apc_cycle`` / ``cr_std_cycle`` per
+row: the supervisor's checks, APC's reactions and the control law in one call), a ``Makefile``, a
+``CMakeLists.txt`` and ``INTEGRATION.md`` (the cycle contract and how to wrap it into TwinCAT 3 or
+ros2_control).
 
 The controller parameters are chosen as :func:`cablerobot.simulation.run_handling` chooses them:
 the scenario's ``[controller]`` section, ``kp`` / ``ki`` from
-:func:`cablerobot.control.tuning.suggest_gains` at the home pose where the scenario leaves them out
-(:func:`controller_parameters`).
+:func:`cablerobot.control.tuning.suggest_gains` at the home pose where the scenario leaves them out,
+and the supervisor's thresholds the controller's default,
+:meth:`~cablerobot.control.supervision.SupervisorOptions.for_robot` (APC: with the ``f_min`` it
+plans with) (:func:`controller_parameters`).
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ from typing import Literal
 
 import numpy as np
 
+from cablerobot.control.supervision import SupervisorOptions
 from cablerobot.errors import ModelError, ScenarioError
 from cablerobot.model.robot import Robot
 from cablerobot.simulation.scenario import Scenario, load_scenario
@@ -71,6 +76,11 @@ class ControllerParameters:
         Pose at which ``kp`` / ``ki`` were derived (when the scenario leaves them out).
     scenario : str
         Name or file of the scenario the parameters come from.
+    supervision : SupervisorOptions
+        Thresholds of the supervisor's per-cycle checks, as the Python controller chooses them
+        (:meth:`SupervisorOptions.for_robot`; APC with ``planned_f_min = f_min``).
+    detect_loss : bool
+        The supervisor's cable-loss check (APC only, as in Python).
     """
 
     controller: Literal["apc", "std"]
@@ -88,6 +98,8 @@ class ControllerParameters:
     f_max: np.ndarray = field(repr=False)
     gain_pose: np.ndarray = field(repr=False)
     scenario: str = ""
+    supervision: SupervisorOptions = field(default_factory=SupervisorOptions)
+    detect_loss: bool = False
 
 
 @dataclass(frozen=True)
@@ -198,6 +210,8 @@ def controller_parameters(
         for msg in msgs:
             warnings.warn(f"{where}: {msg}", UserWarning, stacklevel=2)
     apc = controller == "apc"
+    # what StdController / ApcController take when no options are given (as run_handling's)
+    sup = SupervisorOptions.for_robot(robot, planned_f_min=f_min if apc else None)
     return ControllerParameters(
         controller="apc" if apc else "std",
         dt=float(sc.control_period),
@@ -214,6 +228,8 @@ def controller_parameters(
         f_max=f_max,
         gain_pose=pose,
         scenario=str(where),
+        supervision=sup,
+        detect_loss=apc,
     )
 
 
@@ -269,10 +285,15 @@ CONTROLLER_FILES = (
 #: an upper bound of ``cr_apc_size(m, n) / 8`` and ``cr_std_size(m, n) / 8`` for every m <= 32
 #: (checked in tests/test_export_c.py); used where the compiled core is not installed
 MEMORY_BOUND_DOUBLES = "(6 * CRP_M * CRP_M + 64 * CRP_M + 64)"
+#: an upper bound of ``cr_sup_size(m) / 8`` for every m <= 32 and any ``sizeof(long) <= 8``,
+#: ``sizeof(int) <= 8`` (checked in tests/test_export_c.py): the supervisor's memory in the export
+#: (it holds longs and ints, so the exporting machine's size need not fit the target)
+SUP_MEMORY_BOUND_DOUBLES = "(19 * CRP_M + 1)"
 
 
 def _memory_lines(m: int, n: int, controller: str) -> list[str]:
-    """The ``CRP_CTL_MEM_DOUBLES`` lines: the core's own size if it is installed, else the bound."""
+    """The ``CRP_CTL_MEM_DOUBLES`` / ``CRP_SUP_MEM_DOUBLES`` lines: the core's own sizes if it is
+    installed, else the bounds."""
     from cablerobot import _ccore
 
     mod = _ccore.load()
@@ -281,14 +302,48 @@ def _memory_lines(m: int, n: int, controller: str) -> list[str]:
             "/* doubles of caller-owned controller memory: an upper bound of cr_apc_size(CRP_M, CRP_N) / 8;",
             "   the host checks cr_apc_size() (or cr_std_size()) against it at start-up */",
             f"#define CRP_CTL_MEM_DOUBLES {MEMORY_BOUND_DOUBLES}",
+            "/* doubles of caller-owned supervisor memory: an upper bound of cr_sup_size(CRP_M) / 8;",
+            "   the host checks cr_sup_size() against it at start-up */",
+            f"#define CRP_SUP_MEM_DOUBLES {SUP_MEMORY_BOUND_DOUBLES}",
         ]
     size = int(mod.lib.cr_apc_size(m, n) if controller == "apc" else mod.lib.cr_std_size(m, n))
     fn = "cr_apc_size" if controller == "apc" else "cr_std_size"
+    ssize = int(mod.lib.cr_sup_size(m))
     return [
         f"/* doubles of caller-owned controller memory: {fn}(CRP_M, CRP_N) = {size} bytes, as the core",
         "   of this export computes it; the host checks it again at start-up */",
         f"#define CRP_CTL_MEM_DOUBLES {(size + 7) // 8}",
+        f"/* doubles of caller-owned supervisor memory: cr_sup_size(CRP_M) = {ssize} bytes on the machine",
+        "   that exported this; it holds longs and ints, so the bound for any sizeof(long), sizeof(int) <= 8",
+        "   is used; the host checks cr_sup_size() against it at start-up */",
+        f"#define CRP_SUP_MEM_DOUBLES {SUP_MEMORY_BOUND_DOUBLES}",
     ]
+
+
+def _sup_lines(p: ControllerParameters) -> list[str]:
+    """``CRP_DETECT_LOSS`` and ``crp_fill_sup``: the supervisor's options as the Python controller's."""
+    o = p.supervision
+    lines = [
+        "/* ---- supervisor (cr_sup_*): the thresholds the Python controller uses for this robot",
+        "   (SupervisorOptions.for_robot"
+        + (", planned_f_min = crp_f_min" if p.controller == "apc" else "")
+        + "), SI units ---- */",
+        f"#define CRP_DETECT_LOSS {int(p.detect_loss)} /* 1: cable-loss check (APC) */",
+        "static inline void crp_fill_sup(cr_sup_options *o)",
+        "{",
+        f"    o->enabled = {int(o.enabled)}; /* 0: no checks (non-finite readings still held) */",
+        f"    o->freeze_cycles = {int(o.freeze_cycles)}; /* identical readings in a row = frozen */",
+    ]
+    units = {
+        "force_low": "N", "force_high": "N", "max_force_step": "N per cycle", "loss_force": "N",
+        "loss_time": "s", "encoder_speed_factor": "1", "encoder_tolerance": "rad", "encoder_timeout": "s",
+        "drive_speed_error": "rad/s", "drive_time": "s", "drive_force_margin": "1",
+        "wrench_time_constant": "s", "wrench_threshold": "N",
+    }  # fmt: skip
+    for name, unit in units.items():
+        lines.append(f"    o->{name} = {_c_double(getattr(o, name))}; /* {unit} */")
+    lines += ["}", ""]
+    return lines
 
 
 def _params_header(robot: Robot, p: ControllerParameters) -> str:
@@ -416,6 +471,7 @@ def _params_header(robot: Robot, p: ControllerParameters) -> str:
         "    (void)crp_gear_ratios;",
         "}",
         "",
+        *_sup_lines(p),
         "#endif /* CR_ROBOT_PARAMS_H */",
         "",
     ]

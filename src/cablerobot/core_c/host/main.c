@@ -3,17 +3,28 @@
  * for robot @ROBOT@, controller @CONTROLLER@).
  *
  * Replays a CSV of samples through the controller, one row = one control cycle, and writes the
- * motor speed commands. It shows the whole integration: caller-owned static memory, one init,
- * one cr_apc_step / cr_std_step per cycle, what to do with each status. See INTEGRATION.md.
+ * motor speed commands. It shows the whole integration: caller-owned static memory, one init of
+ * the controller, the supervisor and the cycle struct, then ONE call per cycle (cr_apc_cycle /
+ * cr_std_cycle: the supervisor's plausibility checks, APC's reactions, the control law and the
+ * wrench check) with the RAW encoder and force readings, and what to do with its result. See
+ * INTEGRATION.md.
  *
- *   usage: cr_host IN.csv OUT.csv        ("-" = stdin / stdout)
+ *   usage: cr_host IN.csv OUT.csv [EVENTS.csv]     ("-" = stdin / stdout)
  *
  * IN.csv: one header line, then per cycle (comma separated, SI units, cable order = rows 0..m-1):
  *   t [s], y_tar[CRP_POSE_SIZE] [m, rad] (@POSE_NAMES@), eta [1], phi[CRP_M] [rad], f_meas[CRP_M] [N]
- *   (STD ignores eta; "nan" readings are accepted: the core holds the last finite one).
- * OUT.csv: header, then per cycle: t, omega[CRP_M] [rad/s], status (cr_status), feasible (0/1).
- *   On a CR_POSE_* / CR_INVALID_ARGUMENT status the core leaves omega unchanged: the row repeats
- *   the previous command (a real host would hold it, ramp down or stop; see INTEGRATION.md).
+ *   (STD ignores eta; raw readings: "nan", jumps and frozen values are the supervisor's to judge).
+ * OUT.csv: header, then per cycle:
+ *   t, omega_1 .. omega_m [rad/s], status (cr_status of the step: 0..3 the preload status,
+ *   11..13 a pose error, 20 a bad argument), feasible (0/1, APC: the preload was feasible; STD: 1),
+ *   cycle (the return value of the cycle call: >= 0 a mask of CR_CYCLE_LOG 1, CR_CYCLE_FLAGGED 2,
+ *   CR_CYCLE_STD_MODE 4; < 0 not committed), findings (CR_SUP_EV_* mask of the supervisor),
+ *   reactions (CR_REACT_EV_* mask of APC's reactions).
+ *   A cycle that is not committed (pose error) leaves omega unchanged: the row repeats the previous
+ *   command (a real host would hold it, ramp down or stop; see INTEGRATION.md).
+ * EVENTS.csv (optional; without it the events go to stderr, one line each): header, then one row
+ *   per finding or reaction, in the order the Python controller logs them:
+ *   t, event (the Python ControlEvent kind), cable (1..m, 0 = none), detail (English text).
  * Exit code: 0 done, 1 usage / file / parse / init error (one line on stderr).
  *
  * The host code (this file) uses stdio; the core (cr_*.c) does not.
@@ -29,13 +40,19 @@
 #define LINE_MAX_CHARS 16384
 #define N_FIELDS (1 + CRP_POSE_SIZE + 1 + 2 * CRP_M)
 
-/* caller-owned memory of the controller: static, sized at compile time, no heap */
+/* caller-owned memory of the controller and the supervisor: static, sized at compile time, no heap */
 static double ctl_mem[CRP_CTL_MEM_DOUBLES];
+static double sup_mem[CRP_SUP_MEM_DOUBLES];
 #if CRP_CONTROLLER_APC
 static cr_apc ctl;
 #else
 static cr_std ctl;
 #endif
+static cr_supervisor sup;
+static cr_cycle cy;
+static double cy_phi[CRP_M]; /* the cycle's scratch: checked angles, forces, per-cable flags */
+static double cy_f[CRP_M];
+static int cy_flags[CRP_M];
 static char line[LINE_MAX_CHARS];
 
 /* Parse N_FIELDS comma-separated doubles; 0 on success. */
@@ -66,21 +83,107 @@ static int parse_row(char *s, double *out)
     return *s == '\0' ? 0 : -1;
 }
 
+/* One event line: CSV to the events file, or a readable line on stderr (cable: 0-based row, -1 none). */
+static void put_event(FILE *ev, double t, const char *name, int cable, const char *text, const char *extra)
+{
+    if (ev != NULL) {
+        fprintf(ev, "%.17g,%s,%d,\"%s%s\"\n", t, name, cable + 1, text, extra);
+    } else if (cable >= 0) {
+        fprintf(stderr, "cr_host: t = %.6f s: cable %d: %s: %s%s\n", t, cable + 1, name, text, extra);
+    } else {
+        fprintf(stderr, "cr_host: t = %.6f s: %s: %s%s\n", t, name, text, extra);
+    }
+}
+
+/* Per-cable findings of one kind (bit), with the Python ControlEvent kind name. */
+static void cable_events(FILE *ev, double t, int bit, const char *name)
+{
+    char extra[128];
+    int i;
+    if ((cy.findings & bit) == 0) {
+        return;
+    }
+    for (i = 0; i < CRP_M; ++i) {
+        if (cy.flags[i] & bit) {
+            extra[0] = '\0';
+            if (bit == CR_SUP_EV_SENSOR_FAULT) { /* why: the force check's first reason */
+                int f = sup.fflags[i];
+                int why = (f & CR_SUP_F_NONFINITE) ? CR_SUP_F_NONFINITE
+                          : (f & CR_SUP_F_RANGE)   ? CR_SUP_F_RANGE
+                          : (f & CR_SUP_F_JUMP)    ? CR_SUP_F_JUMP
+                                                   : CR_SUP_F_FROZEN;
+                snprintf(extra, sizeof extra, " (%s; holding %.1f N)", cr_finding_text(why), sup.f_good[i]);
+            } else if (bit == CR_SUP_EV_DRIVE_SATURATION) {
+                snprintf(extra, sizeof extra, " (speed lags the command by %+.1f rad/s)", sup.speed_err[i]);
+            }
+            put_event(ev, t, name, i, cr_finding_text(bit), extra);
+        }
+    }
+}
+
+/* Log what the cycle found and did, in the order the Python controller logs it (CStep._log):
+   encoders per cable, drive saturation, sensor faults, cable losses, the wrench, then APC's
+   reactions. The host's part: the core only sets the bits. */
+static void log_events(FILE *ev, double t)
+{
+    char extra[128];
+    int i;
+    if (cy.findings & (CR_SUP_EV_ENCODER_GLITCH | CR_SUP_EV_ENCODER_RECOVERED | CR_SUP_EV_ENCODER_REREFERENCED)) {
+        for (i = 0; i < CRP_M; ++i) { /* one encoder event per cable */
+            int b = cy.flags[i];
+            if (b & CR_SUP_EV_ENCODER_RECOVERED) {
+                put_event(ev, t, "encoder_recovered", i, cr_finding_text(CR_SUP_EV_ENCODER_RECOVERED), "");
+            } else if (b & CR_SUP_EV_ENCODER_REREFERENCED) {
+                snprintf(extra, sizeof extra, " (%+.3f rad off the prediction)", cy.enc_offset[i]);
+                put_event(ev, t, "encoder_rereferenced", i, cr_finding_text(CR_SUP_EV_ENCODER_REREFERENCED), extra);
+            } else if (b & CR_SUP_EV_ENCODER_GLITCH) {
+                put_event(ev, t, "encoder_glitch", i, cr_finding_text(CR_SUP_EV_ENCODER_GLITCH), "");
+            }
+        }
+    }
+    cable_events(ev, t, CR_SUP_EV_DRIVE_SATURATION, "drive_saturation");
+    cable_events(ev, t, CR_SUP_EV_SENSOR_FAULT, "sensor_fault");
+    cable_events(ev, t, CR_SUP_EV_CABLE_LOSS, "cable_loss");
+    if (cy.findings & (CR_SUP_EV_WRENCH_ANOMALY | CR_SUP_EV_WRENCH_NORMAL)) {
+        int bit = (cy.findings & CR_SUP_EV_WRENCH_ANOMALY) ? CR_SUP_EV_WRENCH_ANOMALY : CR_SUP_EV_WRENCH_NORMAL;
+        snprintf(extra, sizeof extra, " (force part %.0f N off its low-pass)", cy.wrench_d);
+        put_event(ev, t, bit == CR_SUP_EV_WRENCH_ANOMALY ? "wrench_anomaly" : "wrench_normal", -1,
+                  cr_finding_text(bit), extra);
+    }
+#if CRP_CONTROLLER_APC
+    if (cy.react.events & CR_REACT_EV_FORCE_LIMIT_REDUCED) {
+        for (i = 0; i < CRP_M; ++i) {
+            if ((cy.react.reduced >> i) & 1UL) {
+                snprintf(extra, sizeof extra, " (f_max %.0f -> %.0f N)", ctl.f_max[i], ctl.f_max_eff[i]);
+                put_event(ev, t, "force_limit_reduced", i, cr_react_text(CR_REACT_EV_FORCE_LIMIT_REDUCED), extra);
+            }
+        }
+    }
+    snprintf(extra, sizeof extra, " (%d cables planned, redundancy %d)", cy.react.k, cy.react.k - CRP_N);
+    if (cy.react.events & CR_REACT_EV_REPLAN) {
+        put_event(ev, t, "replan", -1, cr_react_text(CR_REACT_EV_REPLAN), extra);
+    }
+    if (cy.react.events & CR_REACT_EV_FALLBACK_STD) {
+        put_event(ev, t, "fallback_std", -1, cr_react_text(CR_REACT_EV_FALLBACK_STD), extra);
+    }
+#endif
+}
+
 int main(int argc, char **argv)
 {
-    FILE *in, *out;
+    FILE *in, *out, *ev = NULL;
     cr_robot robot;
     cr_apc_params par;
-    cr_status st;
-    cr_ctl_info ci;
+    cr_sup_options so;
+    int r, st, feasible, done;
     double row[N_FIELDS];
     double omega[CRP_M];
-    size_t need;
+    size_t need, sneed;
     long lineno = 0;
     int i;
 
-    if (argc != 3) {
-        fprintf(stderr, "usage: %s IN.csv OUT.csv   (\"-\" = stdin / stdout)\n", argv[0]);
+    if (argc != 3 && argc != 4) {
+        fprintf(stderr, "usage: %s IN.csv OUT.csv [EVENTS.csv]   (\"-\" = stdin / stdout)\n", argv[0]);
         return 1;
     }
     in = strcmp(argv[1], "-") == 0 ? stdin : fopen(argv[1], "r");
@@ -93,8 +196,16 @@ int main(int argc, char **argv)
         fprintf(stderr, "cr_host: cannot write %s\n", argv[2]);
         return 1;
     }
+    if (argc == 4) {
+        ev = strcmp(argv[3], "-") == 0 ? stdout : fopen(argv[3], "w");
+        if (ev == NULL) {
+            fprintf(stderr, "cr_host: cannot write %s\n", argv[3]);
+            return 1;
+        }
+        fprintf(ev, "t,event,cable,detail\n");
+    }
 
-    /* ---- init, once, before the cyclic task starts ---- */
+    /* ---- init, once, before the cyclic task starts: controller, supervisor, cycle ---- */
     memset(&par, 0, sizeof par);
     crp_fill(&robot, &par);
 #if CRP_CONTROLLER_APC
@@ -110,6 +221,27 @@ int main(int argc, char **argv)
                 (unsigned long)need, (unsigned long)sizeof ctl_mem);
         return 1;
     }
+    memset(&so, 0, sizeof so);
+    crp_fill_sup(&so);
+    sneed = cr_sup_size(CRP_M);
+    if (sneed == 0 || sneed > sizeof sup_mem ||
+        cr_sup_init(&sup, sup_mem, sizeof sup_mem, CRP_M, crp_dt, crp_speed_max, &so, CRP_DETECT_LOSS) != CR_OK) {
+        fprintf(stderr, "cr_host: supervisor init failed (memory %lu of %lu bytes, or an option out of range)\n",
+                (unsigned long)sneed, (unsigned long)sizeof sup_mem);
+        return 1;
+    }
+    memset(&cy, 0, sizeof cy);
+#if CRP_CONTROLLER_APC
+    cy.apc = &ctl;
+    cy.std = &ctl.std;
+#else
+    cy.apc = NULL;
+    cy.std = &ctl;
+#endif
+    cy.sup = &sup;
+    cy.phi = cy_phi;
+    cy.f = cy_f;
+    cy.flags = cy_flags;
     for (i = 0; i < CRP_M; ++i) {
         omega[i] = 0.0; /* the command before the first cycle: stand still */
     }
@@ -118,7 +250,7 @@ int main(int argc, char **argv)
     for (i = 0; i < CRP_M; ++i) {
         fprintf(out, ",omega_%d", i + 1); /* cables numbered from 1 */
     }
-    fprintf(out, ",status,feasible\n");
+    fprintf(out, ",status,feasible,cycle,findings,reactions\n");
 
     /* ---- the cyclic part: one row = one control cycle ---- */
     while (fgets(line, sizeof line, in) != NULL) {
@@ -146,29 +278,34 @@ int main(int argc, char **argv)
         eta = row[1 + CRP_POSE_SIZE];
         phi = row + 2 + CRP_POSE_SIZE;
         f_meas = phi + CRP_M;
-        memset(&ci, 0, sizeof ci);
-        ci.cable = -1;
+        /* the raw readings go in; the supervisor checks them before the law sees them */
 #if CRP_CONTROLLER_APC
-        st = cr_apc_step(&ctl, t, y_tar, eta, phi, f_meas, omega, &ci);
+        r = cr_apc_cycle(&cy, t, y_tar, eta, phi, f_meas, omega);
 #else
         (void)eta;
-        st = cr_std_step(&ctl, t, y_tar, phi, f_meas, omega, &ci);
+        r = cr_std_cycle(&cy, t, y_tar, phi, f_meas, omega);
 #endif
-        /* st <= CR_SINGULAR: omega written; CR_POSE_* / CR_INVALID_ARGUMENT: omega unchanged,
-           ci.cable names the cable (0-based row: print it as cable ci.cable + 1) */
-        if (st > CR_SINGULAR) {
-            if (ci.cable >= 0) {
+        /* done: the core ran this cycle's checks (committed, or refused by a pose error) */
+        done = r >= 0 || r == CR_CYCLE_STATUS || r == CR_CYCLE_STATUS_LOG;
+        st = done ? (int)cy.info.status : (int)CR_INVALID_ARGUMENT; /* CR_CYCLE_ERROR, -1: a host bug */
+        feasible = r >= 0 ? cy.info.feasible : 0;
+        if ((r >= 0 && (r & CR_CYCLE_LOG)) || r == CR_CYCLE_STATUS_LOG) {
+            log_events(ev, t); /* findings / reactions: the host's log, outside the core */
+        }
+        if (r < 0) { /* not committed: omega and the laws' state unchanged */
+            if (r != CR_CYCLE_ERROR && r != -1 && cy.info.cable >= 0) {
                 fprintf(stderr, "cr_host: t = %.6f s: %s at cable %d; holding the previous command\n", t,
-                        cr_status_text(st), ci.cable + 1);
+                        cr_status_text(st), cy.info.cable + 1);
             } else {
-                fprintf(stderr, "cr_host: t = %.6f s: %s; holding the previous command\n", t, cr_status_text(st));
+                fprintf(stderr, "cr_host: t = %.6f s: %s (cycle %d); holding the previous command\n", t,
+                        cr_status_text(st), r);
             }
         }
         fprintf(out, "%.17g", t);
         for (i = 0; i < CRP_M; ++i) {
             fprintf(out, ",%.17g", omega[i]);
         }
-        fprintf(out, ",%d,%d\n", (int)st, st <= CR_SINGULAR ? ci.feasible : 0);
+        fprintf(out, ",%d,%d,%d,%d,%d\n", st, feasible, r, done ? cy.findings : 0, done ? cy.react.events : 0);
     }
     if (ferror(in)) {
         fprintf(stderr, "cr_host: read error on %s\n", argv[1]);
@@ -176,6 +313,10 @@ int main(int argc, char **argv)
     }
     if (in != stdin) {
         fclose(in);
+    }
+    if (ev != NULL && ev != stdout && fclose(ev) != 0) {
+        fprintf(stderr, "cr_host: write error on %s\n", argv[3]);
+        return 1;
     }
     if (out != stdout) {
         if (fclose(out) != 0) {
