@@ -286,7 +286,7 @@ class _Recorder:
 FAULTS = (
     {"kind": "sensor_dropout", "cable": 3, "t_start": 3.0, "mode": "freeze"},
     {"kind": "encoder_glitch", "cable": 6, "t_start": 5.0, "duration": 0.04, "magnitude": 2.0},
-    {"kind": "encoder_glitch", "cable": 8, "t_start": 7.0, "magnitude": 1.5},
+    {"kind": "encoder_glitch", "cable": 8, "t_start": 7.0, "magnitude": 1.0},
     {"kind": "cable_loss", "cable": 5, "t_start": 10.0},
     {"kind": "cable_loss", "cable": 1, "t_start": 13.5},
 )

@@ -163,3 +163,23 @@ def test_cli_faults_bad_scenario_writes_nothing(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot read scenario file" in err[0]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("core_env", ["c", "python"])
+def test_encoder_rereference_is_not_a_saturated_drive(monkeypatch, core_env):
+    """An encoder that stays off by 1.5 rad is re-referenced after the timeout; the accepted offset
+    is not motion: the drive check must not read it as a drive lagging its command (which capped
+    the cable's f_max from 700 N to ~50 N before), on the C path and on the Python reference."""
+    from cablerobot import _ccore
+    from cablerobot.simulation.scenario import FaultSpec
+
+    if core_env == "python":
+        monkeypatch.setenv(_ccore.ENV_DISABLE, "1")
+        monkeypatch.setattr(_ccore, "_STATE", {"warned": True})
+    elif not _ccore.available():
+        pytest.skip(f"compiled core not available: {_ccore.reason()}")
+    spec = FaultSpec(kind="encoder_glitch", cable=8, t_start=7.0, magnitude=1.5)
+    log = run_handling(None, SHORT.with_changes(faults=[spec]), "apc", duration=8.5)
+    kinds = [(e.kind, e.cable) for e in log.events]
+    assert ("encoder_glitch", 7) in kinds and ("encoder_rereferenced", 7) in kinds, kinds
+    assert ("drive_saturation", 7) not in kinds and ("force_limit_reduced", 7) not in kinds, kinds

@@ -19,7 +19,8 @@ check fires):
 - encoders: a reading that moved farther in one cycle than the motor can
   (``encoder_speed_factor`` x the speed limit) is replaced by the prediction
   ``phi + omega_cmd dt`` until it agrees with it again (``encoder_tolerance``)
-  or ``encoder_timeout`` passes (then it is accepted again: re-referenced);
+  or ``encoder_timeout`` passes (then it is accepted again: re-referenced; the
+  accepted offset is no motion, so the drive check skips that cable in that cycle);
 - drives: the motor speed (encoder difference) lags the command by more than
   ``drive_speed_error`` (low-pass over ``drive_time``): a saturated drive. APC
   caps that cable's ``f_max`` to ``drive_force_margin`` x its measured force;
@@ -255,6 +256,8 @@ class Supervisor:
         self.cable_ok = np.ones(m, dtype=np.uint8)
         self.encoder_ok = np.ones(m, dtype=bool)
         self.drive_saturated = np.zeros(m, dtype=bool)
+        #: cables whose encoder was re-referenced in this cycle (the drive check skips them once)
+        self._reref: list[int] = []
         self.wrench_anomaly = False
         self.changed = False  # usable cables or limits changed (read and cleared by the controller)
         self._f_prev = np.full(m, np.nan)
@@ -297,6 +300,8 @@ class Supervisor:
             self._phi_raw_prev[:] = out
             return out
         o = self.options
+        if self._reref:
+            self._reref.clear()
         if not o.enabled:
             np.copyto(out, phi, where=np.isfinite(phi))
             return out
@@ -325,6 +330,7 @@ class Supervisor:
                         f"{v - pred[i]:+.3f} rad off the prediction for {o.encoder_timeout} s; accepted",
                     )
                     out[i] = v
+                    self._reref.append(i)
                 else:
                     out[i] = pred[i]
             elif self._eflags[i]:
@@ -343,10 +349,13 @@ class Supervisor:
         o = self.options
         if not o.enabled:
             return
+        held = [(i, self._speed_err[i]) for i in self._reref]  # a re-reference's offset is no motion
         n = self._drive_check(
             phi, phi_prev, omega_prev, self.dt, self._a_drive, o.drive_speed_error, self._speed_err,
             self.drive_saturated, self.cable_ok, self.encoder_ok,
         )  # fmt: skip
+        for i, e in held:
+            self._speed_err[i] = e
         if n:
             e = self._speed_err
             bad = np.abs(e) > o.drive_speed_error

@@ -296,7 +296,11 @@ static int sup_drives(cr_supervisor *s, const double phi[], const double phi_pre
         return 0;
     }
     for (i = 0; i < s->m; ++i) {
-        double e = (1.0 - a) * s->speed_err[i] + a * (omega_prev[i] - (phi[i] - phi_prev[i]) / s->dt);
+        double e;
+        if (flags[i] & CR_SUP_EV_ENCODER_REREFERENCED) {
+            continue; /* the accepted offset is no motion: hold the speed error this cycle */
+        }
+        e = (1.0 - a) * s->speed_err[i] + a * (omega_prev[i] - (phi[i] - phi_prev[i]) / s->dt);
         s->speed_err[i] = e;
         if (fabs(e) > thr && !s->drive_saturated[i] && s->cable_ok[i] == 1 && s->encoder_ok[i]) {
             s->drive_saturated[i] = 1;
