@@ -207,10 +207,15 @@ def main(argv: list[str] | None = None) -> int:
         lib = cc.load(cc.build(Path(tmp), opt="-O2"))
         rows = []
         c_med = {}
+        worst = []  # per pose the fastest of the passes: what the pose costs without the machine's noise
         for eta in (args.eta, 0.0, 1.0):
             ns, st = cc.time_cycles(lib, geo, poses, w, np.full(len(poses), eta), fmin, fmax, args.repeats)
             med, p99, p999 = _stats(ns / 1e3)
             c_med[eta] = med
+            per_pose = (ns / 1e3).reshape(args.repeats, -1).min(axis=0)
+            ok = st == 0
+            worst.append((eta, np.percentile(per_pose, 99.9), per_pose[ok].max(initial=0.0),
+                          per_pose[~ok].max(initial=0.0), int(np.count_nonzero(~ok))))
             rows.append((f"C core, eta = {eta:g}", len(ns), med, p99, p999, int(np.sum(st == 0)), st))
         # a robot with rho = 3 (copacabana with cable 4 duplicated): the dual active set
         r9 = robot.select_cables([*range(8), 3])
@@ -240,6 +245,11 @@ def main(argv: list[str] | None = None) -> int:
         cells = f"{med_:.2f} | {p99_:.2f} | {p999_:.2f} | {med_ / ref:.1f}x"
         print(f"| {name} | {k} | {cells} | {feas} of {len(poses)} |")
     print(f"\nC and Python statuses equal on every pose (eta = {args.eta:g}): {same}")
+    print("\nPer pose, the fastest of the passes (its own cost, without the machine's interruptions):\n")
+    print("| eta | p99.9 [us] | slowest feasible pose [us] | slowest infeasible pose [us] | infeasible |")
+    print("|---:|---:|---:|---:|---:|")
+    for eta, p999_, wf, wi, ni in worst:
+        print(f"| {eta:g} | {p999_:.2f} | {wf:.2f} | {wi:.2f} | {ni} of {len(poses)} |")
     print("Targets (issue 10): core cycle median <= 3 us, p99.9 <= 10 us.")
     rows = control_table(robot, args.cycles, args.repeats)
     print(f"\n## Controller step, copacabana, {args.cycles} cycles at 1 kHz, margin 10 N (APC)\n")

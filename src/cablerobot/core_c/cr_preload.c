@@ -34,6 +34,29 @@ static double violation(int m, int r, const double *N, const double *fp, const d
     return worst;
 }
 
+/* violation() without writing f, returning as soon as the largest violation reaches cap (then the
+ * candidate cannot improve on cap; a value below cap is the exact violation, as violation()). */
+static double violation_capped(int m, int r, const double *N, const double *fp, const double *lam,
+                               const double *fmin, const double *fmax, double cap)
+{
+    int i, j;
+    double worst = -HUGE_VAL;
+    for (i = 0; i < m; ++i) {
+        double s = fp[i], v;
+        for (j = 0; j < r; ++j) {
+            s += N[i * r + j] * lam[j];
+        }
+        v = (s - fmax[i]) > (fmin[i] - s) ? (s - fmax[i]) : (fmin[i] - s);
+        if (v > worst) {
+            worst = v;
+            if (worst >= cap) {
+                return worst;
+            }
+        }
+    }
+    return worst;
+}
+
 /* lam = N^T (fref - fp) */
 static void start(int m, int r, const double *N, const double *fp, const double *fref, double *lam)
 {
@@ -431,24 +454,29 @@ static int project_one(cr_workspace *ws, const double *fref, const double *fmin,
 /* rho <= 2: lam minimising the largest violation T(lam) = max_k (g_k . lam - h_k) by evaluating T
  * where rho + 1 pieces meet. Returns T*. */
 static double minimax_small(int m, int r, const double *N, const double *fp, const double *fmin,
-                            const double *fmax, double *lam, double *f)
+                            const double *fmax, double seed, double *lam, double *f)
 {
+    /* constraint k: g_k . lam - h_k <= t (k even: f_i <= f_max_i, k odd: f_i >= f_min_i, i = k / 2);
+     * tabulated once (sign flips are exact, so the numbers are those of the untabulated form) */
+    double g0[2 * CR_MAX_CABLES], g1[2 * CR_MAX_CABLES], h[2 * CR_MAX_CABLES];
     const int K = 2 * m;
     int k, q, s;
-    double best = HUGE_VAL, bl0 = 0.0, bl1 = 0.0;
+    double best = seed, bl0 = 0.0, bl1 = 0.0;
+    for (k = 0; k < K; ++k) {
+        double sk = k % 2 == 0 ? 1.0 : -1.0;
+        g0[k] = sk * N[r * (k / 2)];
+        g1[k] = r == 2 ? sk * N[2 * (k / 2) + 1] : 0.0;
+        h[k] = k % 2 == 0 ? fmax[k / 2] - fp[k / 2] : fp[k / 2] - fmin[k / 2];
+    }
     if (r == 1) {
         for (k = 0; k < K; ++k) {
-            double gk = (k % 2 == 0 ? 1.0 : -1.0) * N[k / 2];
-            double hk = k % 2 == 0 ? fmax[k / 2] - fp[k / 2] : fp[k / 2] - fmin[k / 2];
             for (q = k + 1; q < K; ++q) {
-                double gq = (q % 2 == 0 ? 1.0 : -1.0) * N[q / 2];
-                double hq = q % 2 == 0 ? fmax[q / 2] - fp[q / 2] : fp[q / 2] - fmin[q / 2];
                 double t;
-                if (gk == gq) {
+                if (g0[k] == g0[q]) {
                     continue;
                 }
-                lam[0] = (hk - hq) / (gk - gq);
-                t = violation(m, 1, N, fp, lam, fmin, fmax, f);
+                lam[0] = (h[k] - h[q]) / (g0[k] - g0[q]);
+                t = violation_capped(m, 1, N, fp, lam, fmin, fmax, best);
                 if (t < best) {
                     best = t;
                     bl0 = lam[0];
@@ -458,25 +486,18 @@ static double minimax_small(int m, int r, const double *N, const double *fp, con
         lam[0] = bl0;
     } else {
         for (k = 0; k < K; ++k) {
-            double sk = k % 2 == 0 ? 1.0 : -1.0;
-            double gk0 = sk * N[2 * (k / 2)], gk1 = sk * N[2 * (k / 2) + 1];
-            double hk = k % 2 == 0 ? fmax[k / 2] - fp[k / 2] : fp[k / 2] - fmin[k / 2];
+            const double gk0 = g0[k], gk1 = g1[k], hk = h[k];
             for (q = k + 1; q < K; ++q) {
-                double sq = q % 2 == 0 ? 1.0 : -1.0;
-                double a0 = gk0 - sq * N[2 * (q / 2)], a1 = gk1 - sq * N[2 * (q / 2) + 1];
-                double hq = q % 2 == 0 ? fmax[q / 2] - fp[q / 2] : fp[q / 2] - fmin[q / 2];
-                double c1 = hk - hq;
+                const double a0 = gk0 - g0[q], a1 = gk1 - g1[q], c1 = hk - h[q];
                 for (s = q + 1; s < K; ++s) {
-                    double ss = s % 2 == 0 ? 1.0 : -1.0;
-                    double b0 = gk0 - ss * N[2 * (s / 2)], b1 = gk1 - ss * N[2 * (s / 2) + 1];
-                    double hs = s % 2 == 0 ? fmax[s / 2] - fp[s / 2] : fp[s / 2] - fmin[s / 2];
-                    double c2 = hk - hs, det = a0 * b1 - a1 * b0, t;
+                    double b0 = gk0 - g0[s], b1 = gk1 - g1[s];
+                    double c2 = hk - h[s], det = a0 * b1 - a1 * b0, t;
                     if (det == 0.0) {
                         continue;
                     }
                     lam[0] = (c1 * b1 - a1 * c2) / det;
                     lam[1] = (a0 * c2 - c1 * b0) / det;
-                    t = violation(m, 2, N, fp, lam, fmin, fmax, f);
+                    t = violation_capped(m, 2, N, fp, lam, fmin, fmax, best);
                     if (t < best) {
                         best = t;
                         bl0 = lam[0];
@@ -862,7 +883,11 @@ cr_status cr_preload(cr_workspace *ws, const double AT[], const double w_c[], co
     } else {
         st = project_one(ws, f_ref, f_min, f_max, tol, ws->lam, ws->f, &it);
         if (st == 1 && r <= 2) {
-            double tstar = minimax_small(m, r, ws->N, ws->fp, f_min, f_max, ws->lam, ws->f);
+            /* the iterate at the proof of infeasibility bounds the minimax from above: candidates
+             * above it are cut early; the first vertex of least violation is the same as from +inf */
+            double v0 = violation(m, r, ws->N, ws->fp, ws->lam, f_min, f_max, ws->f);
+            double tstar = minimax_small(m, r, ws->N, ws->fp, f_min, f_max, v0 + 1e-9 * (1.0 + fabs(v0)),
+                                         ws->lam, ws->f);
             viol = relaxed_projection(ws, f_ref, f_min, f_max, tstar, tol, ws->lam, ws->f);
         } else {
             viol = violation(m, r, ws->N, ws->fp, ws->lam, f_min, f_max, ws->f);
@@ -965,7 +990,7 @@ int cr_project_basis(cr_workspace *ws, const double N[], const double fp[], cons
 double cr_minimax_basis(cr_workspace *ws, const double N[], const double fp[], const double fmin[],
                         const double fmax[], double lam[], double f[])
 {
-    return minimax_small(ws->m, ws->rho, N, fp, fmin, fmax, lam, f);
+    return minimax_small(ws->m, ws->rho, N, fp, fmin, fmax, HUGE_VAL, lam, f);
 }
 
 double cr_relaxed_basis(cr_workspace *ws, const double N[], const double fp[], const double fref[],
