@@ -4,7 +4,7 @@ Run::
 
     .venv/bin/python benchmarks/c_core.py [--poses 2000] [--repeats 5] [--eta 0.2]
 
-Builds ``src/cablerobot/core_c`` with ``-O2`` (plus the harness ``tests/c/cr_harness.c``) into a
+Builds ``src/cablerobot/core_c`` with ``-O3`` (as the binding) (plus the harness ``tests/c/cr_harness.c``) into a
 temporary folder, then times ``cr_preload_cycle`` (pulley IK + ``A^T`` + QR nullspace + particular
 solution + exact preload) per cycle with ``clock_gettime`` inside C along a recorded path of poses
 (the poses of ``benchmarks/preload.py``: half the paper's vertical path, half random interior
@@ -136,7 +136,7 @@ def control_table(robot, cycles: int, repeats: int) -> list[tuple]:
     off = SupervisorOptions.for_robot(robot, enabled=False)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        lib = ctl_c.load(ctl_c.build(Path(tmp), opt="-O2"))
+        lib = ctl_c.load(ctl_c.build(Path(tmp), opt="-O3"))
         for kind, cls in (("apc", ApcController), ("std", StdController)):
             par = ctl_c.params(
                 cls(robot, inp["ref"], supervision=off, **({"force_margin": 10.0} if kind == "apc" else {}))
@@ -204,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
     geo = cc.geometry(robot)
     fmin, fmax = np.array(robot.f_min), np.array(robot.f_max)
     with tempfile.TemporaryDirectory() as tmp:
-        lib = cc.load(cc.build(Path(tmp), opt="-O2"))
+        lib = cc.load(cc.build(Path(tmp), opt="-O3"))
         rows = []
         c_med = {}
         worst = []  # per pose the fastest of the passes: what the pose costs without the machine's noise

@@ -336,6 +336,6 @@ ffibuilder.set_source(
     '#include "cr_core.h"\n' + "".join(f'#include "{p}.h"\n' for p in _PRESENT),
     sources=[_rel(os.path.join(_HERE, name)) for name in (*CORE_SOURCES, *(p + ".c" for p in _PRESENT))],
     include_dirs=[_rel(_HERE)],
-    extra_compile_args=["-std=c99", "-O2"] if os.name != "nt" else [],
+    extra_compile_args=["-std=c99", "-O3"] if os.name != "nt" else [],
     libraries=["m"] if os.name != "nt" else [],
 )

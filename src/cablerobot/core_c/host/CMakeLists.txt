@@ -12,7 +12,7 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-set(CR_STRICT -std=c99 -Wall -Wextra -Werror -pedantic -O2)
+set(CR_STRICT -std=c99 -Wall -Wextra -Werror -pedantic -O3)
 set(CR_SAN -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
 
 add_library(cr_core STATIC @CORE_SOURCES@)
