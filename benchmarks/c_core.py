@@ -4,7 +4,7 @@ Run::
 
     .venv/bin/python benchmarks/c_core.py [--poses 2000] [--repeats 5] [--eta 0.2]
 
-Builds ``src/cablerobot/core_c`` with ``-O3`` (as the binding) (plus the harness ``tests/c/cr_harness.c``) into a
+Builds ``src/cablerobot/core_c`` with ``-O3`` as the binding does (plus ``tests/c/cr_harness.c``) into a
 temporary folder, then times ``cr_preload_cycle`` (pulley IK + ``A^T`` + QR nullspace + particular
 solution + exact preload) per cycle with ``clock_gettime`` inside C along a recorded path of poses
 (the poses of ``benchmarks/preload.py``: half the paper's vertical path, half random interior

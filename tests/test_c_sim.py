@@ -201,6 +201,21 @@ def test_rk4_advance_matches_reference(mode, n_sub):
             _close(c, p)
 
 
+
+def _advance_both(pl, x, n_sub):
+    """``rk4_advance`` of the plant's kernels (C or reference) and of the reference on copies of ``x``."""
+    m = pl.m
+    res = []
+    for adv in (pl._pk["rk4_advance"], pk.rk4_advance):
+        outs = [np.empty(m) for _ in range(4)]
+        res.append(
+            adv(
+                x.copy(), np.zeros(m), 0.0, 0.0, np.zeros(3), np.zeros(3), pl.cp, pl.RA, pl.sp, 5e-4, n_sub,
+                *outs, pl._ws, pl._rk,
+            )
+        )
+    return res
+
 def test_invalid_geometry_and_divergence_codes():
     pl = _plant("free")
     m = pl.m
@@ -213,55 +228,13 @@ def test_invalid_geometry_and_divergence_codes():
     x[0:3] = centre + 0.2 * pl.cp[2, 6] * ra[:, 2] - R @ pl.cp[2, 3:6]
     (bc, *_), (bp, *_) = _both_evaluate(pl, x, np.zeros(m), 0.0, np.zeros(3))
     assert bc == bp == 2
-    res = []
-    for adv in (pl._pk["rk4_advance"], pk.rk4_advance):
-        xx = x.copy()
-        outs = [np.empty(m) for _ in range(4)]
-        res.append(
-            adv(
-                xx,
-                np.zeros(m),
-                0.0,
-                0.0,
-                np.zeros(3),
-                np.zeros(3),
-                pl.cp,
-                pl.RA,
-                pl.sp,
-                5e-4,
-                2,
-                *outs,
-                pl._ws,
-                pl._rk,
-            )
-        )
+    res = _advance_both(pl, x, 2)
     assert res == [2, 2]
     # a huge angular velocity makes the state non-finite: "diverged" = m
     x = pl.x.copy()
     x[7:10] = 1e300
-    res = []
-    for adv in (pl._pk["rk4_advance"], pk.rk4_advance):
-        xx = x.copy()
-        outs = [np.empty(m) for _ in range(4)]
-        with np.errstate(all="ignore"):
-            res.append(
-                adv(
-                    xx,
-                    np.zeros(m),
-                    0.0,
-                    0.0,
-                    np.zeros(3),
-                    np.zeros(3),
-                    pl.cp,
-                    pl.RA,
-                    pl.sp,
-                    5e-4,
-                    1,
-                    *outs,
-                    pl._ws,
-                    pl._rk,
-                )
-            )
+    with np.errstate(all="ignore"):
+        res = _advance_both(pl, x, 1)
     assert res[0] == res[1] and res[0] in (m, *range(m))
 
 
