@@ -2,7 +2,10 @@
 
 Run::
 
-    .venv/bin/python benchmarks/c_core.py [--poses 2000] [--repeats 5] [--eta 0.2]
+    .venv/bin/python benchmarks/c_core.py [--poses 2000] [--repeats 5] [--eta 0.2] [--realtime]
+
+``--realtime`` times as a controller task runs: SCHED_FIFO priority and one CPU (root or CAP_SYS_NICE).
+Without it, the p99.9 of back-to-back cycles on a shared machine is mostly the machine's interruptions.
 
 Builds ``src/cablerobot/core_c`` with ``-O3`` as the binding does (plus ``tests/c/cr_harness.c``) into a
 temporary folder, then times ``cr_preload_cycle`` (pulley IK + ``A^T`` + QR nullspace + particular
@@ -187,13 +190,33 @@ def time_fresh_steps(make, inp, repeats: int) -> tuple[np.ndarray, float]:
     return np.asarray(samples) * 1e6, in_c / max(1, len(samples))
 
 
+def _realtime() -> str:
+    """Real-time priority and one CPU for this process (Linux); the line that says what was set."""
+    import os
+
+    cpu = max(os.sched_getaffinity(0))
+    try:
+        os.sched_setaffinity(0, {cpu})
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(50))
+    except (AttributeError, PermissionError, OSError) as exc:
+        return f"--realtime: not available ({exc}); timing at normal priority"
+    return f"--realtime: SCHED_FIFO priority 50 on CPU {cpu}"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--poses", type=int, default=2000, help="poses on the recorded path")
     parser.add_argument("--repeats", type=int, default=5, help="timed passes over the path")
     parser.add_argument("--eta", type=float, default=0.2)
     parser.add_argument("--cycles", type=int, default=3000, help="controller steps on the 1 kHz reference")
+    parser.add_argument(
+        "--realtime", action="store_true",
+        help="run as a controller task would: SCHED_FIFO priority 50, pinned to the last CPU (needs root or "
+        "CAP_SYS_NICE; same as `chrt -f 50 taskset -c N`)",
+    )
     args = parser.parse_args(argv)
+    if args.realtime:
+        print(_realtime())
     if cc.compiler() is None:
         print("no C compiler (cc/gcc) found: nothing to benchmark")
         return 1
