@@ -4,6 +4,7 @@ Public names are re-exported by ``cablerobot/__init__.py``.
 """
 
 from cablerobot.statics.closed_form import closed_form_forces
+from cablerobot.statics.distributions import DistributionResult, force_distribution
 from cablerobot.statics.exact import FEAS_RTOL, ExactPreload, minimax_forces, preload_exact, project_preload
 from cablerobot.statics.feasibility import force_distribution_exists
 from cablerobot.statics.nullspace import (
@@ -25,6 +26,7 @@ __all__ = [
     "RANK_TOL",
     "SCIPY_RTOL",
     "STATUS_CODES",
+    "DistributionResult",
     "ExactPreload",
     "KinematicsPlanner",
     "PlannerResult",
@@ -34,6 +36,7 @@ __all__ = [
     "align_nullspace",
     "closed_form_forces",
     "eta_has_effect",
+    "force_distribution",
     "force_distribution_exists",
     "gravity_wrench",
     "inverse_advanced_structure_matrix",
