@@ -4,6 +4,7 @@ Public names are re-exported by ``cablerobot/__init__.py``.
 """
 
 from cablerobot.analysis.energy import copper_losses, motor_currents, motor_torques, path_energy
+from cablerobot.analysis.interference import InterferenceResult, check_interference
 from cablerobot.analysis.stiffness import cable_stiffnesses, stiffness_matrix, stiffness_matrix_from_geometry
 from cablerobot.analysis.stiffness_figures import (
     DEFAULT_TEST_FORCE,
@@ -31,12 +32,14 @@ from cablerobot.analysis.workspace_grid import WorkspaceGrid
 __all__ = [
     "DEFAULT_CHUNK",
     "DEFAULT_TEST_FORCE",
+    "InterferenceResult",
     "SchedulerError",
     "SlackReserve",
     "WorkspaceEstimate",
     "WorkspaceGrid",
     "WorkspaceResult",
     "cable_stiffnesses",
+    "check_interference",
     "compliance_displacement",
     "compute_workspace",
     "connect_scheduler",
