@@ -75,7 +75,8 @@ def main(argv: list[str] | None = None) -> int:
         poses, w = _case(robot, args.poses, args.seed)
         AT = cr.structure_matrix(robot, poses)
         oracle = np.asarray(cr.force_distribution_exists(AT, w, robot.f_min, robot.f_max)[0], dtype=bool)
-        print(f"\n## {name}: {robot.name} (m = {robot.m}, n = {robot.n}), {len(poses)} poses, 0-150 kg payload\n")
+        head = f"{name}: {robot.name} (m = {robot.m}, n = {robot.n})"
+        print(f"\n## {head}, {len(poses)} poses, 0-150 kg payload\n")
         print(f"LP oracle: a feasible distribution exists at {100 * oracle.mean():.1f} % of the poses\n")
         print("| method | feasible | time per pose [us] | feasible where the LP says so |")
         print("|---|---:|---:|---:|")
