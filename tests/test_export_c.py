@@ -582,9 +582,9 @@ def test_exported_files_are_the_bound_core_and_memory_bound_holds():
 
     core = Path(cr.__file__).parent / "core_c"
     build = runpy.run_path(str(core / "build_cffi.py"), run_name="not_main")
-    exported_c = tuple(name for name in ex.CONTROLLER_FILES if name.endswith(".c"))
+    exported_c = tuple(name for name in ex.controller_files() if name.endswith(".c"))
     assert exported_c == tuple(build["CORE_SOURCES"])
-    for name in ex.CONTROLLER_FILES:
+    for name in ex.controller_files():
         assert (core / name).is_file(), name
     mod = _ccore.load()
     if mod is None:

@@ -269,18 +269,22 @@ def comment_safe(text: str) -> str:
     return clean
 
 
-#: the core's files a controller needs (the plant and batch parts of the binding are left out);
-#: tests/test_export_c.py checks them against build_cffi.CORE_SOURCES
-CONTROLLER_FILES = (
-    "cr_core.h",
-    "cr_internal.h",
-    "cr_core.c",
-    "cr_kinematics.c",
-    "cr_preload.c",
-    "cr_control.c",
-    "cr_supervise.c",
-    "cr_cycle.c",
-)
+#: the core's headers a controller needs beside the sources
+CONTROLLER_HEADERS = ("cr_core.h", "cr_internal.h")
+
+
+def controller_files() -> tuple[str, ...]:
+    """The core's files a controller needs: its headers and ``CORE_SOURCES`` of ``core_c/build_cffi.py``
+    (the sources the binding compiles, read from that file without importing cffi; the plant and batch
+    parts of the binding are left out)."""
+    import ast
+
+    tree = ast.parse((_templates()[0] / "build_cffi.py").read_text(encoding="utf-8"))
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", "") == "CORE_SOURCES" for t in node.targets):
+            return (*CONTROLLER_HEADERS, *ast.literal_eval(node.value))
+    raise RuntimeError("core_c/build_cffi.py defines no CORE_SOURCES")  # pragma: no cover - packaging bug
+
 
 #: an upper bound of ``cr_apc_size(m, n) / 8`` and ``cr_std_size(m, n) / 8`` for every m <= 32
 #: (checked in tests/test_export_c.py); used where the compiled core is not installed
@@ -522,7 +526,7 @@ def export_c(
     core, host = _templates()
     written: list[Path] = []
     sources: list[str] = []
-    for name in CONTROLLER_FILES:
+    for name in controller_files():
         (out / name).write_bytes((core / name).read_bytes())
         written.append(out / name)
         if name.endswith(".c"):
