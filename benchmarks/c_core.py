@@ -54,6 +54,7 @@ def _module(path: Path, name: str):
 
 cc = _module(HERE.parent / "tests" / "c" / "cr_ctypes.py", "cr_ctypes")
 ctl_c = _module(HERE.parent / "tests" / "c" / "cr_control_ctypes.py", "cr_control_ctypes")
+reference_loop = _module(HERE / "_reference_loop.py", "_reference_loop").reference_loop
 
 
 def _poses(k: int, rng: np.random.Generator) -> np.ndarray:
@@ -98,16 +99,7 @@ def control_inputs(robot, cycles: int, dt: float = 1e-3, seed: int = 0) -> dict:
     from cablerobot.control.reference import SampledReference
 
     rng = np.random.default_rng(seed)
-    t = np.arange(cycles) * dt
-    s = 2 * np.pi * t / 2.5
-    poses = np.repeat(np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]), cycles, 0)
-    poses[:, 0] += 0.15 * np.sin(s)
-    poses[:, 1] += 0.1 * (1 - np.cos(s))
-    poses[:, 2] += 0.05 * np.sin(2 * s)
-    poses[:, 3] += 0.05 * np.sin(s)
-    poses[:, 5] += 0.05 * np.sin(3 * s)
-    period = cycles * dt
-    eta = np.where(t < period / 3, 0.1, np.where(t < 2 * period / 3, 0.9, 0.3))
+    poses, eta = reference_loop(cycles, dt)
     phi = motor_angles_from_lengths(robot, cable_lengths(robot, poses)) + rng.normal(
         0, 1e-3, (cycles, robot.m)
     )

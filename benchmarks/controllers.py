@@ -34,20 +34,13 @@ from pathlib import Path
 import numpy as np
 
 HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))  # the shared reference loop, also when this file runs in the baseline tree
+from _reference_loop import reference_loop  # noqa: E402
 
 
 def _inputs(cr, cycles: int, dt: float = 1e-3) -> dict:
     robot = cr.load_robot("copacabana")
-    t = np.arange(cycles) * dt
-    s = 2 * np.pi * t / 2.5
-    poses = np.repeat(np.array([[0.0, 0.0, 1.0, 0.0, 0.0, 0.0]]), cycles, 0)
-    poses[:, 0] += 0.15 * np.sin(s)
-    poses[:, 1] += 0.1 * (1 - np.cos(s))
-    poses[:, 2] += 0.05 * np.sin(2 * s)
-    poses[:, 3] += 0.05 * np.sin(s)
-    poses[:, 5] += 0.05 * np.sin(3 * s)
-    period = cycles * dt
-    eta = np.where(t < period / 3, 0.1, np.where(t < 2 * period / 3, 0.9, 0.3))
+    poses, eta = reference_loop(cycles, dt)
     rng = np.random.default_rng(0)
     f = np.asarray(cr.preload_forces(robot, poses, cr.gravity_wrench(robot, poses), 0.4).forces)
     f = f + rng.normal(0, 3.0, f.shape)
