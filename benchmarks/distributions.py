@@ -8,7 +8,9 @@ For each robot, ``--poses`` random poses in the inner part of the frame box (sus
 the anchors) with a random payload of 0-150 kg; every method of
 :func:`cablerobot.force_distribution` solves the whole batch in one call. Prints a markdown table per
 robot: the feasible share (beside the LP oracle's, :func:`cablerobot.force_distribution_exists`) and the
-time per pose (median over ``--repeats`` calls; COBYLA on a tenth of the poses, it takes ~60 ms each).
+time per pose (median and range over ``--repeats`` calls; COBYLA on a tenth of the poses, it takes ~60 ms
+each). Every method of ``METHODS`` is a row, the energy-efficient closed forms ``cfee`` / ``acfee`` included,
+with the mean force sum over the feasible poses (what the energy-efficient methods lower).
 A robot ``wirex:FILE`` / ``caspr:NAME`` is read from ``../shared/data``.
 """
 
@@ -78,12 +80,13 @@ def main(argv: list[str] | None = None) -> int:
         head = f"{name}: {robot.name} (m = {robot.m}, n = {robot.n})"
         print(f"\n## {head}, {len(poses)} poses, 0-150 kg payload\n")
         print(f"LP oracle: a feasible distribution exists at {100 * oracle.mean():.1f} % of the poses\n")
-        print("| method | feasible | time per pose [us] | feasible where the LP says so |")
-        print("|---|---:|---:|---:|")
+        print("| method | feasible | time per pose [us], median | range over runs [us] | "
+              "agrees with the LP | mean sum f where feasible [N] |")
+        print("|---|---:|---:|---:|---:|---:|")
         for method in METHODS:
             k = max(1, len(poses) // 10) if method == "cobyla" else len(poses)
             if method == "barycentre" and robot.m - robot.n != 2:
-                print(f"| {method} | (redundancy 2 only) | | |")
+                print(f"| {method} | (redundancy 2 only) | | | | |")
                 continue
             times = []
             for _ in range(args.repeats):
@@ -92,9 +95,11 @@ def main(argv: list[str] | None = None) -> int:
                 times.append((time.perf_counter() - t0) / k)
             feas = np.asarray(res.feasible)
             agree = np.mean(feas == oracle[:k])
-            us = 1e6 * np.median(times)
+            us = 1e6 * np.asarray(times)
+            fsum = res.forces[feas].sum(axis=-1).mean() if feas.any() else float("nan")
             label = f"{method} (first {k} poses)" if k < len(poses) else method
-            print(f"| {label} | {100 * feas.mean():.1f} % | {us:.0f} | {100 * agree:.1f} % |")
+            print(f"| {label} | {100 * feas.mean():.1f} % | {np.median(us):.1f} | "
+                  f"{us.min():.1f}-{us.max():.1f} | {100 * agree:.1f} % | {fsum:.0f} |")
     return 0
 
 

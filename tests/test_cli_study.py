@@ -22,10 +22,13 @@ def run_dir(tmp_path_factory):
     return out
 
 
-def test_writes_three_files(run_dir):
-    assert sorted(p.name for p in run_dir.iterdir()) == ["path_study.csv", "path_study.png", "summary.json"]
-    png = (run_dir / "path_study.png").read_bytes()
-    assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
+def test_writes_four_files_with_methods(run_dir):
+    # --methods compares the methods: methods.png beside the three files of the default study
+    assert sorted(p.name for p in run_dir.iterdir()) == ["methods.png", "path_study.csv", "path_study.png",
+                                                         "summary.json"]
+    for name in ("path_study.png", "methods.png"):
+        png = (run_dir / name).read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
 
 
 def test_summary_matches_csv(run_dir):
@@ -85,6 +88,12 @@ def test_refuses_non_empty_out(run_dir, capsys):
     (["--step", "-1"], "step"),
     (["--payload", "-1"], "payload"),
     (["--cobyla-every", "0"], "cobyla_every"),
+    (["--methods", "exact,cfee,nope"], "choose from exact,slsqp,cobyla,cf,icf,cfee,acfee,puncture"),
+    (["--methods", "cf,cf"], "twice"),
+    (["--every", "dykstra=0"], "--every"),
+    (["--every", "nope=3"], "nope"),
+    (["--methods", "p_norm", "--p", "0.5"], "--p"),
+    (["--every", "dykstra"], "--every"),
 ])
 def test_bad_options_exit_2(tmp_path, capsys, extra, match):
     out = tmp_path / "o"
@@ -105,3 +114,12 @@ def test_degrees(tmp_path):
         rows = list(csv.DictReader(fh))
     assert math.isclose(float(rows[-1]["gamma"]), math.radians(10.0), rel_tol=1e-10)
     assert len(rows) == math.ceil(math.radians(10.0) / 0.05) + 1
+
+
+def test_barycentre_needs_redundancy_2(tmp_path, capsys):
+    out = tmp_path / "o"
+    code = main(["study", "planar4", "--methods", "cf,barycentre", "--no-progress", "--out", str(out)])
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "barycentre needs redundancy 2" in err and "redundancy 1" in err
+    assert not out.exists() or not any(out.iterdir())

@@ -8,6 +8,15 @@ Other robots get a default path from their frame box
 ``path_study.png`` and ``summary.json`` into ``--out`` and prints a markdown
 summary. Poses that cannot be solved (singular ``A^T``, pulley kinematics
 undefined) are marked, not fatal; poses are numbered from 0 along the path.
+
+``--methods a,b,c`` compares any methods of :func:`cablerobot.force_distribution`
+(:data:`cablerobot.studies.path_study.STUDY_METHODS`; exact, slsqp and cobyla once
+per ``--eta``, the others once): ``path_study.png`` gets one panel per method,
+``methods.png`` shows the feasible share and time per pose per method, and
+``summary.json`` (key ``methods``) and the printed table give per method the
+feasible share, time per pose, largest ``|A^T f - w_c|`` and smallest margin.
+``--every METHOD=N`` subsamples any method (as ``--cobyla-every``), ``--p`` sets
+p_norm's ``p``.
 """
 
 from __future__ import annotations
@@ -22,6 +31,21 @@ __all__ = ["register", "run"]
 
 def _methods(text: str) -> list[str]:
     return [m.strip() for m in text.split(",") if m.strip()]
+
+
+def _every(items: list[str] | None) -> dict[str, int]:
+    """``--every METHOD=N`` (repeatable) as ``{method: N}``; ValueError (one line) on a bad item."""
+    out: dict[str, int] = {}
+    for text in items or []:
+        name, sep, value = text.partition("=")
+        try:
+            n = int(value)
+        except ValueError:
+            n = 0
+        if not sep or not name.strip() or n < 1:
+            raise ValueError(f"--every expects METHOD=N with an integer N >= 1, got {text!r}")
+        out[name.strip()] = n
+    return out
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -56,11 +80,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
                    help="payload mass at the platform's centre of gravity, kg (default 0)")
     p.add_argument("--methods", type=_methods, default=None,
-                   help="comma-separated subset of exact,slsqp,cobyla,cf,icf (default: all)")
+                   help="comma-separated methods to compare side by side: exact, slsqp, cobyla (once "
+                        "per eta), cf, icf (the paper's, the default), cfee, acfee, puncture, dykstra, "
+                        "barycentre (redundancy 2), weighted_sum, min_2norm, p_norm, minimax; also writes "
+                        "methods.png and a per-method table (summary.json key 'methods')")
     p.add_argument("--cobyla-every", type=int, default=100,
                    help="solve COBYLA only at every N-th pose (16-40 ms or more per solve; default 100)")
     p.add_argument("--slsqp-every", type=int, default=1,
                    help="solve SLSQP only at every N-th pose (default 1)")
+    p.add_argument("--every", action="append", default=None, metavar="METHOD=N",
+                   help="solve METHOD only at every N-th pose (repeatable; e.g. dykstra=10: ~1 ms per pose, "
+                        "p_norm with p != 2 ~1 ms, barycentre/weighted_sum ~0.2 ms, the others 10-20 us)")
+    p.add_argument("--p", type=float, default=None, metavar="P",
+                   help="p of method p_norm, >= 1 (default 2: the minimum 2-norm)")
     p.add_argument("--degrees", action="store_true", help="angles of --from/--to in degrees")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_out_arguments(p, "path_study")
@@ -108,12 +140,31 @@ def run(args: argparse.Namespace) -> int:
     for e in args.eta:
         if not (math.isfinite(e) and 0.0 <= e <= 1.0):
             raise ValueError(f"--eta values must lie in [0, 1], got {e:g}")
-    from cablerobot.studies.path_study import PATH_METHODS, run_path_study
+    from cablerobot.studies.path_study import PATH_METHODS, STUDY_METHODS, run_path_study
 
     methods = PATH_METHODS if args.methods is None else tuple(args.methods)
     for m in methods:
-        if m not in PATH_METHODS:
-            raise ValueError(f"--methods: unknown method {m!r}; choose from {','.join(PATH_METHODS)}")
+        if m not in STUDY_METHODS:
+            raise ValueError(f"--methods: unknown method {m!r}; choose from {','.join(STUDY_METHODS)}")
+    if len(set(methods)) != len(methods):
+        raise ValueError(f"--methods: a method is named twice in {','.join(methods)}")
+    if "barycentre" in methods and robot.m - robot.n != 2:
+        raise ValueError(f"--methods: barycentre needs redundancy 2 (a feasible polygon); {robot.name!r} has "
+                         f"m = {robot.m}, n = {robot.n}, redundancy {robot.m - robot.n}")
+    every = _every(args.every)
+    for m in every:
+        if m not in STUDY_METHODS:
+            raise ValueError(f"--every: unknown method {m!r}; choose from {','.join(STUDY_METHODS)}")
+    method_options = {}
+    if args.p is not None:
+        if not (math.isfinite(args.p) and args.p >= 1.0):
+            raise ValueError(f"--p must be a number >= 1, got {args.p:g}")
+        if "p_norm" not in methods:
+            import warnings
+
+            warnings.warn("--p has no effect: method p_norm is not in --methods", UserWarning, stacklevel=2)
+        method_options["p_norm"] = {"p": float(args.p)}
+    compare = args.methods is not None
     out = prepare_out_dir(args.out, args.force)
 
     def bar(items, total, desc):
@@ -123,19 +174,26 @@ def run(args: argparse.Namespace) -> int:
     # only if an end does); the default path of a suspended robot runs below its flat box on purpose
     res = run_path_study(robot, start, end, step=step, etas=args.eta, f_min=f_min, f_max=f_max,
                          payload_mass=args.payload, methods=methods, cobyla_every=args.cobyla_every,
-                         slsqp_every=args.slsqp_every, progress=bar, check_frame_box=False)
+                         slsqp_every=args.slsqp_every, progress=bar, check_frame_box=False,
+                         every=every or None, method_options=method_options or None)
     from cablerobot.studies.path_plots import plot_path_study
     from cablerobot.studies.path_summary import format_path_summary, path_study_table, summarize_path_study
     from cablerobot.studies.report_utils import write_csv, write_json
 
     header, rows = path_study_table(res)
     write_csv(out / "path_study.csv", header, rows)
-    summary = summarize_path_study(res)
+    summary = summarize_path_study(res, compare=compare)
     write_json(out / "summary.json", summary)
     fig = plot_path_study(res, out / "path_study.png")
     import matplotlib.pyplot as plt
 
     plt.close(fig)
+    files = [out / "path_study.csv", out / "path_study.png", out / "summary.json"]
+    if compare:
+        from cablerobot.studies.path_plots import plot_method_comparison
+
+        plt.close(plot_method_comparison(summary, out / "methods.png"))
+        files.append(out / "methods.png")
     print(format_path_summary(summary))
-    print(f"\nwrote {out / 'path_study.csv'}, {out / 'path_study.png'}, {out / 'summary.json'}")
+    print(f"\nwrote {', '.join(str(f) for f in files)}")
     return 0

@@ -31,6 +31,42 @@ when fewer than ``n`` columns would remain). Details and differences:
   violates a limit).
 * With ``m = n`` a violated unique solution is provably infeasible: status
   ``"infeasible"`` (both references just return "infeasible").
+
+Energy-efficient closed form (CFEE, ``energy_efficient=True``; Pott 2014, WireX
+``CForceDistribution::getDistributionClosedFormEnergyEfficient``): CF with the
+reference force lowered as far as the limits allow. With the reference
+``f_m + s 1`` (a uniform shift ``s`` of the mean force; for equal limits on all
+cables this is WireX's uniform reference ``c 1``, ``c = f_m + s``) the
+distribution is affine in ``s``::
+
+    f(s) = f_cf + s d,    d = df/ds = (I - A^{T+} A^T) 1   (the projection of 1 onto ker A^T)
+
+and ``1^T f(s) = 1^T f_cf + s |d|^2`` grows with ``s``: the lower ``s``, the lower
+the sum (1-norm) of the forces. Every cable gives an interval of ``s``
+(``d_i > 0``: ``(f_min_i - f_cf_i) / d_i <= s <= (f_max_i - f_cf_i) / d_i``;
+``d_i < 0``: the bounds swap, a cable whose force *rises* as ``s`` falls, which
+can stop the descent at its upper limit; ``|d_i| <= 1e-12``: the force does not
+depend on ``s`` and must itself lie within the limits). CFEE takes the smallest
+``s`` of the intersection of these intervals: the feasible distribution of this
+family with the lowest force sum, at least one cable at ``f_min`` (or, in the
+rare case that a ``d_i < 0`` cable blocks first, at ``f_max``). Where CF is
+feasible, ``s = 0`` lies in the interval, so CFEE is feasible there too and its
+1-norm is at most CF's. Where the intersection is empty the method returns CF
+(``s = 0``, status ``"violated"``). If ``d = 0`` (``1`` orthogonal to the
+nullspace) the family is the single point CF. ``m = n``: ``d = 0``, the unique
+distribution. Differences from WireX: WireX uses cable 1's ``f_ref(0)`` and
+``f_min(0)`` for every cable; it lowers only if CF's smallest force exceeds
+``f_min(0)``, otherwise it returns CF; it divides by ``1 - g_i + 1e-7``
+(``g = A^{T+} A^T 1``, so ``1 - g_i = d_i``), which leaves the lowest cable
+slightly above ``f_min``; it does not check the sign of ``d_i`` (a cable with
+``g_i >= 1``, i.e. ``d_i <= 0``, gives a negative or infinite ratio, which makes
+WireX skip the descent), nor the upper limits after the descent.
+
+Advanced energy-efficient closed form (ACFEE, ``energy_efficient=True,
+improved=True``; WireX ``getDistributionAdvancedClosedFormEnergyEfficient``):
+ICF's recursion whose first step is CFEE instead of CF (the reduced problems
+use plain CF with their own ``f_m``, as WireX). Where CFEE is feasible ACFEE
+equals it; otherwise (CFEE returned CF) ACFEE equals ICF.
 """
 
 from __future__ import annotations
@@ -46,7 +82,10 @@ from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_
 from cablerobot.statics.preload import UNIQUE_NOTE, force_scale
 from cablerobot.statics.result import PreloadResult, make_result
 
-__all__ = ["closed_form_forces"]
+__all__ = ["EE_DTOL", "closed_form_forces"]
+
+#: CFEE: components of ``d = df/ds`` with ``|d_i|`` at most this count as independent of ``s``
+EE_DTOL = 1e-12
 
 
 def closed_form_forces(
@@ -57,6 +96,7 @@ def closed_form_forces(
     f_max: float | np.ndarray | None = None,
     improved: bool = False,
     *,
+    energy_efficient: bool = False,
     model: KinematicsModel = "pulley",
     AT: np.ndarray | None = None,
     tol: float = FEAS_RTOL,
@@ -76,6 +116,9 @@ def closed_form_forces(
         Limits (default the robot's).
     improved : bool
         Use the improved closed form (Pott 2014).
+    energy_efficient : bool
+        Lower the reference force uniformly as far as the limits allow (CFEE; with
+        ``improved``: ACFEE, ICF's recursion from the CFEE step; see the module docstring).
     model : {"pulley", "standard"}
     AT : (..., n, m) array_like, optional
         Precomputed structure matrices.
@@ -90,6 +133,7 @@ def closed_form_forces(
     Returns
     -------
     PreloadResult
+        ``method`` ``"cf"``, ``"icf"``, ``"cfee"`` or ``"acfee"``.
         Status ``"feasible"`` or ``"violated"`` (a closed form proves
         nothing about infeasibility), except for ``m = n``: the unique
         distribution ``A^{-T} w_c``, ``"infeasible"`` when it violates a limit;
@@ -121,14 +165,18 @@ def closed_form_forces(
     f = fm - np.einsum("...mn,...n->...m", pinv, np.einsum("...nm,...m->...n", AT, fm) - w)
     atol = tol * force_scale(lo, hi)
     iters = np.zeros(batch, dtype=np.int64)
+    if energy_efficient and m > n:
+        f = _lower_reference(AT, pinv, lo, hi, f, atol)
     if improved:
         f, iters = _improve(AT, pinv, w, lo, hi, fm, f, atol, rank_tol)
     viol = np.maximum(f - hi, lo - f).max(axis=-1)
     # with m = n the distribution is unique: a violation proves infeasibility
     status = np.where(viol <= atol, "feasible", "violated" if m > n else "infeasible")
     lam = np.einsum("...mr,...m->...r", np.broadcast_to(N, (*batch, m, m - n)), f)
-    method = "icf" if improved else "cf"
-    note = "" if not improved else "improved closed form (Pott 2014)"
+    method = ("acfee" if improved else "cfee") if energy_efficient else ("icf" if improved else "cf")
+    note = {"cf": "", "icf": "improved closed form (Pott 2014)",
+            "cfee": "energy-efficient closed form (Pott 2014, WireX)",
+            "acfee": "advanced energy-efficient closed form (WireX)"}[method]
     if m == n:
         note = f"{note}; {UNIQUE_NOTE}" if note else UNIQUE_NOTE
     return make_result(
@@ -186,3 +234,24 @@ def _improve(AT, pinv, w, lo, hi, fm, f, atol, rank_tol):
         active[g], fixed[g], f[g], iters[g] = act[good], fix[good], fnew[good], k
         stuck[bi[~good]] = True
     return f.reshape(*batch, m), iters.reshape(batch)
+
+
+def _lower_reference(AT, pinv, lo, hi, f_cf, atol):
+    """CFEE: ``f_cf + s d`` with the smallest ``s`` keeping every cable within its limits
+    (``d = (I - A^{T+} A^T) 1``); ``f_cf`` where no ``s`` does. Shapes ``(..., m)``."""
+    ones = np.ones(f_cf.shape[-1])
+    d = ones - np.einsum("...mn,...n->...m", pinv, np.einsum("...nm,m->...n", AT, ones))
+    d = np.broadcast_to(d, f_cf.shape)
+    pos, neg = d > EE_DTOL, d < -EE_DTOL
+    flat = ~(pos | neg)
+    safe = np.where(flat, 1.0, d)
+    a, b = (lo - f_cf) / safe, (hi - f_cf) / safe  # the bounds on s of every cable (swapped where d < 0)
+    s_lo = np.where(pos, a, np.where(neg, b, -np.inf)).max(axis=-1)
+    s_hi = np.where(pos, b, np.where(neg, a, np.inf)).min(axis=-1)
+    # a cable independent of s must hold its limits by itself
+    flat_ok = np.all(~flat | ((f_cf >= lo - atol) & (f_cf <= hi + atol)), axis=-1)
+    # a tolerance on s from the force tolerance: s may overshoot by atol / max|d| without leaving the limits
+    dmax = np.maximum(np.abs(d).max(axis=-1), EE_DTOL)
+    ok = flat_ok & (s_lo <= s_hi + atol / dmax) & np.isfinite(s_lo)
+    s = np.where(ok, np.minimum(s_lo, s_hi), 0.0)
+    return f_cf + s[..., None] * d

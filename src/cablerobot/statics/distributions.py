@@ -25,6 +25,14 @@ Methods (``rho = m - n`` the redundancy, ``f_m = (f_min + f_max) / 2``):
 ``"cf"``, ``"icf"``
     Closed form and improved closed form (Pott 2009, 2014;
     :func:`cablerobot.statics.closed_form.closed_form_forces`).
+``"cfee"``, ``"acfee"``
+    Energy-efficient closed form and its advanced variant (Pott 2014; WireX
+    ``getDistributionClosedFormEnergyEfficient`` /
+    ``getDistributionAdvancedClosedFormEnergyEfficient``): CF with the reference
+    force lowered uniformly until the first cable reaches its limit (lowest
+    force sum along ``f_cf + s (I - A^{T+} A^T) 1``), and ICF's recursion from
+    that first step. Derivation and differences from WireX:
+    :mod:`cablerobot.statics.closed_form`.
 ``"slsqp"``, ``"cobyla"``
     The paper's scipy solvers of the preload problem, option ``eta``.
 ``"puncture"``
@@ -116,6 +124,8 @@ METHODS: tuple[str, ...] = (
     "exact",
     "cf",
     "icf",
+    "cfee",
+    "acfee",
     "slsqp",
     "cobyla",
     "puncture",
@@ -136,13 +146,15 @@ EQ_RTOL = 1e-9
 DYKSTRA_MAX_ITER = 20000
 DYKSTRA_RTOL = 1e-11
 
-_DIRECT = {"exact", "cf", "icf", "barycentre", "min_2norm", "minimax", "puncture"}
+_DIRECT = {"exact", "cf", "icf", "cfee", "acfee", "barycentre", "min_2norm", "minimax", "puncture"}
 _OPTIONS = {
     "exact": {"eta"},
     "slsqp": {"eta"},
     "cobyla": {"eta"},
     "cf": set(),
     "icf": set(),
+    "cfee": set(),
+    "acfee": set(),
     "puncture": set(),
     "dykstra": {"max_iter", "rtol"},
     "barycentre": set(),
@@ -208,6 +220,7 @@ def force_distribution(
     *,
     f_min: float | np.ndarray | None = None,
     f_max: float | np.ndarray | None = None,
+    AT: np.ndarray | None = None,
     **options: Any,
 ) -> DistributionResult:
     """Cable forces that exert ``w_c`` within the limits, by any method of :data:`METHODS`.
@@ -215,8 +228,8 @@ def force_distribution(
     Parameters
     ----------
     robot : Robot
-    poses : (robot.pose_size,) or (..., robot.pose_size) array_like
-        Poses (SI units, angles in rad).
+    poses : (robot.pose_size,) or (..., robot.pose_size) array_like or None
+        Poses (SI units, angles in rad); may be None if ``AT`` is given.
     w_c : (robot.n,) or (..., robot.n) array_like
         Wrench the cables exert on the platform (N, N m), e.g.
         :func:`cablerobot.gravity_wrench`.
@@ -224,6 +237,8 @@ def force_distribution(
         One of :data:`METHODS` (see the module docstring for each method's reference).
     f_min, f_max : float or (m,) or (..., m) array_like, N, optional
         Force limits (default the robot's).
+    AT : (..., n, m) array_like, optional
+        Precomputed structure matrices (pulley model); then ``poses`` is not used.
     **options
         ``eta`` (exact, slsqp, cobyla; default 0.5), ``max_iter``/``rtol`` (dykstra),
         ``p`` (p_norm, ``>= 1``).
@@ -262,7 +277,7 @@ def force_distribution(
             f"force_distribution: method 'barycentre' needs redundancy 2 (a feasible polygon); robot "
             f"{robot.name!r} has m = {m} cables, n = {n}, redundancy {rho}"
         )
-    prob = prepare(robot, poses, w_c, None, f_min, f_max, "pulley", None)
+    prob = prepare(robot, poses, w_c, None, f_min, f_max, "pulley", AT)
     batch = prob.batch
     B = int(np.prod(batch)) if batch else 1
     AT = np.broadcast_to(prob.AT, (*batch, n, m)).reshape(B, n, m)
@@ -278,15 +293,16 @@ def force_distribution(
     def rebatch(x: np.ndarray, tail: tuple[int, ...] = ()) -> np.ndarray:
         return np.asarray(x).reshape(*batch, *tail)
 
-    if method in ("exact", "slsqp", "cobyla", "cf", "icf"):
-        if method in ("cf", "icf"):
+    if method in ("exact", "slsqp", "cobyla", "cf", "icf", "cfee", "acfee"):
+        if method in ("cf", "icf", "cfee", "acfee"):
             r = closed_form_forces(
                 robot,
                 None,
                 rebatch(w, (n,)),
                 rebatch(lo, (m,)),
                 rebatch(hi, (m,)),
-                improved=method == "icf",
+                improved=method in ("icf", "acfee"),
+                energy_efficient=method in ("cfee", "acfee"),
                 AT=rebatch(AT, (n, m)),
             )
         else:

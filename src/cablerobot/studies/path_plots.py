@@ -8,7 +8,11 @@ dashed, the reference force ``f_ref`` dotted, poses without a feasible
 distribution shaded grey, poses that were not solved (singular ``A^T``, pulley
 kinematics undefined) marked red with their count and first pose in the title,
 and the feasibility limit of the exact solver marked with a vertical black line.
-On a robot without redundancy the title says that eta has no effect.
+On a robot without redundancy the title says that eta has no effect. The
+other methods of :func:`cablerobot.force_distribution` (``cablerobot study
+--methods``) get one panel each after CF/ICF, in the order of the study, on a
+grid of 2 (up to 8 panels) or 3 columns; :func:`plot_method_comparison` draws
+the methods' feasible share and time per pose side by side.
 matplotlib is imported lazily with the Agg backend.
 """
 
@@ -22,7 +26,20 @@ from cablerobot.studies._plotting import import_pyplot
 from cablerobot.studies.path_study import PathSeries, PathStudyResult
 from cablerobot.studies.path_summary import summarize_path_study
 
-__all__ = ["plot_path_study"]
+__all__ = ["METHOD_TITLES", "plot_method_comparison", "plot_path_study"]
+
+#: panel titles of the methods outside the paper's set
+METHOD_TITLES = {
+    "cfee": "energy-efficient closed form (CFEE)",
+    "acfee": "advanced energy-efficient closed form (ACFEE)",
+    "puncture": "puncture method",
+    "dykstra": "Dykstra's projections",
+    "barycentre": "barycentre of the feasible polygon",
+    "weighted_sum": "weighted sum (vertex mean)",
+    "min_2norm": "minimum 2-norm",
+    "p_norm": "minimum p-norm",
+    "minimax": "minimax (optimally safe)",
+}
 
 _MARKERS = {"slsqp": "o", "cobyla": "x"}
 _UNSOLVED = {"singular": ("tab:red", "singular pose (A^T rank deficient)"),
@@ -103,7 +120,16 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
     for meth, title in (("cf", "closed form (CF)"), ("icf", "improved closed form")):
         if res.has(meth):
             panels.append((title, res.get(meth), []))
-    ncols = 2 if len(panels) > 3 else 1
+    p_opt = res.options.get("method_options", {}).get("p_norm", {}).get("p")
+    for s in res.series:
+        if s.eta is None and s.method not in ("cf", "icf"):
+            title = METHOD_TITLES.get(s.method, s.method)
+            if s.method == "p_norm" and p_opt is not None:
+                title += f", p = {p_opt:g}"
+            if s.every > 1:
+                title += f", every {s.every}. pose"
+            panels.append((title, s, []))
+    ncols = 1 if len(panels) <= 3 else (2 if len(panels) <= 8 else 3)
     nrows = int(np.ceil(len(panels) / ncols))
     fig, axes = plt.subplots(nrows, ncols, figsize=(7.5 * ncols, 2.6 * nrows + 0.8), sharex=True,
                              sharey=True, squeeze=False)
@@ -189,6 +215,57 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
         fig.legend(handles, labels, loc="lower center", ncol=ncol, fontsize=8, frameon=False)
         rows = int(np.ceil(len(labels) / ncol))
         fig.tight_layout(rect=(0, 0.035 * rows + 0.02, 1, 0.96 if not notes else 0.93))
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return fig
+
+
+def plot_method_comparison(summary: dict, path: str | Path | None = None, dpi: int = 130):
+    """Feasible share and time per pose of every series, side by side (two bar panels).
+
+    Parameters
+    ----------
+    summary : dict
+        :func:`cablerobot.studies.path_summary.summarize_path_study` with ``compare=True``
+        (its ``methods`` rows).
+    path : str or Path, optional
+        Output file.
+    dpi : int
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ValueError
+        If the summary has no ``methods`` rows.
+    """
+    rows = summary.get("methods")
+    if not rows:
+        raise ValueError("plot_method_comparison needs summarize_path_study(..., compare=True)")
+    plt = import_pyplot()
+    labels = [r["label"] + (f" (every {r['every']}.)" if r["every"] > 1 else "") for r in rows]
+    share = [100.0 * (r["feasible_share"] or 0.0) for r in rows]
+    us = [1e6 * r["seconds_per_pose"] if r["seconds_per_pose"] else np.nan for r in rows]
+    y = np.arange(len(rows))
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 0.32 * len(rows) + 1.6), sharey=True)
+    a1.barh(y, share, color="tab:blue")
+    for k, v in enumerate(share):
+        a1.text(min(v, 100.0) + 1, k, f"{v:.1f} %", va="center", fontsize=7)
+    a1.set_xlim(0, 115)
+    a1.set_xlabel("feasible share of the computed poses in %")
+    a2.barh(y, us, color="tab:orange")
+    a2.set_xscale("log")
+    a2.set_xlabel("time per pose in us (log)")
+    for a in (a1, a2):
+        a.grid(axis="x", alpha=0.3)
+    a1.set_yticks(y, labels, fontsize=8)
+    a1.invert_yaxis()
+    lim = summary["limits_N"]
+    fig.suptitle(f"{summary['robot']}: force-distribution methods along the path "
+                 f"({summary['n_poses']} poses, limits {lim[0]:g}-{lim[1]:g} N)", fontsize=10)
+    fig.tight_layout()
     if path is not None:
         fig.savefig(path, dpi=dpi)
     return fig

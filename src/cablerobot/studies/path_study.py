@@ -24,6 +24,16 @@ axis), ``"singular"`` where ``A^T`` is rank deficient (``sigma_min <= RANK_TOL
 sigma_max``: the cables cannot balance every wrench). No series is computed
 there.
 
+Any method of :func:`cablerobot.force_distribution` can be compared along the
+path (:data:`STUDY_METHODS`: the paper's :data:`PATH_METHODS` first, then
+``cfee``, ``acfee``, ``puncture``, ``dykstra``, ``barycentre`` (redundancy 2
+only), ``weighted_sum``, ``min_2norm``, ``p_norm``, ``minimax``): the methods of
+:data:`ETA_METHODS` once per ``eta``, every other once. The paper's methods run
+as before (``preload_forces`` / ``closed_form_forces``), the others through
+``force_distribution`` with the shared ``A^T`` (option ``p`` of ``p_norm`` via
+``method_options``). Every series carries the equilibrium residual
+``|A^T f - w_c|_inf`` and the margin to the limits per pose.
+
 Robots without redundancy (``m = n``): the force distribution ``A^{-T} w_c`` is
 unique, so every method and every ``eta`` give the same forces; the study runs
 and warns once that ``eta`` cannot change the forces.
@@ -34,12 +44,15 @@ distribution alone (the kinematics' time is reported separately). SLSQP and
 COBYLA start from their default (``lam = 0``, no warm start), so each solve is
 independent of its neighbours.
 
-SLSQP and COBYLA are slow (COBYLA 16-40 ms per solve on an idle machine, about 100
+SLSQP and COBYLA are slow (COBYLA 16-80 ms per solve on an idle machine, about 100
 iterations of scipy's COBYLA; several times that under load), so they can be run
 on every ``slsqp_every``-th / ``cobyla_every``-th pose only (path indices
 ``0, every, 2 every, ...``; default: COBYLA on every 100th pose, 31 poses of the
-paper's path per eta, SLSQP on every pose); every other series is computed at
-every pose.
+paper's path per eta, SLSQP on every pose); ``every={"dykstra": 10, ...}`` does
+the same for any method (measured on copacabana, per pose: dykstra ~0.9 ms,
+p_norm with p != 2 ~1 ms, barycentre / weighted_sum ~0.2 ms, slsqp ~0.2 ms,
+the closed forms, puncture, min_2norm, minimax and exact 8-20 us); every
+other series is computed at every pose.
 
 Default path (:func:`default_path`), derived from the frame box (the frame
 anchors' bounding box, :func:`cablerobot.model.plausibility.frame_box`): the
@@ -57,7 +70,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
@@ -73,6 +86,7 @@ __all__ = [
     "MAX_PATH_POSES",
     "PATH_METHODS",
     "POSE_STATUSES",
+    "STUDY_METHODS",
     "DefaultPath",
     "PathMethod",
     "PathSeries",
@@ -88,6 +102,17 @@ PathMethod = Literal["exact", "slsqp", "cobyla", "cf", "icf"]
 PATH_METHODS: tuple[str, ...] = get_args(PathMethod)
 #: methods that take ``eta`` (adaptive preload); ``cf``/``icf`` do not
 ETA_METHODS: tuple[str, ...] = ("exact", "slsqp", "cobyla")
+
+
+def _study_methods() -> tuple[str, ...]:
+    from cablerobot.statics.distributions import METHODS
+
+    return PATH_METHODS + tuple(m for m in METHODS if m not in PATH_METHODS)
+
+
+#: every method the study accepts: the paper's (:data:`PATH_METHODS`), then the other methods of
+#: :func:`cablerobot.force_distribution` in the order of its ``METHODS``
+STUDY_METHODS: tuple[str, ...] = _study_methods()
 #: largest number of poses a study accepts (guards against a mistyped ``step``)
 MAX_PATH_POSES = 1_000_000
 #: default step (m or rad) of a path, as in the paper
@@ -128,6 +153,10 @@ class PathSeries:
         Wall time of all solves of this series, s.
     every : int
         Subsampling of the path (1: every pose).
+    residual : (k,) ndarray, N or None
+        Equilibrium residual ``|A^T f - w_c|_inf`` per pose.
+    margin : (k,) ndarray, N or None
+        Smallest distance of any force to its limits per pose (negative: violation).
     """
 
     method: str
@@ -139,6 +168,8 @@ class PathSeries:
     violation: np.ndarray
     seconds: float
     every: int = 1
+    residual: np.ndarray | None = None
+    margin: np.ndarray | None = None
 
     @property
     def label(self) -> str:
@@ -501,6 +532,8 @@ def _check_options(
     methods: Sequence[str],
     cobyla_every: int,
     slsqp_every: int,
+    every: Mapping[str, int] | None = None,
+    method_options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> tuple[tuple[float, ...], float, float, tuple[str, ...]]:
     etas_t = tuple(float(e) for e in etas)
     if not etas_t:
@@ -518,15 +551,26 @@ def _check_options(
         raise ValueError(f"payload_mass must be >= 0 kg, got {payload_mass}")
     meths = tuple(str(m) for m in methods)
     if not meths:
-        raise ValueError(f"methods must name at least one of {list(PATH_METHODS)}")
+        raise ValueError(f"methods must name at least one of {list(STUDY_METHODS)}")
     for m in meths:
-        if m not in PATH_METHODS:
-            raise ValueError(f"unknown method {m!r}; choose from {list(PATH_METHODS)}")
+        if m not in STUDY_METHODS:
+            raise ValueError(f"unknown method {m!r}; choose from {list(STUDY_METHODS)}")
     if len(set(meths)) != len(meths):
         raise ValueError(f"methods must be distinct, got {list(meths)}")
-    for name, v in (("cobyla_every", cobyla_every), ("slsqp_every", slsqp_every)):
-        if int(v) != v or v < 1:
+    if "barycentre" in meths and robot.m - robot.n != 2:
+        raise ValueError(f"method 'barycentre' needs redundancy 2 (a feasible polygon); robot {robot.name!r} "
+                         f"has m = {robot.m} cables, n = {robot.n}, redundancy {robot.m - robot.n}")
+    checks = [("cobyla_every", cobyla_every), ("slsqp_every", slsqp_every)]
+    for m, v in dict(every or {}).items():
+        if m not in STUDY_METHODS:
+            raise ValueError(f"every: unknown method {m!r}; choose from {list(STUDY_METHODS)}")
+        checks.append((f"every[{m!r}]", v))
+    for name, v in checks:
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer, float)) or int(v) != v or v < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {v}")
+    for m in dict(method_options or {}):
+        if m not in STUDY_METHODS or m in PATH_METHODS:
+            raise ValueError(f"method_options: {m!r} is not one of {list(STUDY_METHODS[len(PATH_METHODS):])}")
     return etas_t, lo, hi, meths
 
 
@@ -565,6 +609,8 @@ def run_path_study(
     progress: ProgressFn | None = None,
     *,
     check_frame_box: bool = True,
+    every: Mapping[str, int] | None = None,
+    method_options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> PathStudyResult:
     """Force distributions of every method along a straight path.
 
@@ -583,7 +629,8 @@ def run_path_study(
         Force limits, N (default: the robot's, [50, 700] N for the bundled copacabana as in the paper).
     payload_mass : float
         Payload at the platform's centre of gravity, kg.
-    methods : sequence of {"exact", "slsqp", "cobyla", "cf", "icf"}
+    methods : sequence of str
+        Any of :data:`STUDY_METHODS` (default: the paper's, :data:`PATH_METHODS`).
     cobyla_every, slsqp_every : int
         Solve COBYLA / SLSQP only at path indices ``0, every, 2 every, ...``.
     progress : callable, optional
@@ -591,6 +638,12 @@ def run_path_study(
     check_frame_box : bool
         Warn (one :class:`UserWarning`) if the path leaves the frame box; the count is in
         ``outside_frame_box`` either way.
+    every : mapping of str to int, optional
+        Subsampling per method (e.g. ``{"dykstra": 10}``); overrides ``cobyla_every`` /
+        ``slsqp_every`` for those methods.
+    method_options : mapping of str to mapping, optional
+        Options passed to :func:`cablerobot.force_distribution` per method outside
+        :data:`PATH_METHODS` (e.g. ``{"p_norm": {"p": 3}}``).
 
     Returns
     -------
@@ -608,7 +661,10 @@ def run_path_study(
     ------
     ValueError
         On invalid options (see :func:`path_poses`; etas outside [0, 1], bad limits,
-        unknown methods, negative payload, ``*_every < 1``, only one of ``start``/``end``).
+        unknown methods, ``barycentre`` on a robot whose redundancy is not 2, negative payload,
+        ``*_every < 1``, only one of ``start``/``end``).
+    ModelError
+        A bad value in ``method_options`` (from :func:`cablerobot.force_distribution`).
 
     Examples
     --------
@@ -628,8 +684,11 @@ def run_path_study(
     )
 
     etas_t, lo, hi, meths = _check_options(
-        robot, etas, f_min, f_max, payload_mass, methods, cobyla_every, slsqp_every
+        robot, etas, f_min, f_max, payload_mass, methods, cobyla_every, slsqp_every, every, method_options
     )
+    from cablerobot.statics.distributions import force_distribution
+
+    m_opts = {k: dict(v) for k, v in dict(method_options or {}).items()}
     path_note, suspended = "", False
     if start is None and end is None:
         dp = default_path(robot)
@@ -678,13 +737,14 @@ def run_path_study(
     kin_seconds = time.perf_counter() - t0
     valid_idx = np.flatnonzero(status == "ok")
 
-    every = {"cobyla": int(cobyla_every), "slsqp": int(slsqp_every)}
+    every_of = {"cobyla": int(cobyla_every), "slsqp": int(slsqp_every),
+                **{k: int(v) for k, v in dict(every or {}).items()}}
     plan: list[tuple[str, float | None, int]] = []
     for meth in meths:
         if meth in ETA_METHODS:
-            plan.extend((meth, e, every.get(meth, 1)) for e in etas_t)
+            plan.extend((meth, e, every_of.get(meth, 1)) for e in etas_t)
         else:
-            plan.append((meth, None, 1))
+            plan.append((meth, None, every_of.get(meth, 1)))
 
     tasks: list[tuple[int, np.ndarray]] = []
     for j, (meth, _eta, ev) in enumerate(plan):
@@ -699,8 +759,11 @@ def run_path_study(
         if meth in ETA_METHODS:
             return preload_forces(robot, None, w_all[chunk], eta, f_min=lo, f_max=hi, method=meth,
                                   AT=AT_all[chunk])
-        return closed_form_forces(robot, None, w_all[chunk], f_min=lo, f_max=hi,
-                                  improved=(meth == "icf"), AT=AT_all[chunk])
+        if meth in ("cf", "icf"):
+            return closed_form_forces(robot, None, w_all[chunk], f_min=lo, f_max=hi,
+                                      improved=(meth == "icf"), AT=AT_all[chunk])
+        return force_distribution(robot, None, w_all[chunk], meth, f_min=lo, f_max=hi, AT=AT_all[chunk],
+                                  **m_opts.get(meth, {}))
 
     late_bad: dict[int, str] = {}  # poses a solver still found singular: path index -> message
 
@@ -742,20 +805,24 @@ def run_path_study(
             feas = np.concatenate([_per_pose(r.feasible, len(c), bool) for c, r in parts[j]])
             stat = np.concatenate([_per_pose(np.asarray(r.status).astype(str), len(c), None)
                                    for c, r in parts[j]])
-            viol = np.concatenate([_per_pose(r.violation, len(c), float) for c, r in parts[j]])
+            viol = np.concatenate([_per_pose(_violation(r), len(c), float) for c, r in parts[j]])
             keep = ~np.isin(idx, drop)
             idx, forces, feas, stat, viol = idx[keep], forces[keep], feas[keep], stat[keep], viol[keep]
+            resid = np.abs(np.einsum("knm,km->kn", AT_all[idx], forces) - w_all[idx]).max(axis=-1)
+            marg = np.minimum(forces - lo, hi - forces).min(axis=-1)
         else:
             idx = np.zeros(0, dtype=int)
             forces = np.zeros((0, robot.m))
             feas = np.zeros(0, dtype=bool)
             stat = np.zeros(0, dtype=str)
             viol = np.zeros(0)
+            resid = np.zeros(0)
+            marg = np.zeros(0)
         if forces.shape != (len(idx), robot.m) or not np.all(np.isfinite(forces)):
             raise RuntimeError(f"{meth} returned forces of shape {forces.shape} or non-finite values "
                                f"for {len(idx)} poses")
         series.append(PathSeries(meth, eta, idx.astype(int), forces, feas.copy(), stat.copy(), viol.copy(),
-                                 seconds[j], ev))
+                                 seconds[j], ev, resid, marg))
     return PathStudyResult(
         robot_name=robot.name,
         m=robot.m,
@@ -774,11 +841,21 @@ def run_path_study(
         eta_has_effect=has_effect,
         outside_frame_box=outside,
         options={"methods": list(meths), "cobyla_every": int(cobyla_every), "slsqp_every": int(slsqp_every),
+                 **({"every": {k: int(v) for k, v in dict(every).items()}} if every else {}),
+                 **({"method_options": m_opts} if m_opts else {}),
                  "pose_names": list(_pose_names(robot)), "motion_pattern": robot.motion_pattern,
                  "n": robot.n, "path": path_note or "given start and end poses",
                  "default_path": bool(path_note), "suspended_default_path": suspended,
                  "kinematics_seconds_per_pose": kin_seconds / max(len(kin_idx), 1)},
     )
+
+
+def _violation(r: Any) -> np.ndarray:
+    """Largest limit violation per pose (0 where feasible) of a preload or distribution result."""
+    if hasattr(r, "violation"):
+        return np.asarray(r.violation, dtype=float)
+    margin = np.asarray(r.margin, dtype=float)
+    return np.where(np.asarray(r.feasible, dtype=bool), 0.0, np.maximum(-margin, 0.0))
 
 
 def _per_pose(values: Any, n: int, dtype: Any) -> np.ndarray:

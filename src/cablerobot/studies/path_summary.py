@@ -27,6 +27,7 @@ __all__ = [
     "POSE_COLUMN",
     "POSE_NUMBERING",
     "format_path_summary",
+    "method_comparison",
     "path_study_table",
     "summarize_path_study",
 ]
@@ -103,7 +104,42 @@ def _compare(a: PathSeries, b: PathSeries) -> dict[str, Any]:
     }
 
 
-def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
+def method_comparison(res: PathStudyResult) -> list[dict[str, Any]]:
+    """The methods side by side: one JSON-ready row per series.
+
+    Keys per row: ``label``, ``method``, ``eta``, ``every``, ``poses_computed``,
+    ``feasible_poses``, ``feasible_share`` (fraction of the computed poses),
+    ``seconds_per_pose`` (wall time of the series' batch solves over its poses, as in
+    ``series``), ``max_residual_N`` (largest ``|A^T f - w_c|_inf`` over the computed poses),
+    ``min_margin_N`` (smallest distance to the limits over the feasible poses; 0: a cable at
+    a limit), ``max_violation_N`` (largest limit violation over the infeasible poses, 0 if none)
+    and ``mean_force_sum_N`` (mean ``sum f`` over the feasible poses: the 1-norm the
+    energy-efficient methods lower). ``None`` where a value has no poses to come from.
+    """
+    rows = []
+    for s in res.series:
+        k = len(s.indices)
+        feas = np.asarray(s.feasible, dtype=bool)
+        resid = s.residual if s.residual is not None else np.zeros(0)
+        marg = s.margin if s.margin is not None else np.zeros(0)
+        rows.append({
+            "label": s.label,
+            "method": s.method,
+            "eta": s.eta,
+            "every": s.every,
+            "poses_computed": k,
+            "feasible_poses": int(feas.sum()),
+            "feasible_share": float(feas.mean()) if k else None,
+            "seconds_per_pose": s.seconds_per_pose,
+            "max_residual_N": float(resid.max()) if resid.size else None,
+            "min_margin_N": float(marg[feas].min()) if marg.size and feas.any() else None,
+            "max_violation_N": float(np.max(s.violation, initial=0.0)),
+            "mean_force_sum_N": float(s.forces[feas].sum(axis=1).mean()) if feas.any() else None,
+        })
+    return rows
+
+
+def summarize_path_study(res: PathStudyResult, compare: bool = False) -> dict[str, Any]:
     """Condense a path study into a JSON-ready dictionary.
 
     Keys: ``robot``, ``n_poses``, ``pose_numbering``, ``axis``, ``step``, ``start``, ``end``,
@@ -115,7 +151,10 @@ def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
     largest jump between neighbouring feasible poses, seconds per pose), ``feasibility_limits``
     (the ends of the feasible ranges of the reference series: exact if computed), ``apc_vs_cf`` (max
     ``|exact(eta=0.5) - cf|`` where CF is feasible) and ``solver_agreement`` (exact against
-    SLSQP/COBYLA where both are feasible).
+    SLSQP/COBYLA where both are feasible); with ``compare``, also ``methods``
+    (:func:`method_comparison`: per series the feasible share, time per pose, largest
+    equilibrium residual and smallest margin). ``compare=False`` gives exactly the keys above
+    (the reproduce report's summary).
     """
     ax = res.axis_values
     bad = np.flatnonzero(~res.kinematics_ok)
@@ -172,7 +211,7 @@ def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
         if s.method in ("slsqp", "cobyla") and res.has("exact", s.eta):
             agree.append({"method": s.method, "eta": s.eta, **_compare(res.get("exact", s.eta), s)})
     n = res.options.get("n")
-    return {
+    out = {
         "robot": res.robot_name,
         "n_poses": res.n_poses,
         "pose_numbering": POSE_NUMBERING,
@@ -197,6 +236,9 @@ def summarize_path_study(res: PathStudyResult) -> dict[str, Any]:
         "apc_vs_cf": apc_cf,
         "solver_agreement": agree,
     }
+    if compare:
+        out["methods"] = method_comparison(res)
+    return out
 
 
 # --------------------------------------------------------------------------- tables
@@ -316,6 +358,16 @@ def format_path_summary(summary: dict[str, Any]) -> str:
           r["max_jump_N"], r["at"], None if r["seconds_per_pose"] is None else 1e6 * r["seconds_per_pose"]]
          for r in summary["series"]],
     )]
+    if summary.get("methods"):
+        lines += ["", "### Methods side by side", "", markdown_table(
+            ["method", "every", "poses", "feasible %", "us per pose", "max |A^T f - w_c| N",
+             "min margin N (feasible)", "max violation N", "mean sum f N (feasible)"],
+            [[r["label"], r["every"], r["poses_computed"],
+              None if r["feasible_share"] is None else 100 * r["feasible_share"],
+              None if r["seconds_per_pose"] is None else 1e6 * r["seconds_per_pose"],
+              r["max_residual_N"], r["min_margin_N"], r["max_violation_N"], r["mean_force_sum_N"]]
+             for r in summary["methods"]],
+        )]
     if summary["solver_agreement"]:
         lines += ["", markdown_table(
             ["exact vs", "eta", "poses compared", "max abs diff N", "feasibility disagreements"],
