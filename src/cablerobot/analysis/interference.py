@@ -8,10 +8,14 @@ plane (``z = 0``) or are plain 3-D segments.
 
 - cable-cable: minimum segment-segment distance (:func:`segment_distance`) for
   every pair of cables that do not share an anchor point;
-- cable-platform: the platform is the convex hull of its anchors; a cable whose
-  free span passes through the hull's interior (its own anchor end excluded)
+- cable-platform: the platform is the robot's ``platform_mesh`` (a triangle mesh
+  in platform coordinates) or, without one, the convex hull of its anchors; a
+  cable whose free span passes through it (its own anchor end excluded)
   intersects the platform;
-- cable-obstacle: axis-aligned boxes ``(lo, hi)`` in world coordinates.
+- cable-obstacle: the robot's ``obstacles`` (or ones passed in): axis-aligned
+  boxes in world coordinates and triangle meshes (segment-triangle intersection,
+  Moeller and Trumbore 1997, and the exact segment-triangle distance for a
+  clearance; :func:`segment_triangle_distance`).
 
 :func:`check_interference` combines the three per pose.
 """
@@ -26,6 +30,7 @@ from scipy.spatial import ConvexHull
 
 from cablerobot.errors import ScenarioError
 from cablerobot.kinematics.inverse import cable_geometry
+from cablerobot.model.obstacles import BoxObstacle, MeshObstacle, TriangleMesh, obstacle_label
 from cablerobot.model.robot import Robot
 
 __all__ = [
@@ -33,6 +38,8 @@ __all__ = [
     "cable_segments",
     "check_interference",
     "segment_distance",
+    "segment_triangle_distance",
+    "segment_triangle_intersection",
 ]
 
 #: Relative tolerance (times the robot's size) for "same point", "touching" and "inside".
@@ -176,6 +183,9 @@ class InterferenceResult:
         0-based pairs not checked for distance because they share an anchor.
     labels : tuple of str
         ``robot.cable_label(i)`` for every cable.
+    obstacle_labels : tuple of str
+        Label of every obstacle column of ``obstacle_hits`` (``"obstacle 2 ('shelf')"``,
+        numbered from 1, with the obstacle's name).
     """
 
     free: np.ndarray
@@ -188,6 +198,7 @@ class InterferenceResult:
     obstacle_hits: np.ndarray
     skipped_pairs: list[tuple[int, int]]
     labels: tuple[str, ...]
+    obstacle_labels: tuple[str, ...] = ()
 
     def messages(self) -> list[str]:
         """One line per pose (flattened batch order) with interference, naming cables from 1.
@@ -215,8 +226,9 @@ class InterferenceResult:
                 if cc[k, i, j]
             ]
             parts += [f"{self.labels[i]} passes through the platform" for i in range(m) if ph[k, i]]
+            ob_labels = self.obstacle_labels or tuple(f"obstacle {j + 1}" for j in range(oh.shape[-1]))
             parts += [
-                f"{self.labels[i]} meets obstacle {j + 1}"
+                f"{self.labels[i]} meets {ob_labels[j]}"
                 for i in range(m)
                 for j in range(oh.shape[-1])
                 if oh[k, i, j]
@@ -304,12 +316,251 @@ def _box_hits(start: np.ndarray, end: np.ndarray, lo: np.ndarray, hi: np.ndarray
     return (t_in <= t_out) & ~outside.any(axis=-1)
 
 
-def _check_obstacles(obstacles: Iterable[Sequence[Sequence[float]]]) -> list[tuple[np.ndarray, np.ndarray]]:
-    boxes = []
+#: barycentric tolerance of the segment-triangle test (closed triangles: edges and corners count)
+BARY_EPS = 1e-12
+#: segments and triangles with ``|D . (e1 x e2)| <= PARALLEL_EPS |D| |e1| |e2|`` are treated as parallel
+PARALLEL_EPS = 1e-12
+#: pairs (segment, triangle) handled per block (bounds the memory of the vectorised tests)
+_BLOCK = 1 << 17
+
+
+def segment_triangle_intersection(
+    p0: np.ndarray, p1: np.ndarray, tri: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where segment ``[p0, p1]`` crosses triangle ``tri``, batched (Moeller and Trumbore, 1997).
+
+    Parameters
+    ----------
+    p0, p1 : (..., 3) array_like, m
+        Segment end points.
+    tri : (..., 3, 3) array_like, m
+        Triangle corners (the batch shapes broadcast).
+
+    Returns
+    -------
+    hit : (...,) ndarray of bool
+        The segment meets the closed triangle (edges and corners included, within
+        ``BARY_EPS`` in barycentric coordinates); a segment parallel to the triangle's
+        plane (see ``parallel``) never counts as a hit here.
+    t : (...,) ndarray
+        Segment parameter of the crossing (``p0 + t (p1 - p0)``, in ``[0, 1]`` where
+        ``hit``; NaN where parallel).
+    parallel : (...,) ndarray of bool
+        Segment parallel to the triangle's plane, or degenerate triangle or segment
+        (``|det| <= PARALLEL_EPS |d| |e1| |e2|``): use :func:`segment_triangle_distance`.
+
+    Examples
+    --------
+    >>> tri = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    >>> hit, t, _ = segment_triangle_intersection([0.2, 0.2, -1], [0.2, 0.2, 1], tri)
+    >>> bool(hit), float(t)
+    (True, 0.5)
+    """
+    p0 = np.asarray(p0, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
+    tri = np.asarray(tri, dtype=float)
+    v0, v1, v2 = tri[..., 0, :], tri[..., 1, :], tri[..., 2, :]
+    d = p1 - p0
+    e1 = v1 - v0
+    e2 = v2 - v0
+    pvec = np.cross(d, e2)
+    det = np.einsum("...k,...k->...", e1, pvec)
+    size = (
+        np.linalg.norm(d, axis=-1) * np.linalg.norm(e1, axis=-1) * np.linalg.norm(e2, axis=-1)
+    )
+    parallel = np.abs(det) <= PARALLEL_EPS * size
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.where(parallel, np.nan, det)
+        tvec = p0 - v0
+        u = np.einsum("...k,...k->...", tvec, pvec) * inv
+        qvec = np.cross(tvec, e1)
+        v = np.einsum("...k,...k->...", d, qvec) * inv
+        t = np.einsum("...k,...k->...", e2, qvec) * inv
+    hit = (u >= -BARY_EPS) & (v >= -BARY_EPS) & (u + v <= 1.0 + BARY_EPS) & (t >= 0.0) & (t <= 1.0)
+    return hit & ~parallel, t, parallel
+
+
+def _point_triangle_interior(q: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Distance from ``q`` to the triangle's plane where ``q`` projects inside the triangle, else inf."""
+    v0 = tri[..., 0, :]
+    e1 = tri[..., 1, :] - v0
+    e2 = tri[..., 2, :] - v0
+    n = np.cross(e1, e2)
+    nn = np.einsum("...k,...k->...", n, n)
+    w = q - v0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.einsum("...k,...k->...", np.cross(w, e2), n) / nn
+        b = np.einsum("...k,...k->...", np.cross(e1, w), n) / nn
+        dist = np.abs(np.einsum("...k,...k->...", w, n)) / np.sqrt(nn)
+    inside = (nn > 0) & (a >= 0) & (b >= 0) & (a + b <= 1)
+    return np.where(inside, dist, np.inf)
+
+
+def segment_triangle_distance(p0: np.ndarray, p1: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Minimum distance between segment ``[p0, p1]`` and the (filled) triangle ``tri``, batched.
+
+    Exact: zero where they intersect (:func:`segment_triangle_intersection`),
+    otherwise the smallest of the distances from the segment to the triangle's three
+    edges (:func:`segment_distance`) and from the segment's end points to the
+    triangle's interior (a closest pair of points of a segment and a triangle that do
+    not meet always has one of these forms). Degenerate triangles reduce to their
+    edges.
+
+    Parameters
+    ----------
+    p0, p1 : (..., 3) array_like, m
+        Segment end points.
+    tri : (..., 3, 3) array_like, m
+        Triangle corners (the batch shapes broadcast).
+
+    Returns
+    -------
+    (...,) ndarray, m
+
+    Examples
+    --------
+    >>> tri = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    >>> float(segment_triangle_distance([0.2, 0.2, 0.5], [0.2, 0.2, 2.0], tri))
+    0.5
+    """
+    p0 = np.asarray(p0, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
+    tri = np.asarray(tri, dtype=float)
+    hit, _, _ = segment_triangle_intersection(p0, p1, tri)
+    out = np.minimum(_point_triangle_interior(p0, tri), _point_triangle_interior(p1, tri))
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        out = np.minimum(out, segment_distance(p0, p1, tri[..., a, :], tri[..., b, :])[0])
+    return np.where(hit, 0.0, out)
+
+
+def _winding_number(q: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Generalised winding number of points ``q`` (N, 3) about triangles ``tri`` (T, 3, 3): (N,).
+
+    Sum of the triangles' signed solid angles (van Oosterom and Strackee, 1983) over
+    ``4 pi``: +-1 inside a closed, consistently oriented mesh, 0 outside.
+    """
+    out = np.zeros(len(q))
+    step = max(1, _BLOCK // max(len(tri), 1))
+    for k in range(0, len(q), step):
+        rel = tri[None, :, :, :] - q[k : k + step, None, None, :]  # (n, T, 3, 3)
+        a, b, c = rel[..., 0, :], rel[..., 1, :], rel[..., 2, :]
+        la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
+        num = np.einsum("...k,...k->...", a, np.cross(b, c))
+        den = (
+            la * lb * lc
+            + np.einsum("...k,...k->...", a, b) * lc
+            + np.einsum("...k,...k->...", a, c) * lb
+            + np.einsum("...k,...k->...", b, c) * la
+        )
+        out[k : k + step] = 2.0 * np.arctan2(num, den).sum(axis=-1) / (4.0 * np.pi)
+    return out
+
+
+def _mesh_crossings(s0: np.ndarray, s1: np.ndarray, tri: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Crossing parameters of segments (N, 3) with triangles (T, 3, 3): ``t`` (N, T) (NaN: none), parallel."""
+    t_all = np.full((len(s0), len(tri)), np.nan)
+    par = np.zeros((len(s0), len(tri)), dtype=bool)
+    step = max(1, _BLOCK // max(len(tri), 1))
+    for k in range(0, len(s0), step):
+        hit, t, p = segment_triangle_intersection(s0[k : k + step, None, :], s1[k : k + step, None, :], tri)
+        t_all[k : k + step] = np.where(hit, t, np.nan)
+        par[k : k + step] = p
+    return t_all, par
+
+
+def _mesh_distance(s0: np.ndarray, s1: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """Distance of segments (N, 3) to a triangle mesh (T, 3, 3): (N,)."""
+    out = np.full(len(s0), np.inf)
+    step = max(1, _BLOCK // max(len(tri), 1))
+    for k in range(0, len(s0), step):
+        d = segment_triangle_distance(s0[k : k + step, None, :], s1[k : k + step, None, :], tri)
+        out[k : k + step] = d.min(axis=-1)
+    return out
+
+
+def _mesh_obstacle_hits(
+    start: np.ndarray, end: np.ndarray, tri: np.ndarray, clearance: float, tol: float
+) -> np.ndarray:
+    """Segments ``(..., m, 3)`` that meet, come within ``clearance`` of, or lie inside a mesh."""
+    batch = start.shape[:-1]
+    s0 = start.reshape(-1, 3)
+    s1 = end.reshape(-1, 3)
+    limit = max(clearance, tol)
+    # bounding boxes: only segments whose box meets the mesh's box (grown by the limit) can hit
+    lo = tri.min(axis=(0, 1)) - limit
+    hi = tri.max(axis=(0, 1)) + limit
+    cand = np.flatnonzero(
+        np.all(np.maximum(s0, s1) >= lo, axis=-1) & np.all(np.minimum(s0, s1) <= hi, axis=-1)
+    )
+    hits = np.zeros(len(s0), dtype=bool)
+    if cand.size:
+        c0, c1 = s0[cand], s1[cand]
+        t, par = _mesh_crossings(c0, c1, tri)
+        h = ~np.all(np.isnan(t), axis=-1)
+        # a segment wholly inside a closed mesh crosses no triangle: test one end point
+        if (~h).any():
+            h[~h] = np.abs(_winding_number(c0[~h], tri)) > 0.5
+        # parallel pairs (segment in a face's plane) and the clearance: the exact distance
+        need = ~h & (par.any(axis=-1) | (clearance > 0.0))
+        if need.any():
+            h[need] = _mesh_distance(c0[need], c1[need], tri) <= limit
+        hits[cand] = h
+    return hits.reshape(batch)
+
+
+def _platform_mesh_hits(
+    robot: Robot,
+    mesh: TriangleMesh,
+    geo_R: np.ndarray,
+    r: np.ndarray,
+    start: np.ndarray,
+    end: np.ndarray,
+    tol: float,
+) -> np.ndarray:
+    """Cables whose free span passes through the platform mesh, their own anchor end excluded."""
+    tri = mesh.triangles
+    batch = start.shape[:-1]
+    m = robot.m
+
+    def to_local(x: np.ndarray) -> np.ndarray:  # world -> platform frame: x_p = R^T (x - r)
+        return np.einsum("...ji,...mj->...mi", geo_R, x - r[..., None, :])
+
+    s0 = to_local(start).reshape(-1, 3)
+    s1 = np.broadcast_to(robot.platform_anchors, (*batch[:-1], m, 3)).reshape(-1, 3)  # = to_local(end)
+    t, _ = _mesh_crossings(s0, s1, tri)
+    length = np.linalg.norm(s1 - s0, axis=-1)
+    eps = tol / np.maximum(length, tol)
+    # an anchor strictly inside a closed mesh: the last crossing is where the cable leaves the platform
+    b = robot.platform_anchors
+    inside = (np.abs(_winding_number(b, tri)) > 0.5) & (_mesh_distance(b, b, tri) > tol)
+    inside_rows = np.broadcast_to(inside, (*batch[:-1], m)).reshape(-1)
+    last = np.where(np.isnan(t), -np.inf, t).max(axis=-1)
+    cut = np.where(inside_rows & np.isfinite(last), last, 1.0) - eps
+    with np.errstate(invalid="ignore"):
+        through = np.any(t < cut[:, None], axis=-1)  # NaN (no crossing) compares False
+    return through.reshape(batch)
+
+
+def _check_obstacles(
+    obstacles: Iterable[object],
+) -> list[tuple[str, str, np.ndarray, np.ndarray | None]]:
+    """Obstacles as ``(label, kind, a, b)``: ``("box", lo, hi)`` in 3-D or ``("mesh", triangles, None)``."""
+    out: list[tuple[str, str, np.ndarray, np.ndarray | None]] = []
     for j, ob in enumerate(obstacles):
         field = f"obstacles[{j}]"
+        if isinstance(ob, MeshObstacle | TriangleMesh):
+            mesh = ob.mesh if isinstance(ob, MeshObstacle) else ob
+            name = ob.name if isinstance(ob, MeshObstacle) else ""
+            if not len(mesh.faces) or not np.isfinite(mesh.vertices).all():
+                raise ScenarioError(
+                    f"{field}: expected a mesh with triangles and finite vertices, got {mesh!r}"
+                )
+            out.append((obstacle_label(j, name), "mesh", mesh.triangles, None))
+            continue
+        name = ob.name if isinstance(ob, BoxObstacle) else ""
+        pair = (ob.lo, ob.hi) if isinstance(ob, BoxObstacle) else ob
         try:
-            lo, hi = (np.asarray(x, dtype=float) for x in ob)
+            lo, hi = (np.asarray(x, dtype=float) for x in pair)  # type: ignore[union-attr]
         except (TypeError, ValueError) as exc:
             raise ScenarioError(f"{field}: expected a pair (lo, hi) of 3-vectors in m, got {ob!r}") from exc
         if lo.shape != hi.shape or lo.shape not in ((2,), (3,)):
@@ -325,8 +576,8 @@ def _check_obstacles(obstacles: Iterable[Sequence[Sequence[float]]]) -> list[tup
             )
         if lo.shape == (2,):  # planar: the box spans every z
             lo, hi = np.append(lo, -np.inf), np.append(hi, np.inf)
-        boxes.append((lo, hi))
-    return boxes
+        out.append((obstacle_label(j, name), "box", lo, hi))
+    return out
 
 
 def check_interference(
@@ -335,7 +586,7 @@ def check_interference(
     *,
     clearance: float = 0.0,
     platform: bool = True,
-    obstacles: Iterable[Sequence[Sequence[float]]] = (),
+    obstacles: Iterable[BoxObstacle | MeshObstacle | TriangleMesh | Sequence[Sequence[float]]] | None = None,
 ) -> InterferenceResult:
     """Check cable-cable, cable-platform and cable-obstacle interference per pose.
 
@@ -350,12 +601,19 @@ def check_interference(
         ``<= max(clearance, 1e-9 * robot size)`` (so with ``clearance=0``
         crossing and touching cables are reported). Obstacle boxes are inflated
         by ``clearance`` along each axis (conservative near their edges and
-        corners). The platform test ignores it.
+        corners); mesh obstacles use the exact segment-triangle distance. The
+        platform test ignores it.
     platform : bool
-        Check cables against the platform (convex hull of its anchors).
-    obstacles : iterable of (lo, hi)
-        Axis-aligned boxes in world coordinates, ``lo, hi`` 3-vectors in m
-        (2-vectors for planar robots: the box spans every z).
+        Check cables against the platform: ``robot.platform_mesh`` if the robot
+        has one, else the convex hull of its anchors.
+    obstacles : iterable, optional
+        None (default): the robot's own ``robot.obstacles``. Otherwise these
+        instead (``()``: none), each a
+        :class:`~cablerobot.model.obstacles.BoxObstacle`,
+        :class:`~cablerobot.model.obstacles.MeshObstacle`, a bare
+        :class:`~cablerobot.model.obstacles.TriangleMesh` (world coordinates) or
+        a pair ``(lo, hi)``: an axis-aligned box in world coordinates, ``lo, hi``
+        3-vectors in m (2-vectors for planar robots: the box spans every z).
 
     Returns
     -------
@@ -368,7 +626,7 @@ def check_interference(
         Bad pose (as :func:`cable_segments`).
     ScenarioError
         Negative or non-finite ``clearance``, malformed obstacle (named
-        ``obstacles[j]``).
+        ``obstacles[j]``, 0-based position in ``obstacles``).
 
     Notes
     -----
@@ -378,6 +636,18 @@ def check_interference(
       point-mass robot); they are listed in ``skipped_pairs``. Cables with
       anchors that are close but distinct are checked, so with ``clearance > 0``
       they are reported near their anchors.
+    - Mesh obstacles: a cable meets the mesh if its span crosses a triangle
+      (closed triangles, Moeller-Trumbore), comes within ``clearance`` of it
+      (exact distance, :func:`segment_triangle_distance`), or lies inside it
+      (generalised winding number of its pulley end above 1/2, for closed
+      meshes). Spans in a triangle's plane are tested by distance. Only spans
+      whose bounding box meets the mesh's (grown by the clearance) are tested.
+    - Platform mesh (``robot.platform_mesh``, platform coordinates): a cable
+      intersects it if its span crosses a triangle before its own anchor end
+      (crossings within ``1e-9`` times the robot size of the anchor ignored);
+      for an anchor strictly inside a closed mesh the last crossing, where the
+      cable leaves the platform, is ignored too. Spans lying in a triangle's
+      plane are not tested (for flat platforms keep the anchors' hull).
     - Platform: a cable intersects the platform if its free span passes through
       the interior of the anchors' convex hull (hull shrunk by the tolerance,
       the cable's own anchor end excluded). A flat platform (coplanar anchors,
@@ -400,7 +670,7 @@ def check_interference(
         raise ScenarioError(f"clearance: expected a number in m, got {clearance!r}") from exc
     if not np.isfinite(clearance) or clearance < 0.0:
         raise ScenarioError(f"clearance: expected a finite distance >= 0 in m, got {clearance!r}")
-    boxes = _check_obstacles(obstacles)
+    obs = _check_obstacles(robot.obstacles if obstacles is None else obstacles)
     geo = cable_geometry(robot, poses)
     start, end = geo.leaving_points, geo.platform_points
     batch = start.shape[:-2]
@@ -436,14 +706,23 @@ def check_interference(
     if platform:
         R = geo.rotation
         r = geo.platform_points[..., 0, :] - geo.rb[..., 0, :]
-        platform_hits = _platform_hits(robot, R, r, start, end, tol)
+        if robot.platform_mesh is not None:
+            platform_hits = _platform_mesh_hits(robot, robot.platform_mesh, R, r, start, end, tol)
+        else:
+            platform_hits = _platform_hits(robot, R, r, start, end, tol)
     else:
         platform_hits = np.zeros((*batch, m), dtype=bool)
 
     # cable-obstacle
-    if boxes:
+    if obs:
         obstacle_hits = np.stack(
-            [_box_hits(start, end, lo - clearance, hi + clearance) for lo, hi in boxes], axis=-1
+            [
+                _box_hits(start, end, a - clearance, b + clearance)
+                if kind == "box"
+                else _mesh_obstacle_hits(start, end, a, clearance, tol)
+                for _, kind, a, b in obs
+            ],
+            axis=-1,
         )
     else:
         obstacle_hits = np.zeros((*batch, m, 0), dtype=bool)
@@ -460,4 +739,5 @@ def check_interference(
         obstacle_hits=obstacle_hits,
         skipped_pairs=skipped,
         labels=labels,
+        obstacle_labels=tuple(label for label, _, _, _ in obs),
     )

@@ -92,7 +92,7 @@ def read_robot_file(
         raise ModelError(f"{path}: not valid {suffix[1:].upper()}: {exc}") from None
     if not isinstance(data, dict):
         raise ModelError(f"{path}: (top level): expected a table/object, got {type(data).__name__}")
-    return robot_from_dict(data, str(path))
+    return robot_from_dict(data, str(path), base_dir=path.parent)
 
 
 def load_robot(
@@ -138,6 +138,10 @@ def load_robot(
 def save_robot(robot: Robot, path: str | Path, *, overwrite: bool = False) -> Path:
     """Write ``robot`` as TOML or JSON (by suffix); every field written out.
 
+    Obstacles and a platform mesh are written too; a mesh read from a file is
+    written by its path, relative to ``path``'s folder (see
+    :func:`cablerobot.model.schema.robot_to_dict`).
+
     Raises
     ------
     FileExistsError
@@ -146,7 +150,7 @@ def save_robot(robot: Robot, path: str | Path, *, overwrite: bool = False) -> Pa
     path = Path(path)
     if path.exists() and not overwrite:
         raise FileExistsError(f"{path} exists; pass overwrite=True to replace it")
-    data = robot_to_dict(robot)
+    data = robot_to_dict(robot, base_dir=path.parent)  # mesh paths relative to the file's folder
     suffix = path.suffix.lower()
     if suffix == ".toml":
         path.write_text(tomli_w.dumps(data), "utf-8")

@@ -22,6 +22,8 @@ from typing import Literal
 
 import numpy as np
 
+from cablerobot.model.obstacles import Obstacle, TriangleMesh
+
 __all__ = ["MOTION_PATTERNS", "PER_CABLE_FIELDS", "MotionPattern", "Robot", "cable_label"]
 
 MotionPattern = Literal["3R3T", "1R2T", "3T", "2T"]
@@ -122,6 +124,14 @@ class Robot:
     motor_torque_constant, motor_resistance : float
         Motor constant ``k_t`` (N m / A) and winding resistance (Ohm) for the
         copper-loss energy figure.
+    description : str
+        Free text.
+    obstacles : tuple of BoxObstacle or MeshObstacle
+        Obstacles in world coordinates (:mod:`cablerobot.model.obstacles`), checked by
+        :func:`cablerobot.analysis.interference.check_interference`; default none.
+    platform_mesh : TriangleMesh or None
+        The platform's shape in platform coordinates (m); None: the convex hull of
+        the platform anchors stands for it.
     source : str
         Where the model came from (file path or bundled name).
     """
@@ -150,6 +160,8 @@ class Robot:
     motor_torque_constant: float = 0.5
     motor_resistance: float = 1.0
     description: str = ""
+    obstacles: tuple[Obstacle, ...] = ()
+    platform_mesh: TriangleMesh | None = None
     source: str = field(default="", compare=False)
 
     def __post_init__(self) -> None:
@@ -157,6 +169,7 @@ class Robot:
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         object.__setattr__(self, "cable_names", tuple(str(c) for c in self.cable_names))
         object.__setattr__(self, "platform_mass", float(self.platform_mass))
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
         if self.motion_pattern not in MOTION_PATTERNS:
             raise ValueError(
                 f"motion_pattern must be one of {sorted(MOTION_PATTERNS)}, got {self.motion_pattern!r}"

@@ -7,9 +7,11 @@ The format (``format = "cablerobot-robot/1"``) is documented in
 
 from __future__ import annotations
 
+import os
 import re
 import warnings
 from collections.abc import Iterable, Mapping
+from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
@@ -17,6 +19,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from cablerobot._validation import format_location
 from cablerobot.errors import ModelError
+from cablerobot.model.obstacles import BoxObstacle, MeshObstacle, Obstacle, TriangleMesh, read_mesh_file
 from cablerobot.model.plausibility import robot_warnings
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
 
@@ -25,6 +28,7 @@ __all__ = [
     "FORMAT",
     "ORTHONORMAL_TOL",
     "CableEntry",
+    "ObstacleEntry",
     "RobotFile",
     "default_gravity",
     "defaults_text",
@@ -112,6 +116,30 @@ class PlatformEntry(_Strict):
     #: default: zero, with the dimension of the motion pattern (2 for planar, 3 otherwise)
     center_of_gravity: Vector | None = None
     inertia: list[Vector] | None = None
+    #: the platform's shape in platform coordinates: a mesh file (relative to the robot file's folder) ...
+    mesh: str | None = None
+    mesh_scale: Positive = 1.0
+    mesh_offset: Vector | None = None
+    #: ... or the mesh inline
+    mesh_vertices: list[Vector] | None = None
+    mesh_faces: list[list[int]] | None = None
+
+
+class BoxEntry(_Strict):
+    lo: Vector
+    hi: Vector
+
+
+class ObstacleEntry(_Strict):
+    """One obstacle: ``box = {lo, hi}``, a ``mesh`` file, or inline ``vertices`` and ``faces``."""
+
+    name: str | None = None
+    box: BoxEntry | None = None
+    mesh: str | None = None
+    scale: Positive = 1.0
+    offset: Vector | None = None
+    vertices: list[Vector] | None = None
+    faces: list[list[int]] | None = None
 
 
 class DriveEntry(_Strict):
@@ -131,6 +159,7 @@ class RobotFile(_Strict):
     drive: DriveEntry = Field(default_factory=DriveEntry)
     cable_defaults: CableDefaults = Field(default_factory=CableDefaults)
     cables: list[CableEntry]
+    obstacles: list[ObstacleEntry] = Field(default_factory=list)
 
 
 #: values used when neither the cable nor ``cable_defaults`` sets a field
@@ -256,7 +285,72 @@ def _rot_deg(abc_deg: np.ndarray) -> np.ndarray:
     return Rotation.from_euler("xyz", abc_deg, degrees=True).as_matrix()
 
 
-def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
+def _mesh_entry(
+    source: str, fields: tuple[str, str, str, str], base_dir: Path, file: str | None, scale: float,
+    offset: list[float] | None, vertices: list[list[float]] | None, faces: list[list[int]] | None,
+) -> TriangleMesh:
+    """The mesh of an obstacle or of the platform: a file or inline vertices and faces.
+
+    ``fields`` are the field paths of the file, offset, vertices and faces (for messages).
+    """
+    fmesh, foff, fvert, ffaces = fields
+    off = np.zeros(3) if offset is None else _vec(source, foff, offset, 3)
+    if file is not None:
+        if vertices is not None or faces is not None:
+            raise _fail(source, fmesh, "give either a mesh file or inline vertices and faces, not both")
+        p = Path(file).expanduser()
+        if not p.is_absolute():
+            p = base_dir / p
+        return read_mesh_file(p, scale=scale, offset=off, where=f"{source}: {fmesh}")
+    if vertices is None:
+        raise _fail(source, fvert, "field required with faces (vertex coordinates, m)")
+    if faces is None:
+        raise _fail(source, ffaces, "field required with vertices (triangles as 3 vertex indices, 0-based)")
+    v = np.array([_vec(source, f"{fvert}[{k}]", row, 3) for k, row in enumerate(vertices)]).reshape(-1, 3)
+    if not faces:
+        raise _fail(source, ffaces, "expected at least one triangle, got none (empty mesh)")
+    for k, face in enumerate(faces):
+        if len(face) != 3:
+            raise _fail(source, f"{ffaces}[{k}]", f"expected 3 vertex indices, got {len(face)}")
+        bad = [i for i in face if not 0 <= i < len(v)]
+        if bad:
+            raise _fail(source, f"{ffaces}[{k}]", f"expected vertex indices in [0, {len(v)}), got {bad[0]}")
+    return TriangleMesh(scale * v + off, np.array(faces), path=None, scale=scale, offset=off)
+
+
+def _obstacles(source: str, spec: RobotFile, base_dir: Path, dim: int) -> tuple[Obstacle, ...]:
+    out: list[Obstacle] = []
+    for j, ob in enumerate(spec.obstacles):
+        p = f"obstacles[{j}]"
+        name = ob.name if ob.name is not None else str(j + 1)
+        kinds = [k for k in ("box", "mesh", "vertices") if getattr(ob, k) is not None]
+        if len(kinds) != 1:
+            got = " and ".join(kinds) if kinds else "none of them"
+            raise _fail(source, p, f"expected exactly one of box, mesh, or vertices and faces, got {got}")
+        if ob.box is not None:
+            extra = sorted({"scale", "offset", "faces"} & ob.model_fields_set)
+            if extra:
+                raise _fail(source, f"{p}.{extra[0]}", "applies to mesh obstacles only, not to a box")
+            lo = _vec(source, f"{p}.box.lo", ob.box.lo, dim)
+            hi = _vec(source, f"{p}.box.hi", ob.box.hi, dim)
+            if np.any(lo > hi):
+                raise _fail(source, f"{p}.box", f"expected lo <= hi in every axis, got lo = {lo.tolist()}, "
+                            f"hi = {hi.tolist()}")
+            out.append(BoxObstacle(name, lo, hi))
+        else:
+            fields = (f"{p}.mesh", f"{p}.offset", f"{p}.vertices", f"{p}.faces")
+            mesh = _mesh_entry(source, fields, base_dir, ob.mesh, ob.scale, ob.offset, ob.vertices, ob.faces)
+            out.append(MeshObstacle(name, mesh))
+    names = [o.name for o in out]
+    if len(set(names)) != len(names):
+        dup = next(nm for nm in names if names.count(nm) > 1)
+        raise _fail(source, "obstacles", f"obstacle names must be unique, {dup!r} appears twice")
+    return tuple(out)
+
+
+def robot_from_dict(
+    data: dict[str, Any], source: str = "<dict>", *, base_dir: str | Path | None = None
+) -> Robot:
     """Validate a robot description (parsed TOML/JSON) and build the :class:`Robot`.
 
     Parameters
@@ -265,11 +359,15 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         Parsed file content.
     source : str
         File name used in error messages.
+    base_dir : str or Path, optional
+        Folder that relative mesh paths (``obstacles[j].mesh``, ``platform.mesh``) are
+        relative to: the robot file's folder (default: the working directory).
 
     Raises
     ------
     ModelError
-        Names ``source``, the field path and the expectation.
+        Names ``source``, the field path and the expectation; for a mesh file that is
+        missing, unreadable or empty, also the mesh file.
 
     Warns
     -----
@@ -375,6 +473,17 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
             raise _fail(source, "platform.inertia", "expected a symmetric positive definite 3x3 matrix")
     default_g = default_gravity(pattern)
     gravity = _vec(source, "gravity", spec.gravity if spec.gravity is not None else default_g, 3)
+    base = Path.cwd() if base_dir is None else Path(base_dir)
+    obstacles = _obstacles(source, spec, base, dim)
+    pl = spec.platform
+    platform_mesh = None
+    if pl.mesh is not None or pl.mesh_vertices is not None or pl.mesh_faces is not None:
+        fields = ("platform.mesh", "platform.mesh_offset", "platform.mesh_vertices", "platform.mesh_faces")
+        platform_mesh = _mesh_entry(
+            source, fields, base, pl.mesh, pl.mesh_scale, pl.mesh_offset, pl.mesh_vertices, pl.mesh_faces
+        )
+    elif {"mesh_scale", "mesh_offset"} & pl.model_fields_set:
+        raise _fail(source, "platform.mesh", "field required with mesh_scale / mesh_offset")
 
     robot = Robot(
         name=spec.name,
@@ -401,19 +510,84 @@ def robot_from_dict(data: dict[str, Any], source: str = "<dict>") -> Robot:
         gravity=gravity,
         motor_torque_constant=spec.drive.torque_constant,
         motor_resistance=spec.drive.resistance,
+        obstacles=obstacles,
+        platform_mesh=platform_mesh,
         source=source,
     )
-    for msg in robot_warnings(robot):
+    for msg in [*robot_warnings(robot), *_mesh_warnings(source, robot)]:
         warnings.warn(msg, UserWarning, stacklevel=2)
     return robot
+
+
+#: a mesh larger than this many times the frame (bounding-box diagonal of the frame anchors) is suspect
+MESH_SIZE_RATIO = 100.0
+
+
+def _mesh_warnings(source: str, robot: Robot) -> list[str]:
+    """One line per mesh far larger than the frame: a mesh file in mm (STL files often are)."""
+    frame = float(np.linalg.norm(np.ptp(robot.frame_anchors, axis=0)))
+    meshes = [
+        (f"obstacles[{j}].mesh", o.mesh) for j, o in enumerate(robot.obstacles) if isinstance(o, MeshObstacle)
+    ]
+    if robot.platform_mesh is not None:
+        meshes.append(("platform.mesh", robot.platform_mesh))
+    out = []
+    for where, mesh in meshes:
+        size = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+        if frame > 0 and size > MESH_SIZE_RATIO * frame:
+            out.append(
+                f"{source}: {where}: the mesh spans {size:.4g} m, over {MESH_SIZE_RATIO:g} times the frame "
+                f"({frame:.4g} m): mesh in mm instead of m? (scale = 0.001)"
+            )
+    return out
 
 
 def _f(x: float) -> float:
     return float(x)
 
 
-def robot_to_dict(robot: Robot) -> dict[str, Any]:
-    """The file description of ``robot``, every per-cable field written out (round trip exact)."""
+def _mesh_path(path: str, base_dir: str | Path | None) -> str:
+    """``path`` relative to ``base_dir`` where possible (else absolute), with ``/`` separators."""
+    if base_dir is None:
+        return Path(path).as_posix()
+    try:
+        return Path(os.path.relpath(path, Path(base_dir).resolve())).as_posix()
+    except ValueError:  # another drive (Windows)
+        return Path(path).as_posix()
+
+
+def _mesh_dict(mesh: TriangleMesh, base_dir: str | Path | None) -> dict[str, Any]:
+    """A mesh as obstacle fields: by path (with scale and offset) if it came from a file, else inline."""
+    if mesh.path is not None:
+        return {
+            "mesh": _mesh_path(mesh.path, base_dir),
+            "scale": _f(mesh.scale),
+            "offset": [_f(x) for x in mesh.offset],
+        }
+    return {
+        "vertices": [[_f(x) for x in row] for row in mesh.vertices],
+        "faces": [[int(i) for i in row] for row in mesh.faces],
+    }
+
+
+def robot_to_dict(robot: Robot, base_dir: str | Path | None = None) -> dict[str, Any]:
+    """The file description of ``robot``, every per-cable field written out (round trip exact).
+
+    Parameters
+    ----------
+    robot : Robot
+    base_dir : str or Path, optional
+        Folder of the file being written: mesh file paths are written relative to
+        it (default: absolute paths).
+
+    Returns
+    -------
+    dict
+        Obstacles and the platform mesh are included when the robot has them: boxes
+        inline, meshes read from a file by their path (with ``scale`` and ``offset``;
+        the file must still hold the same mesh when the robot is read back), meshes
+        without a file inline as ``vertices`` and ``faces``.
+    """
     dim = vector_dim(robot.motion_pattern)
     cables = []
     for i in range(robot.m):
@@ -435,20 +609,35 @@ def robot_to_dict(robot: Robot) -> dict[str, Any]:
             "length_offset": _f(robot.length_offsets[i]),
         }
         cables.append(c)
-    return {
+    platform: dict[str, Any] = {
+        "mass": _f(robot.platform_mass),
+        "center_of_gravity": [_f(x) for x in robot.platform_cog[:dim]],
+        "inertia": [[_f(x) for x in row] for row in robot.platform_inertia],
+    }
+    if robot.platform_mesh is not None:
+        # the platform's fields carry a mesh_ prefix (mesh, mesh_scale, mesh_offset, mesh_vertices, ...)
+        for key, val in _mesh_dict(robot.platform_mesh, base_dir).items():
+            platform[key if key == "mesh" else f"mesh_{key}"] = val
+    out: dict[str, Any] = {
         "format": FORMAT,
         "name": robot.name,
         "description": robot.description,
         "motion_pattern": robot.motion_pattern,
         "gravity": [_f(x) for x in robot.gravity],
-        "platform": {
-            "mass": _f(robot.platform_mass),
-            "center_of_gravity": [_f(x) for x in robot.platform_cog[:dim]],
-            "inertia": [[_f(x) for x in row] for row in robot.platform_inertia],
-        },
+        "platform": platform,
         "drive": {
             "torque_constant": _f(robot.motor_torque_constant),
             "resistance": _f(robot.motor_resistance),
         },
         "cables": cables,
     }
+    obstacles = []
+    for ob in robot.obstacles:
+        if isinstance(ob, BoxObstacle):
+            box = {"lo": [_f(x) for x in ob.lo], "hi": [_f(x) for x in ob.hi]}
+            obstacles.append({"name": ob.name, "box": box})
+        else:
+            obstacles.append({"name": ob.name, **_mesh_dict(ob.mesh, base_dir)})
+    if obstacles:
+        out["obstacles"] = obstacles
+    return out
