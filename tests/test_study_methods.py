@@ -289,7 +289,7 @@ def test_study_comparison_summary_and_figures(study, tmp_path):
     plt.close(fig)
     # 2 eta panels, CF, ICF, and one per other method
     assert len(titles) == 2 + 2 + len([m for m in STUDY_METHODS if m not in PATH_METHODS])
-    assert any("every 4. pose" in t and "Dykstra" in t for t in titles) and any("p = 1" in t for t in titles)
+    assert any("every 4th pose" in t and "Dykstra" in t for t in titles) and any("p = 1" in t for t in titles)
     fig = plot_method_comparison(summary, tmp_path / "m.png")
     assert fig.axes[0].get_yticklabels()[0].get_text() == rows[0]["label"]
     plt.close(fig)

@@ -127,7 +127,7 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
             if s.method == "p_norm" and p_opt is not None:
                 title += f", p = {p_opt:g}"
             if s.every > 1:
-                title += f", every {s.every}. pose"
+                title += f", every {s.every}th pose"
             panels.append((title, s, []))
     ncols = 1 if len(panels) <= 3 else (2 if len(panels) <= 8 else 3)
     nrows = int(np.ceil(len(panels) / ncols))
@@ -157,7 +157,7 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
                 a.plot(xo[ok], fo[ok, i], ls="none", marker=_MARKERS.get(o.method, "."), ms=3.5,
                        mfc="none", color=colors[i], alpha=0.8)
             a.plot([], [], ls="none", marker=_MARKERS.get(o.method, "."), color="0.3", mfc="none",
-                   label=f"{o.method}, every {o.every * thin}. pose shown")
+                   label=f"{o.method}, every {o.every * thin}th pose shown")
         for f in (res.f_min, res.f_max):
             a.axhline(f, color="0.35", ls="--", lw=0.9)
         if s.eta is not None and res.eta_has_effect:  # f_ref means nothing when eta has no effect
@@ -245,7 +245,7 @@ def plot_method_comparison(summary: dict, path: str | Path | None = None, dpi: i
     if not rows:
         raise ValueError("plot_method_comparison needs summarize_path_study(..., compare=True)")
     plt = import_pyplot()
-    labels = [r["label"] + (f" (every {r['every']}.)" if r["every"] > 1 else "") for r in rows]
+    labels = [r["label"] + (f" (every {r['every']}th pose)" if r["every"] > 1 else "") for r in rows]
     share = [100.0 * (r["feasible_share"] or 0.0) for r in rows]
     us = [1e6 * r["seconds_per_pose"] if r["seconds_per_pose"] else np.nan for r in rows]
     y = np.arange(len(rows))
