@@ -95,7 +95,7 @@ def test_scheduler_address_gives_the_same_files(tmp_path, capsys):
     a, b = np.load(local / "workspace.npz"), np.load(remote / "workspace.npz")
     assert sorted(a.files) == sorted(b.files)
     for k in a.files:
-        assert np.array_equal(a[k], b[k], equal_nan=True), k
+        assert np.array_equal(a[k], b[k], equal_nan=a[k].dtype.kind == "f"), k  # "kind" is a string
 
 
 def test_planar_robot(tmp_path, capsys):

@@ -28,17 +28,36 @@ from cablerobot.analysis.workspace import (
     evaluate_poses,
 )
 from cablerobot.analysis.workspace_grid import WorkspaceGrid
+from cablerobot.analysis.workspace_hull import (
+    MissingExtraError,
+    WorkspaceIntervals,
+    WorkspaceMesh,
+    WorkspaceOutline,
+    grid_volume,
+    workspace_intervals,
+    workspace_mesh,
+    workspace_outline,
+)
+from cablerobot.analysis.workspace_run import WorkspaceInterrupted, run_workspace
+from cablerobot.analysis.wrench_sets import WrenchSet, capacity_margin, wrench_closure, wrench_set_feasible
 
 __all__ = [
     "DEFAULT_CHUNK",
     "DEFAULT_TEST_FORCE",
     "InterferenceResult",
+    "MissingExtraError",
     "SchedulerError",
     "SlackReserve",
     "WorkspaceEstimate",
     "WorkspaceGrid",
+    "WorkspaceInterrupted",
+    "WorkspaceIntervals",
+    "WorkspaceMesh",
+    "WorkspaceOutline",
     "WorkspaceResult",
+    "WrenchSet",
     "cable_stiffnesses",
+    "capacity_margin",
     "check_interference",
     "compliance_displacement",
     "compute_workspace",
@@ -47,14 +66,21 @@ __all__ = [
     "disturbance_force_map",
     "estimate_workspace",
     "evaluate_poses",
+    "grid_volume",
     "mass_matrix",
     "motor_currents",
     "motor_torques",
     "natural_frequencies",
     "path_energy",
+    "run_workspace",
     "slack_reserve",
     "smallest_stiffness",
     "stiffness_matrix",
     "stiffness_matrix_from_geometry",
     "translational_stiffness",
+    "workspace_intervals",
+    "workspace_mesh",
+    "workspace_outline",
+    "wrench_closure",
+    "wrench_set_feasible",
 ]

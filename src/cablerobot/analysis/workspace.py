@@ -23,6 +23,34 @@ Where a pose is infeasible, ``stiffness``, ``power`` and ``forces`` are NaN
 have ``valid == False``, are infeasible and have NaN margin. NaN appears in
 no other place.
 
+Workspace kinds (``kind``; the grid, orientations and engine are the same for each):
+
+- ``"feasible"`` (default): the wrench-feasible workspace for the one nominal
+  wrench (gravity), as above;
+- ``"wrench-set"``: the wrench-feasible workspace for a set of applied external
+  wrenches (:class:`~cablerobot.analysis.wrench_sets.WrenchSet`, e.g. process
+  forces; the cables must exert ``w_c = gravity part - v``): ``feasible`` needs the
+  nominal distribution and every vertex of the set to be feasible
+  (:func:`~cablerobot.analysis.wrench_sets.wrench_set_feasible`; where the
+  capacity margin's sign is clear it decides, see
+  :func:`~cablerobot.analysis.wrench_sets.set_feasible_from_margin`). Per pose also
+  ``set_feasible`` (bool) and ``capacity_margin`` (N, mixed N / N m in 6-D;
+  :func:`~cablerobot.analysis.wrench_sets.capacity_margin`; positive: the required
+  set lies inside the available one);
+- ``"closure"``: the wrench-closure workspace (``A^T`` of rank ``n`` and a strictly
+  positive nullspace vector; force limits play no part): ``feasible`` is the
+  closure flag for every eta; per pose ``closure`` and ``closure_measure``
+  (:func:`~cablerobot.analysis.wrench_sets.wrench_closure`, dimensionless).
+  ``stiffness``, ``power`` and ``forces`` are those of the nominal distribution,
+  NaN unless it is feasible too.
+
+``interference=CLEARANCE`` (m) ANDs "interference-free"
+(:func:`~cablerobot.analysis.interference.check_interference` with the robot's
+obstacles) into any kind: per pose ``interference_free``, and per eta
+``feasible_without_interference`` (the kind's result before the AND, for the
+share lost to interference). In every kind ``stiffness``, ``power`` and
+``forces`` are NaN where ``feasible`` is False.
+
 Orientations: ``feasible`` is per orientation of the grid (axis 1); the
 *total orientation workspace* (:attr:`WorkspaceResult.total_orientation_feasible`)
 holds the positions feasible at every orientation of the grid.
@@ -72,6 +100,7 @@ from cablerobot.model.robot import Robot
 __all__ = [
     "DEFAULT_CHUNK",
     "DEFAULT_MAX_MEMORY",
+    "KINDS",
     "RESULT_DTYPE",
     "LocalScheduler",
     "SchedulerError",
@@ -95,6 +124,10 @@ DEFAULT_MAX_MEMORY = 2e9
 RESULT_DTYPE = np.float32
 #: chunks submitted at a time per worker (bounds the results in flight)
 CHUNKS_IN_FLIGHT_PER_WORKER = 4
+
+#: workspace kinds of :func:`compute_workspace` / :func:`evaluate_poses`
+KINDS: tuple[str, ...] = ("feasible", "wrench-set", "closure")
+WorkspaceKind = Literal["feasible", "wrench-set", "closure"]
 
 LocalScheduler = Literal["threads", "sync"]
 _LOCAL = ("threads", "sync")
@@ -136,7 +169,23 @@ class WorkspaceResult:
         where the kinematics is invalid.
     info : dict
         ``chunks``, ``chunk``, ``scheduler``, ``eta_has_effect`` (False for
-        ``m = n``), ``etas_requested``.
+        ``m = n``), ``etas_requested``, ``kind``, ``interference_clearance`` (m or None).
+    kind : {"feasible", "wrench-set", "closure"}
+        Workspace kind (module docstring).
+    wrench_set : (k, n) ndarray or None, N and N m
+        Vertices of the applied wrench set (kind ``"wrench-set"``).
+    set_feasible : ``(*G,)`` ndarray of bool or None
+        Every vertex of the wrench set feasible (kind ``"wrench-set"``).
+    capacity_margin : ``(*G,)`` ndarray of float32 or None, N (mixed N / N m)
+        Capacity margin of the wrench set (kind ``"wrench-set"``; NaN where the kinematics is invalid).
+    closure : ``(*G,)`` ndarray of bool or None
+        Wrench closure (kind ``"closure"``).
+    closure_measure : ``(*G,)`` ndarray of float32 or None
+        Closure measure in ``[0, 1]`` (kind ``"closure"``; 0 where the kinematics is invalid).
+    interference_free : ``(*G,)`` ndarray of bool or None
+        No cable interference (with ``interference``).
+    feasible_without_interference : ``(E, *G)`` ndarray of bool or None
+        ``feasible`` before the interference condition (with ``interference``).
     """
 
     grid: WorkspaceGrid
@@ -154,6 +203,14 @@ class WorkspaceResult:
     oracle: np.ndarray | None = None
     oracle_margin: np.ndarray | None = None
     info: dict[str, Any] = field(default_factory=dict)
+    kind: str = "feasible"
+    wrench_set: np.ndarray | None = None
+    set_feasible: np.ndarray | None = None
+    capacity_margin: np.ndarray | None = None
+    closure: np.ndarray | None = None
+    closure_measure: np.ndarray | None = None
+    interference_free: np.ndarray | None = None
+    feasible_without_interference: np.ndarray | None = None
 
     @property
     def total_orientation_feasible(self) -> np.ndarray:
@@ -203,6 +260,54 @@ def _payload(payload_mass: float, payload_cog: Any) -> tuple[float, np.ndarray]:
     return pm, pc
 
 
+def _kind_options(robot: Robot, kind: Any, wrench_set: Any, interference: Any
+                  ) -> tuple[str, Any, float | None]:
+    """Check the kind and its options: ``(kind, WrenchSet or None, clearance or None)``.
+
+    Raises
+    ------
+    ScenarioError
+        Unknown kind, a wrench set without kind ``"wrench-set"`` or the other way
+        round, a set of the wrong size for the robot's ``n``, a bad clearance.
+    """
+    from cablerobot.analysis.wrench_sets import WrenchSet
+
+    if kind not in KINDS:
+        raise ScenarioError(f"workspace kind: expected one of {', '.join(KINDS)}, got {kind!r}")
+    ws = None
+    if kind == "wrench-set":
+        if wrench_set is None:
+            raise ScenarioError("workspace kind 'wrench-set' needs a wrench set (a box or vertices) "
+                                f"of {robot.n} values per wrench for robot {robot.name!r}")
+        ws = wrench_set if isinstance(wrench_set, WrenchSet) else WrenchSet.from_vertices(wrench_set, robot.n)
+        ws.check(robot.n)
+    elif wrench_set is not None:
+        raise ScenarioError(f"a wrench set is only used by workspace kind 'wrench-set', not {kind!r}")
+    clearance = None
+    if interference is not None and interference is not False:
+        try:
+            clearance = 0.0 if interference is True else float(interference)
+        except (TypeError, ValueError) as exc:
+            raise ScenarioError(
+                f"interference clearance: expected a distance in m, got {interference!r}") from exc
+        if not (np.isfinite(clearance) and clearance >= 0.0):
+            raise ScenarioError(
+                f"interference clearance: expected a finite distance >= 0 m, got {clearance!r}")
+    return kind, ws, clearance
+
+
+def _extra_fields(kind: str, clearance: float | None) -> dict[str, tuple[Any, bool]]:
+    """Extra result arrays of a kind: name -> (dtype kept, per eta)."""
+    extra: dict[str, tuple[Any, bool]] = {}
+    if kind == "wrench-set":
+        extra |= {"set_feasible": (bool, False), "capacity_margin": (RESULT_DTYPE, False)}
+    elif kind == "closure":
+        extra |= {"closure": (bool, False), "closure_measure": (RESULT_DTYPE, False)}
+    if clearance is not None:
+        extra |= {"interference_free": (bool, False), "feasible_without_interference": (bool, True)}
+    return extra
+
+
 def _valid_mask(robot: Robot, poses: np.ndarray) -> np.ndarray:
     """True where the pulley kinematics is defined: one C batch call (``cr_batch_ik``) with the
     compiled core, else the numpy geometry (per-pose check only when the batch fails)."""
@@ -236,6 +341,9 @@ def evaluate_poses(
     f_max: np.ndarray | None = None,
     verify: bool = False,
     keep_forces: bool = True,
+    kind: WorkspaceKind = "feasible",
+    wrench_set: Any = None,
+    interference: float | None = None,
 ) -> dict[str, np.ndarray]:
     """Evaluate a flat batch of poses for every eta (the unit of work of one Dask task).
 
@@ -254,19 +362,30 @@ def evaluate_poses(
         Also run the LP oracle ``force_distribution_exists`` per pose (slow).
     keep_forces : bool
         Return the cable forces (they are computed either way).
+    kind : {"feasible", "wrench-set", "closure"}
+        Workspace kind (module docstring).
+    wrench_set : WrenchSet or (k, n) array_like, optional
+        Applied external wrenches, N and N m (kind ``"wrench-set"`` only).
+    interference : float, m, optional
+        Clearance of the interference condition (None: not checked).
 
     Returns
     -------
     dict
         ``valid (N,)``, ``feasible, margin, stiffness, power (E, N)``,
         ``forces (E, N, m)`` (with ``keep_forces``) and, with ``verify``,
-        ``oracle, oracle_margin (N,)``; see the module docstring for the NaN convention.
+        ``oracle, oracle_margin (N,)``; kind ``"wrench-set"``: ``set_feasible,
+        capacity_margin (N,)``; kind ``"closure"``: ``closure, closure_measure (N,)``;
+        with ``interference``: ``interference_free (N,)``,
+        ``feasible_without_interference (E, N)``. See the module docstring for the
+        NaN convention.
     """
     from cablerobot.statics import force_distribution_exists, gravity_wrench, preload_forces
 
     poses = check_poses(robot, poses)
     if poses.ndim != 2:
         raise ValueError(f"evaluate_poses expects a flat batch (N, {robot.pose_size}), got {poses.shape}")
+    kind, ws, clearance = _kind_options(robot, kind, wrench_set, interference)
     etas = _etas(etas)
     pm, pc = _payload(payload_mass, payload_cog)
     lo, hi = _limits(robot, f_min, f_max)
@@ -283,6 +402,11 @@ def evaluate_poses(
     if verify:
         out["oracle"] = np.zeros(N, dtype=bool)
         out["oracle_margin"] = np.full(N, np.nan)
+    for name, (dtype, per_eta) in _extra_fields(kind, clearance).items():
+        shape = (E, N) if per_eta else (N,)
+        out[name] = np.zeros(shape, dtype=bool) if dtype is bool else np.full(shape, np.nan)
+    if kind == "closure":
+        out["closure_measure"][:] = 0.0
     vi = np.flatnonzero(valid)
     if vi.size == 0:
         return out
@@ -310,7 +434,32 @@ def evaluate_poses(
         geo, AT, w_c = _geometry_subset(geo, np.flatnonzero(ok)), AT[ok], w_c[ok]
         res = solve(AT, w_c, etas[:, None])
     feas = np.asarray(res.feasible, dtype=bool).reshape(E, vi.size)
+    nominal = feas
+    if kind == "wrench-set":
+        from cablerobot.analysis.wrench_sets import capacity_margin, set_feasible_from_margin
+
+        cm = capacity_margin(AT, w_c, ws, lo, hi)
+        ok = set_feasible_from_margin(AT, w_c, ws, lo, hi, cm)  # = wrench_set_feasible, faster
+        out["set_feasible"][vi] = ok
+        out["capacity_margin"][vi] = cm
+        feas = feas & ok[None]
+    elif kind == "closure":
+        from cablerobot.analysis.wrench_sets import wrench_closure
+
+        closed, measure = wrench_closure(AT)
+        out["closure"][vi] = closed
+        out["closure_measure"][vi] = measure
+        feas = np.broadcast_to(closed[None], (E, vi.size))
+    if clearance is not None:
+        from cablerobot.analysis.interference import check_interference
+
+        free = np.asarray(check_interference(robot, poses[vi], clearance=clearance,
+                                             obstacles=getattr(robot, "obstacles", ())).free, dtype=bool)
+        out["interference_free"][vi] = free
+        out["feasible_without_interference"][:, vi] = feas
+        feas = feas & free[None]
     feasible[:, vi] = feas
+    feas = feas & nominal  # where stiffness, power and forces are kept
     mg = np.asarray(res.margin, dtype=float).reshape(E, vi.size)
     margin[:, vi] = np.where(np.isfinite(mg), mg, np.nan)
     f_all = np.asarray(res.forces, dtype=float).reshape(E, vi.size, m)
@@ -381,12 +530,15 @@ def connect_scheduler(address: str, timeout: float = DEFAULT_CONNECT_TIMEOUT) ->
 
 
 
-def result_bytes_per_pose(robot: Robot, n_etas: int, keep_forces: bool = True, verify: bool = False) -> int:
+def result_bytes_per_pose(robot: Robot, n_etas: int, keep_forces: bool = True, verify: bool = False,
+                          kind: str = "feasible", interference: float | None = None) -> int:
     """Bytes of the grid-sized result arrays per pose (the floor of the memory a run needs).
 
     ``valid`` (bool) plus per eta ``feasible`` (bool) and ``margin``, ``stiffness``,
     ``power`` and, with ``keep_forces``, ``m`` forces in :data:`RESULT_DTYPE`
-    (float32), plus ``oracle`` (bool) and ``oracle_margin`` with ``verify``.
+    (float32), plus ``oracle`` (bool) and ``oracle_margin`` with ``verify``, plus
+    the kind's arrays (a flag and a float32 value per pose for ``"wrench-set"`` and
+    ``"closure"``; with ``interference`` a flag per pose and one per eta).
 
     Examples
     --------
@@ -396,7 +548,9 @@ def result_bytes_per_pose(robot: Robot, n_etas: int, keep_forces: bool = True, v
     """
     item = np.dtype(RESULT_DTYPE).itemsize
     per_eta = 1 + item * (3 + (robot.m if keep_forces else 0))
-    return 1 + int(n_etas) * per_eta + ((1 + item) if verify else 0)
+    extra = sum((int(n_etas) if per_eta else 1) * np.dtype(dtype).itemsize
+                for dtype, per_eta in _extra_fields(kind, interference).values())
+    return 1 + int(n_etas) * per_eta + ((1 + item) if verify else 0) + extra
 
 
 def format_bytes(n: float) -> str:
@@ -510,6 +664,9 @@ def estimate_workspace(
     f_max: Any = None,
     probe_poses: int = 1024,
     parallel: Literal["threads", "processes", "sync"] = "threads",
+    kind: WorkspaceKind = "feasible",
+    wrench_set: Any = None,
+    interference: float | None = None,
 ) -> WorkspaceEstimate:
     """Estimate time and peak memory of :func:`compute_workspace` from a timed probe.
 
@@ -520,6 +677,8 @@ def estimate_workspace(
     Parameters
     ----------
     robot, grid, etas, chunk, keep_forces, verify, payload_mass, payload_cog, f_min, f_max
+        As for :func:`compute_workspace`.
+    kind, wrench_set, interference
         As for :func:`compute_workspace`.
     workers : int, optional
         Parallel workers (default: the number of cores).
@@ -544,8 +703,10 @@ def estimate_workspace(
     n_probe = max(1, min(int(probe_poses), total, chunk))
     idx = np.unique(np.linspace(0, total - 1, n_probe).round().astype(np.int64))
     probe = grid.poses_at(idx)
+    kind, ws, clearance = _kind_options(robot, kind, wrench_set, interference)
     kw = {"payload_mass": payload_mass, "payload_cog": payload_cog, "f_min": f_min, "f_max": f_max,
           "verify": verify, "keep_forces": keep_forces}
+    kw |= _kind_kwargs(kind, ws, clearance)
     evaluate_poses(robot, probe[:8], etas, **kw)  # warm-up: imports, caches
     t0 = time.perf_counter()
     evaluate_poses(robot, probe, etas, **kw)
@@ -582,8 +743,20 @@ def estimate_workspace(
     return WorkspaceEstimate(
         poses=total, chunks=chunks, chunk=chunk, etas=int(etas.size), workers=w,
         seconds=per_pose * total / speedup, probe_poses=int(probe.shape[0]), speedup=speedup,
-        result_bytes=result_bytes_per_pose(robot, etas.size, keep_forces, verify) * total,
+        result_bytes=result_bytes_per_pose(robot, etas.size, keep_forces, verify, kind, clearance) * total,
         working_bytes=int(working), keep_forces=keep_forces, base_bytes=_process_peak_bytes())
+
+
+def _kind_kwargs(kind: str, ws: Any, clearance: float | None) -> dict[str, Any]:
+    """The keyword arguments of :func:`evaluate_poses` for a kind (none for the default)."""
+    kw: dict[str, Any] = {}
+    if kind != "feasible":
+        kw["kind"] = kind
+    if ws is not None:
+        kw["wrench_set"] = ws
+    if clearance is not None:
+        kw["interference"] = clearance
+    return kw
 
 
 def _process_peak_bytes() -> int:
@@ -622,6 +795,9 @@ def compute_workspace(
     connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
     keep_forces: bool = True,
     max_memory: float | None = None,
+    kind: WorkspaceKind = "feasible",
+    wrench_set: Any = None,
+    interference: float | None = None,
 ) -> WorkspaceResult:
     """Evaluate the workspace on a grid for each eta, chunked through Dask.
 
@@ -659,6 +835,12 @@ def compute_workspace(
     max_memory : float, optional
         Budget in bytes for the result arrays (:func:`result_bytes_per_pose`);
         a larger grid raises :class:`~cablerobot.errors.ScenarioError` before any work.
+    kind : {"feasible", "wrench-set", "closure"}
+        Workspace kind (module docstring; default the wrench-feasible workspace for gravity).
+    wrench_set : WrenchSet or (k, n) array_like, optional
+        Applied external wrenches, N and N m (kind ``"wrench-set"`` only, required there).
+    interference : float, m, optional
+        AND "interference-free" with this clearance into the kind (None: not checked).
 
     Returns
     -------
@@ -669,19 +851,20 @@ def compute_workspace(
     ValueError
         For bad etas, limits, payload, chunk or scheduler names.
     ScenarioError
-        If the result arrays would exceed ``max_memory``.
+        If the result arrays would exceed ``max_memory``; bad kind options.
     SchedulerError
         If ``client`` is an address that cannot be reached.
     """
     if scheduler not in _LOCAL:
         raise ValueError(f"scheduler must be one of {_LOCAL}, got {scheduler!r}")
     chunk = _check_chunk(chunk)
+    kind, ws, clearance = _kind_options(robot, kind, wrench_set, interference)
     requested = _etas(etas)
     etas = _effective_etas(robot, requested, warn=True)
     pm, pc = _payload(payload_mass, payload_cog)
     lo, hi = _limits(robot, f_min, f_max)
     total = grid.size
-    need = result_bytes_per_pose(robot, etas.size, keep_forces, verify) * total
+    need = result_bytes_per_pose(robot, etas.size, keep_forces, verify, kind, clearance) * total
     if max_memory is not None and need > max_memory:
         raise ScenarioError(
             f"workspace grid of {total:,} poses x {etas.size} eta needs {format_bytes(need)} for its "
@@ -689,10 +872,12 @@ def compute_workspace(
     ranges = [(s, min(s + chunk, total)) for s in range(0, total, chunk)]
     kwargs = {"payload_mass": pm, "payload_cog": pc, "f_min": lo, "f_max": hi, "verify": verify,
               "keep_forces": keep_forces}
-    store = _Store(robot, grid, etas.size, keep_forces, verify)
+    kwargs |= _kind_kwargs(kind, ws, clearance)
+    store = _Store(robot, grid, etas.size, keep_forces, verify, _extra_fields(kind, clearance))
     info: dict[str, Any] = {"chunks": len(ranges), "chunk": chunk,
                             "eta_has_effect": bool(robot.redundancy > 0),
-                            "etas_requested": requested.tolist(), "result_dtype": np.dtype(RESULT_DTYPE).name}
+                            "etas_requested": requested.tolist(), "result_dtype": np.dtype(RESULT_DTYPE).name,
+                            "kind": kind, "interference_clearance": clearance}
     if client is None:
         _run_local(robot, grid, ranges, etas, kwargs, scheduler, num_workers, progress, store)
         info["scheduler"] = scheduler
@@ -706,13 +891,17 @@ def compute_workspace(
         finally:
             if own:
                 cl.close()
-    return store.result(etas, pm, pc, lo, hi, info)
+    res = store.result(etas, pm, pc, lo, hi, info)
+    import dataclasses
+
+    return dataclasses.replace(res, kind=kind, wrench_set=None if ws is None else ws.vertices.copy())
 
 
 class _Store:
     """Preallocated compact result arrays, filled chunk by chunk (flat pose axis)."""
 
-    def __init__(self, robot: Robot, grid: WorkspaceGrid, E: int, keep_forces: bool, verify: bool) -> None:
+    def __init__(self, robot: Robot, grid: WorkspaceGrid, E: int, keep_forces: bool, verify: bool,
+                 extra: dict[str, tuple[Any, bool]] | None = None) -> None:
         P, m = grid.size, robot.m
         self.grid = grid
         self.valid = np.zeros(P, dtype=bool)
@@ -722,6 +911,8 @@ class _Store:
         self.forces = np.empty((E, P, m), dtype=RESULT_DTYPE) if keep_forces else None
         self.oracle = np.zeros(P, dtype=bool) if verify else None
         self.oracle_margin = np.empty(P, dtype=RESULT_DTYPE) if verify else None
+        self.extra = {name: np.empty((E, P) if per_eta else (P,), dtype=dtype)
+                      for name, (dtype, per_eta) in (extra or {}).items()}
 
     def put(self, start: int, stop: int, part: dict[str, np.ndarray]) -> None:
         sl = slice(start, stop)
@@ -734,6 +925,8 @@ class _Store:
         if self.oracle is not None:
             self.oracle[sl] = part["oracle"]
             self.oracle_margin[sl] = part["oracle_margin"]
+        for name, arr in self.extra.items():
+            arr[..., sl] = part[name]
 
     def result(self, etas, pm, pc, lo, hi, info) -> WorkspaceResult:
         G, E = self.grid.shape, etas.size
@@ -741,9 +934,10 @@ class _Store:
         forces = None if self.forces is None else self.forces.reshape(E, *G, -1)
         oracle = None if self.oracle is None else self.oracle.reshape(G)
         om = None if self.oracle_margin is None else self.oracle_margin.reshape(G)
+        extra = {name: a.reshape(*a.shape[:-1], *G) for name, a in self.extra.items()}
         return WorkspaceResult(self.grid, etas, pm, pc, lo, hi, self.valid.reshape(G),
                                self.feasible.reshape(E, *G), v["margin"], v["stiffness"], v["power"], forces,
-                               oracle, om, info)
+                               oracle, om, info, **extra)
 
 
 def _run_local(robot, grid, ranges, etas, kwargs, scheduler, num_workers, progress, store) -> None:

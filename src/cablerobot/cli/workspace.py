@@ -10,6 +10,15 @@ orientation) and, with several orientations, a figure per orientation into
 Dask's local threaded scheduler unless ``--scheduler ADDRESS`` names a running
 Dask scheduler.
 
+Workspace kinds (``--kind``): ``feasible`` (default, gravity only),
+``wrench-set`` (every applied external wrench of ``--wrench-box`` half-widths or
+of the vertices in ``--wrench-set FILE.csv``, one vertex of ``n`` values per
+row, with the capacity margin per pose) and ``closure`` (wrench closure, force
+limits play no part). ``--interference`` (with ``--clearance M``) ANDs "interference-free"
+(cable-cable, cable-platform, cable-obstacle with the robot's obstacles) into
+any kind; the table names the positions lost to it. The options are checked
+before any computation.
+
 The default grid comes from the frame's bounding box
 (:func:`cablerobot.analysis.workspace_grid.default_bounds`). Grids of
 :data:`ESTIMATE_MIN_POSES` poses or more get an estimate of time and memory
@@ -67,6 +76,23 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for --scheduler (default 10)")
     p.add_argument("--workers", type=int, default=None, help="local threads (default: one per core)")
     p.add_argument("--chunk", type=int, default=None, help="poses per Dask task (default 4096)")
+    p.add_argument("--kind", choices=("feasible", "wrench-set", "closure"), default="feasible",
+                   help="workspace kind: wrench-feasible for gravity (default), for a set of applied "
+                        "wrenches (--wrench-box or --wrench-set, with the capacity margin), or wrench "
+                        "closure")
+    p.add_argument("--wrench-box", type=float, nargs="+", metavar="H", default=None,
+                   help="--kind wrench-set: half-widths of a box of applied wrenches centred at 0, one per "
+                        "component of the robot's wrench (n values: FX FY FZ MX MY MZ in N and N m for a "
+                        "spatial robot; FX FY MZ planar; FX FY FZ point mass)")
+    p.add_argument("--wrench-set", metavar="FILE.csv", default=None,
+                   help="--kind wrench-set: CSV file of applied wrench vertices, one vertex of n values "
+                        "per row (N, N m; '#' comments and one header line allowed)")
+    p.add_argument("--interference", action="store_true",
+                   help="also require no cable interference (cable-cable, cable-platform, the robot file's "
+                        "obstacles)")
+    p.add_argument("--clearance", type=float, default=None, metavar="M",
+                   help="with --interference: smallest allowed distance between two cables and between a "
+                        "cable and an obstacle, m (default 0: touching or crossing)")
     p.add_argument("--verify", action="store_true",
                    help="check every point against the LP oracle (slow: about a millisecond per pose)")
     p.add_argument("--no-figures", action="store_true", help="write no figures")
@@ -114,6 +140,80 @@ def _orientations(texts: list[str] | None, robot: Any, degrees: bool) -> list[li
     return rows
 
 
+def _read_wrench_csv(path: str, n: int) -> Any:
+    """The vertices of ``--wrench-set FILE.csv`` as a ``(k, n)`` array (ScenarioError naming the file)."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from cablerobot.errors import ScenarioError
+
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(f"--wrench-set: no such file {path!r}")
+    text = p.read_text(encoding="utf-8", errors="replace")
+    lines = [ln.split("#", 1)[0].strip() for ln in text.splitlines()]
+    rows = [(k + 1, ln) for k, ln in enumerate(lines) if ln]
+    if not rows:
+        raise ScenarioError(f"--wrench-set {path}: no vertices (expected rows of {n} numbers)")
+    out = []
+    for j, (lineno, ln) in enumerate(rows):
+        cells = [c.strip() for c in ln.replace(";", ",").split(",")]
+        try:
+            vals = [float(c) for c in cells]
+        except ValueError:
+            if j == 0:
+                continue  # a header line
+            raise ScenarioError(
+                f"--wrench-set {path}, line {lineno}: cannot read {ln!r} as {n} numbers") from None
+        if len(vals) != n:
+            raise ScenarioError(f"--wrench-set {path}, line {lineno}: {len(vals)} values, expected {n} "
+                                f"(the robot's n)")
+        out.append(vals)
+    if not out:
+        raise ScenarioError(f"--wrench-set {path}: no vertices (expected rows of {n} numbers)")
+    return np.array(out)
+
+
+def _kind_options(args: argparse.Namespace, robot: Any) -> dict[str, Any]:
+    """``kind``, ``wrench_set`` and ``interference`` for :func:`compute_workspace`, checked up front.
+
+    Raises
+    ------
+    ScenarioError
+        ``--wrench-box``/``--wrench-set`` without ``--kind wrench-set`` (or both, or
+        neither with it), a wrong number of values (names the robot's n), a bad file
+        or clearance.
+    """
+    from cablerobot.analysis.workspace import _kind_options as check
+    from cablerobot.analysis.wrench_sets import WrenchSet
+    from cablerobot.errors import ScenarioError
+
+    box, path = args.wrench_box, args.wrench_set
+    if args.kind != "wrench-set":
+        if box is not None or path is not None:
+            opt = "--wrench-box" if box is not None else "--wrench-set"
+            raise ScenarioError(f"{opt} needs --kind wrench-set (got --kind {args.kind})")
+        ws = None
+    else:
+        if (box is None) == (path is None):
+            raise ScenarioError(f"--kind wrench-set needs exactly one of --wrench-box ({robot.n} half-widths "
+                                f"for robot {robot.name!r}) or --wrench-set FILE.csv")
+        if box is not None:
+            if len(box) != robot.n:
+                raise ScenarioError(f"--wrench-box expects {robot.n} half-widths (the robot's n for a "
+                                    f"{robot.motion_pattern} robot), got {len(box)}")
+            ws = WrenchSet.box(box, n=robot.n)
+        else:
+            ws = WrenchSet.from_vertices(_read_wrench_csv(path, robot.n), robot.n,
+                                         source=f"--wrench-set {path}")
+    if args.clearance is not None and not args.interference:
+        raise ScenarioError("--clearance needs --interference")
+    interference = None if not args.interference else (0.0 if args.clearance is None else args.clearance)
+    kind, ws, clearance = check(robot, args.kind, ws, interference)
+    return {"kind": kind, "wrench_set": ws, "interference": clearance}
+
+
 class _Bar:
     """A tqdm bar driven by a counter callback (quiet without tqdm or when disabled)."""
 
@@ -136,7 +236,7 @@ class _Bar:
 
 
 def _check_size(robot: Any, grid: Any, args: argparse.Namespace, chunk: int, budget: float,
-                client: Any) -> None:
+                client: Any, kind_kw: dict[str, Any] | None = None) -> None:
     """Print the up-front estimate for a large grid; refuse a run over the memory budget.
 
     Raises
@@ -163,13 +263,15 @@ def _check_size(robot: Any, grid: Any, args: argparse.Namespace, chunk: int, bud
         workers = max(1, sum(client.nthreads().values()))
     else:
         workers = args.workers
-    peak = result_bytes_per_pose(robot, etas.size, keep, args.verify) * grid.size
+    kind_kw = kind_kw or {}
+    peak = result_bytes_per_pose(robot, etas.size, keep, args.verify, kind_kw.get("kind", "feasible"),
+                                 kind_kw.get("interference")) * grid.size
     if grid.size >= ESTIMATE_MIN_POSES:
         f_min, f_max = (None, None) if args.limits is None else args.limits
         est = estimate_workspace(robot, grid, etas, chunk=chunk, workers=workers, keep_forces=keep,
                                  verify=args.verify, payload_mass=args.payload, payload_cog=args.payload_cog,
                                  f_min=f_min, f_max=f_max,
-                                 parallel="threads" if client is None else "processes")
+                                 parallel="threads" if client is None else "processes", **kind_kw)
         est = dataclasses.replace(est, output_bytes=output_memory_bytes(grid, robot.m))
         print(est.describe(), flush=True)
         peak = est.peak_bytes
@@ -200,6 +302,7 @@ def run(args: argparse.Namespace) -> int:
     robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
     grid = WorkspaceGrid.from_bounds(robot, _bounds(args.grid, robot),
                                      _orientations(args.orientations, robot, args.degrees))
+    kind_kw = _kind_options(args, robot)
     f_min, f_max = (None, None) if args.limits is None else args.limits
     chunk = DEFAULT_CHUNK if args.chunk is None else args.chunk
     if chunk < 1:
@@ -213,14 +316,14 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--max-memory must be a positive number of GB, got {args.max_memory}")
     client = connect_scheduler(args.scheduler, timeout=args.timeout) if args.scheduler else None
     try:
-        _check_size(robot, grid, args, chunk, budget, client)
+        _check_size(robot, grid, args, chunk, budget, client, kind_kw)
         out = prepare_out_dir(args.out, args.force)
         bar = _Bar(math.ceil(grid.size / chunk), not args.no_progress)
         try:
             result = compute_workspace(
                 robot, grid, args.eta, payload_mass=args.payload, payload_cog=args.payload_cog,
                 f_min=f_min, f_max=f_max, chunk=chunk, client=client, num_workers=args.workers,
-                verify=args.verify, progress=bar, keep_forces=not args.no_forces,
+                verify=args.verify, progress=bar, keep_forces=not args.no_forces, **kind_kw,
             )
         finally:
             bar.close()
@@ -240,6 +343,12 @@ def run(args: argparse.Namespace) -> int:
                          for n, a in zip(grid.axis_names, grid.axes, strict=True))
         below = "; z reaches below the anchors (suspended robot)" if suspended_frame(robot) else ""
         print(f"default grid from the frame box: {axes}{below}")
+    kind_text = {"feasible": "wrench-feasible (gravity)", "closure": "wrench closure",
+                 "wrench-set": f"wrench set ({0 if result.wrench_set is None else len(result.wrench_set)} "
+                               "applied wrench vertices, capacity margin per pose)"}[result.kind]
+    if result.info.get("interference_clearance") is not None:
+        kind_text += f", interference-free (clearance {result.info['interference_clearance']:g} m)"
+    print(f"kind: {kind_text}")
     print(f"workspace of {robot.name!r}: {grid.size} poses "
           f"({' x '.join(str(s) for s in grid.shape)} orientations x grid), payload {args.payload:g} kg, "
           f"scheduler {result.info.get('scheduler')}")

@@ -101,9 +101,17 @@ def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
     steps of the axes with more than one value, in ``m^d``), and the ranges of
     margin, stiffness and power there.
 
+    Workspace kinds (``result.kind``): ``"wrench-set"`` adds the range of the
+    capacity margin (``capacity_margin_range``, N, mixed N / N m for spatial robots)
+    over the feasible positions, ``"closure"`` that of the closure measure
+    (``closure_measure_range``); with the interference condition each entry also
+    has ``lost_to_interference`` (positions the kind accepts that interference
+    removes) and ``lost_to_interference_fraction`` (of the positions the kind accepts).
+
     Returns
     -------
     dict
+        ``kind``, ``wrench_set`` (vertices or None), ``interference_clearance_m``,
         ``grid``, ``etas``, ``eta_has_effect`` (False for a robot without
         redundancy: one result stands for every eta), ``eta_note``,
         ``payload_mass``, ``f_min``, ``f_max``, ``per_eta`` (list of dicts with
@@ -130,7 +138,25 @@ def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
             "stiffness_range_N_per_m": st_range,
             "displacement_under_10N_range_m": disp,
             "power_range_W": _range(result.power[e][o], where),
+            **kind_ranges(o, where),
         }
+
+    def kind_ranges(o: Any, where: np.ndarray) -> dict[str, Any]:
+        out: dict[str, Any] = {}
+        if result.capacity_margin is not None:
+            out["capacity_margin_range"] = _range(result.capacity_margin[o], where)
+        if result.closure_measure is not None:
+            out["closure_measure_range"] = _range(result.closure_measure[o], where)
+        return out
+
+    def lost(kept: np.ndarray, before: np.ndarray | None) -> dict[str, Any]:
+        if before is None:
+            return {}
+        k0 = int(before.sum())
+        gone = k0 - int(kept.sum())
+        return {"lost_to_interference": gone, "lost_to_interference_fraction": gone / k0 if k0 else 0.0}
+
+    fwi = result.feasible_without_interference
 
     per_eta = []
     for e, eta in enumerate(result.etas):
@@ -148,6 +174,7 @@ def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
                 "feasible_volume": k * cell,
                 "volume_unit": unit,
                 **ranges(e, o, feas[o]),
+                **lost(feas[o], None if fwi is None else fwi[e][o]),
             })
         total = np.all(feas, axis=0)
         kt = int(total.sum())
@@ -160,6 +187,7 @@ def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
             "feasible_volume": kt * cell,
             "volume_unit": unit,
             **ranges(e, slice(None), np.broadcast_to(total, feas.shape)),
+            **lost(total, None if fwi is None else np.all(fwi[e], axis=0)),
         }
         per_eta.append({
             "eta": float(eta),
@@ -171,6 +199,7 @@ def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
             "total_orientation_volume": kt * cell,
             "volume_unit": unit,
             **ranges(e, slice(None), feas),  # over every feasible pose of the grid
+            **lost(feas, None if fwi is None else fwi[e]),
         })
     note = None
     if not result.eta_has_effect:
@@ -178,6 +207,9 @@ def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
         note = (f"no redundancy (m = n): the force distribution is unique and eta has no effect; "
                 f"one result stands for every eta ({', '.join(format_number(v) for v in req)})")
     return {
+        "kind": result.kind,
+        "wrench_set": None if result.wrench_set is None else result.wrench_set.tolist(),
+        "interference_clearance_m": result.info.get("interference_clearance"),
         "grid": {
             "axes": {name: [float(a[0]), float(a[-1]), int(a.size)] for name, a in
                      zip(grid.axis_names, grid.axes, strict=True)},
@@ -203,8 +235,15 @@ def format_workspace_table(summary: dict[str, Any]) -> str:
     """Markdown table of a :func:`summarize_workspace` summary: one row per eta and
     orientation, plus a "total orientation workspace" row per eta when the grid has
     several orientations."""
+    kind = summary.get("kind", "feasible")
     head = ["eta", "workspace", "feasible positions", "fraction", "volume", "margin N", "stiffness N/m",
             "power W"]
+    key = {"wrench-set": "capacity_margin_range", "closure": "closure_measure_range"}.get(kind)
+    if key is not None:
+        head.append({"wrench-set": "capacity margin", "closure": "closure measure"}[kind])
+    lost = summary.get("interference_clearance_m") is not None
+    if lost:
+        head.append("lost to interference")
 
     def rng(r: list[float] | None) -> str:
         return "-" if r is None else f"{format_number(r[0])} .. {format_number(r[1])}"
@@ -223,9 +262,15 @@ def format_workspace_table(summary: dict[str, Any]) -> str:
                 format_number(it["feasible_fraction"]),
                 f"{format_number(it['feasible_volume'])} {it['volume_unit']}", rng(it["margin_range_N"]),
                 rng(it["stiffness_range_N_per_m"]), rng(it["power_range_W"]),
+                *([rng(it.get(key))] if key is not None else []),
+                *([f"{it['lost_to_interference']} ({format_number(it['lost_to_interference_fraction'])})"]
+                  if lost else []),
             ])
     return markdown_table(head, rows)
 
+
+#: per-pose arrays of the workspace kinds (written as npz arrays and parquet columns when present)
+_KIND_ARRAYS = ("set_feasible", "capacity_margin", "closure", "closure_measure", "interference_free")
 
 #: rows per batch of ``workspace.parquet`` (bounds the memory of writing it)
 PARQUET_BATCH_ROWS = 1 << 17
@@ -248,8 +293,11 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Pat
     ``workspace.npz`` holds ``feasible`` (per eta and orientation, ``(E, O, *P)``),
     ``total_orientation_feasible`` (``(E, *P)``: positions feasible at every
     orientation), ``margin``, ``stiffness``, ``power``, ``forces`` (float32;
-    ``forces[..., i]`` is cable ``i + 1``), the axes, ``orientations``, ``etas`` and
-    the limits. The parquet file has the forces as columns ``f1 .. fm`` (cable 1 .. m)
+    ``forces[..., i]`` is cable ``i + 1``), the axes, ``orientations``, ``etas``,
+    the limits, ``kind`` and the kind's arrays (``set_feasible``,
+    ``capacity_margin``, ``wrench_set``; ``closure``, ``closure_measure``;
+    ``interference_free``, ``feasible_without_interference``), also as parquet
+    columns (but ``wrench_set``). The parquet file has the forces as columns ``f1 .. fm`` (cable 1 .. m)
     and ``orientation`` (1-based); it is written in batches of
     :data:`PARQUET_BATCH_ROWS` rows.
 
@@ -275,6 +323,10 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Pat
     if result.oracle is not None:
         arrays["oracle"] = result.oracle
         arrays["oracle_margin"] = result.oracle_margin
+    arrays["kind"] = np.array(result.kind)
+    for name in (*_KIND_ARRAYS, "feasible_without_interference", "wrench_set"):
+        if getattr(result, name) is not None:
+            arrays[name] = getattr(result, name)
     files = [out / "workspace.npz"]
     np.savez_compressed(files[0], **arrays)
     try:
@@ -299,6 +351,10 @@ def _write_parquet(result: WorkspaceResult, path: Path, pa: Any, pq: Any) -> Non
             for name in ("feasible", "margin", "stiffness", "power")}
     forces = None if result.forces is None else result.forces.reshape(result.etas.size, P, -1)
     valid = result.valid.reshape(P)
+    per_pose = {name: getattr(result, name).reshape(P) for name in _KIND_ARRAYS
+                if getattr(result, name) is not None}
+    fwi = (None if result.feasible_without_interference is None
+           else result.feasible_without_interference.reshape(result.etas.size, P))
     writer = None
     try:
         for e, eta in enumerate(result.etas):
@@ -312,6 +368,10 @@ def _write_parquet(result: WorkspaceResult, path: Path, pa: Any, pq: Any) -> Non
                 cols["valid"] = valid[a:b]
                 for name, arr in flat.items():
                     cols[name] = arr[e, a:b]
+                for name, arr in per_pose.items():
+                    cols[name] = arr[a:b]
+                if fwi is not None:
+                    cols["feasible_without_interference"] = fwi[e, a:b]
                 if forces is not None:
                     for i in range(forces.shape[-1]):
                         cols[f"f{i + 1}"] = forces[e, a:b, i]

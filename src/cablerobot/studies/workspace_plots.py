@@ -4,7 +4,9 @@
   few heights, coloured by margin, stiffness and holding power (rows), for one
   orientation or for the *total orientation workspace* (positions feasible at
   every orientation of the grid, colour the worst value over them); the title
-  says which, with the feasible count and volume.
+  says which, with the feasible count and volume; the workspace kind (wrench
+  set: plus a row of the capacity margin; closure: of the closure measure) and
+  the interference condition are named in the title.
 - :func:`plot_orientation_feasibility`: with several orientations, the margin
   per orientation (one row each) and for the total orientation workspace.
 - :func:`plot_preload_tradeoff`: "what preload buys and what it costs":
@@ -34,13 +36,19 @@ __all__ = [
     "save_workspace_figures",
 ]
 
-Quantity = Literal["margin", "stiffness", "power"]
+Quantity = Literal["margin", "stiffness", "power", "capacity_margin", "closure_measure"]
 #: quantity -> (label, reduction over orientations: worst value)
 QUANTITIES: dict[str, tuple[str, str]] = {
     "margin": ("margin (N)", "min"),
     "stiffness": ("stiffness, worst direction (N/m)", "min"),
     "power": ("holding power (W)", "max"),
+    "capacity_margin": ("capacity margin (N, N m)", "min"),
+    "closure_measure": ("closure measure (min f / max f)", "min"),
 }
+#: quantities stored per pose (no eta axis)
+_PER_POSE = ("capacity_margin", "closure_measure")
+#: the extra row of each workspace kind
+_KIND_QUANTITY = {"wrench-set": "capacity_margin", "closure": "closure_measure"}
 
 
 #: margins (N) smaller than this are drawn as 0 (rounding noise of forces on a limit)
@@ -57,7 +65,10 @@ def _figure(**kw: Any) -> Any:
 
 def _pick(result: WorkspaceResult, name: str, e: int, zs: list[int | None]) -> np.ndarray:
     """``result.<name>[e]`` restricted to the z slices shown: (O, kx, ky, len(zs)) or (O, kx, ky)."""
-    arr = getattr(result, name)[e]
+    arr = getattr(result, name)
+    if arr is None:
+        raise ValueError(f"this workspace result (kind {result.kind!r}) has no {name!r}")
+    arr = arr if name in _PER_POSE else arr[e]
     if zs == [None]:
         return arr
     return arr[..., zs]
@@ -106,6 +117,20 @@ def _eta_title(result: WorkspaceResult, e: int) -> str:
     return "eta: any (no redundancy, m = n: eta has no effect)"
 
 
+def _kind_title(result: WorkspaceResult) -> str:
+    """``"wrench-set workspace (16 applied wrenches), interference-free (clearance 0.01 m)"``."""
+    kind = getattr(result, "kind", "feasible")
+    if kind == "wrench-set":
+        k = 0 if result.wrench_set is None else result.wrench_set.shape[0]
+        text = f"wrench-set workspace ({k} applied wrench vertices)"
+    elif kind == "closure":
+        text = "wrench-closure workspace"
+    else:
+        text = "wrench-feasible workspace"
+    c = result.info.get("interference_clearance")
+    return text if c is None else f"{text}, interference-free (clearance {c:g} m)"
+
+
 def _draw(ax: Any, x: np.ndarray, y: np.ndarray, sl: np.ndarray, vmin: float, vmax: float,
           cmap: str = "viridis") -> Any:
     if x.size > 1 and y.size > 1:
@@ -131,7 +156,7 @@ def _empty_note(ax: Any, text: str) -> None:
 def plot_workspace_slices(
     result: WorkspaceResult,
     eta_index: int = 0,
-    quantities: Sequence[Quantity] = ("margin", "stiffness", "power"),
+    quantities: Sequence[Quantity] | None = None,
     max_slices: int = 4,
     orientation: int | None = None,
 ) -> Any:
@@ -142,7 +167,9 @@ def plot_workspace_slices(
     result : WorkspaceResult
     eta_index : int
         Which eta of ``result.etas``.
-    quantities : sequence of {"margin", "stiffness", "power"}
+    quantities : sequence of {"margin", "stiffness", "power", "capacity_margin", "closure_measure"}, optional
+        Default: margin, stiffness and power, plus the capacity margin (kind
+        ``"wrench-set"``) or the closure measure (kind ``"closure"``).
     max_slices : int
         Most z levels shown (evenly picked between the lowest and the highest level with a
         feasible position; planar robots have one slice).
@@ -158,6 +185,9 @@ def plot_workspace_slices(
     """
     from cablerobot.studies.workspace import orientation_label, total_orientation_label
 
+    if quantities is None:
+        extra = _KIND_QUANTITY.get(getattr(result, "kind", "feasible"))
+        quantities = ("margin", "stiffness", "power", *([extra] if extra else []))
     for q in quantities:
         if q not in QUANTITIES:
             raise ValueError(f"quantity must be one of {sorted(QUANTITIES)}, got {q!r}")
@@ -206,8 +236,9 @@ def plot_workspace_slices(
         if mesh is not None:
             fig.colorbar(mesh, ax=list(axes[r]), label=QUANTITIES[q][0], shrink=0.9)
     red = "; colour: worst over the orientations" if orientation is None else ""
-    fig.suptitle(f"{which}\n{_eta_title(result, eta_index)}, payload {result.payload_mass:g} kg: "
-                 f"{count} feasible positions, volume {count * cell:.3g} m^{dim} (blank: infeasible{red})",
+    fig.suptitle(f"{_kind_title(result)}\n{which}\n{_eta_title(result, eta_index)}, "
+                 f"payload {result.payload_mass:g} kg: {count} feasible positions, volume "
+                 f"{count * cell:.3g} m^{dim}\n(blank: infeasible{red})",
                  fontsize=10)
     return fig
 
@@ -268,7 +299,7 @@ def plot_orientation_feasibility(result: WorkspaceResult, eta_index: int = 0, ma
                 ax.set_ylabel("y (m)")
     if mesh is not None:
         fig.colorbar(mesh, ax=axes.ravel().tolist(), label=QUANTITIES["margin"][0], shrink=0.6)
-    fig.suptitle(f"workspace per orientation and total orientation workspace, "
+    fig.suptitle(f"{_kind_title(result)}\nper orientation and total orientation workspace, "
                  f"{_eta_title(result, eta_index)}, payload {result.payload_mass:g} kg (blank: infeasible)",
                  fontsize=10)
     return fig
