@@ -35,7 +35,9 @@ def test_writes_results_figures_and_summary(tmp_path, capsys):
     assert summary["oracle_disagreements"] == 0
     assert "| eta" in text and "LP oracle disagreements: 0" in text
     assert "total orientation workspace (feasible at all 2 orientations)" in text
-    assert text.count("| 0.2 |") == 3  # orientation 1, orientation 2, total
+    table_text = text.split("volumes:")[0]  # the feasibility table; the volume table follows
+    assert table_text.count("| 0.2 |") == 3  # orientation 1, orientation 2, total
+    assert text.count("| 0.2 |") == 6  # and the same rows in the volume table
     data = np.load(out / "workspace.npz")
     assert data["feasible"].shape == (2, 2, 3, 3, 3)
     np.testing.assert_allclose(data["orientations"][1], [0.0, 0.0, np.radians(10.0)])
@@ -103,3 +105,37 @@ def test_planar_robot(tmp_path, capsys):
                        "--orientations", "0", "0.2", "--out", str(tmp_path / "p"))
     assert rc == 0 and (tmp_path / "p" / "slices_eta0.00.png").is_file()
     assert "m^2" in text
+
+
+def test_hull_volume_mesh_and_sections(tmp_path, capsys):
+    """The mesh written equals the summary's hull volume; the grid volume is points x cell."""
+    trimesh = pytest.importorskip("trimesh")
+    out = tmp_path / "ws"
+    grid = ["--grid", "-0.8", "0.8", "9", "-0.8", "0.8", "9", "0.4", "2.0", "9"]
+    rc, text, _ = _run(capsys, "copacabana", *grid, "--eta", "0.5", "--section", "0", "0", "1.2",
+                       "--out", str(out), "--no-progress")
+    assert rc == 0 and "hull volume m^3" in text
+    summary = json.loads((out / "summary.json").read_text())
+    total = summary["geometry"]["per_eta"][0]["total_orientation"]
+    with np.load(out / "workspace.npz") as z:
+        feas = z["total_orientation_feasible"][0]
+        cell = np.prod([np.diff(z[a][:2])[0] for a in ("x", "y", "z")])
+    assert total["feasible_positions"] == int(feas.sum()) > 0
+    assert total["grid_volume"] == pytest.approx(feas.sum() * cell, rel=1e-12)
+    mesh = trimesh.load(out / "workspace_eta0.50.stl", force="mesh")
+    assert mesh.is_watertight and mesh.volume == pytest.approx(total["mesh_volume"], rel=1e-6)
+    assert total["mesh_volume"] == pytest.approx(total["grid_volume"], rel=0.25)
+    for plane in ("xy", "xz", "yz"):
+        assert (out / f"section_{plane}_eta0.50.png").stat().st_size > 5000
+    rc, _, _ = _run(capsys, "copacabana", *grid, "--eta", "0.5", "--no-mesh", "--no-figures",
+                    "--out", str(tmp_path / "nomesh"), "--no-progress")
+    assert rc == 0 and not list((tmp_path / "nomesh").glob("*.stl"))
+    assert "geometry" not in json.loads((tmp_path / "nomesh" / "summary.json").read_text())
+
+
+@pytest.mark.parametrize(("section", "match"), [(["0", "0"], "expects 3 values"),
+                                                (["0", "0", "9"], "z = 9 m lies outside the grid")])
+def test_bad_section_fails_before_work(tmp_path, capsys, section, match):
+    out = tmp_path / "o"
+    rc, _, err = _run(capsys, "copacabana", *GRID, "--section", *section, "--out", str(out))
+    assert rc == 2 and match in err and not out.exists()

@@ -270,11 +270,11 @@ def test_save_geometry_writes_meshes_and_sections(copacabana_results, tmp_path):
     result = copacabana_results[0]
     files = save_workspace_geometry(result, tmp_path, robot=cr.load_robot("copacabana"))
     names = sorted(p.name for p in files)
-    assert names == ["section_xy_eta0.5.png", "section_xz_eta0.5.png", "section_yz_eta0.5.png",
-                     "workspace_eta0.5.ply", "workspace_eta0.5.stl"]
+    assert names == ["section_xy_eta0.50.png", "section_xz_eta0.50.png", "section_yz_eta0.50.png",
+                     "workspace_eta0.50.ply", "workspace_eta0.50.stl"]
     geo = workspace_geometry(result)["per_eta"][0]["total_orientation"]
     for suffix in ("stl", "ply"):
-        back = trimesh.load(tmp_path / f"workspace_eta0.5.{suffix}", force="mesh")
+        back = trimesh.load(tmp_path / f"workspace_eta0.50.{suffix}", force="mesh")
         assert back.volume == pytest.approx(geo["mesh_volume"], rel=1e-5)
     for name in names[:3]:
         _nonblank(tmp_path / name)
@@ -325,7 +325,7 @@ def test_planar_robot_outline_and_xy_section_only(tmp_path):
     assert tot["grid_volume"] > 0 and tot["mesh_volume"] == pytest.approx(tot["grid_volume"], rel=0.05)
     assert tot["components"] >= 1 and tot["watertight"] is None
     files = save_workspace_geometry(result, tmp_path, robot=robot)
-    assert sorted(p.name for p in files) == ["section_xy_eta0.png", "section_xy_eta1.png"]
+    assert sorted(p.name for p in files) == ["section_xy_eta0.00.png", "section_xy_eta1.00.png"]
     _nonblank(files[0])
     with pytest.raises(ValueError, match="no xz section"):
         plot_workspace_section(result, 0, "xz")

@@ -93,6 +93,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--clearance", type=float, default=None, metavar="M",
                    help="with --interference: smallest allowed distance between two cables and between a "
                         "cable and an obstacle, m (default 0: touching or crossing)")
+    p.add_argument("--section", type=float, nargs="+", metavar="V", default=None,
+                   help="point the cross-sections pass through, m (x y z; planar x y; default: the centre "
+                        "of the feasible region)")
+    p.add_argument("--no-mesh", action="store_true",
+                   help="write no hull mesh (workspace_eta*.stl/.ply) and no volumes from it")
     p.add_argument("--verify", action="store_true",
                    help="check every point against the LP oracle (slow: about a millisecond per pose)")
     p.add_argument("--no-figures", action="store_true", help="write no figures")
@@ -286,6 +291,34 @@ def _check_size(robot: Any, grid: Any, args: argparse.Namespace, chunk: int, bud
               f"{format_bytes(budget)}; going on (--force-large)", file=sys.stderr, flush=True)
 
 
+def _geometry(result: Any) -> dict[str, Any] | None:
+    """Volumes and surfaces of the result, or None (one warning) without the ``mesh`` extra."""
+    import warnings
+
+    from cablerobot.analysis.workspace_hull import MissingExtraError
+
+    try:
+        from cablerobot.studies.workspace_geometry import workspace_geometry
+
+        return workspace_geometry(result)
+    except MissingExtraError as exc:
+        warnings.warn(f"{exc}; no hull volumes or meshes written", UserWarning, stacklevel=2)
+        return None
+
+
+def _check_section(values: list[float] | None, grid: Any) -> None:
+    """--section has one value per grid axis, each inside the grid (ValueError before any work)."""
+    if values is None:
+        return
+    names = grid.axis_names
+    if len(values) != len(names):
+        raise ValueError(f"--section expects {len(names)} values ({' '.join(names)} in m), got {len(values)}")
+    for name, v, axis in zip(names, values, grid.axes, strict=True):
+        if not (math.isfinite(v) and axis[0] - 1e-12 <= v <= axis[-1] + 1e-12):
+            raise ValueError(f"--section: {name} = {v:g} m lies outside the grid "
+                             f"{axis[0]:.4g}..{axis[-1]:.4g} m")
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the workspace evaluation; returns 0."""
     import numpy as np
@@ -303,6 +336,7 @@ def run(args: argparse.Namespace) -> int:
     grid = WorkspaceGrid.from_bounds(robot, _bounds(args.grid, robot),
                                      _orientations(args.orientations, robot, args.degrees))
     kind_kw = _kind_options(args, robot)
+    _check_section(args.section, grid)
     f_min, f_max = (None, None) if args.limits is None else args.limits
     chunk = DEFAULT_CHUNK if args.chunk is None else args.chunk
     if chunk < 1:
@@ -330,11 +364,17 @@ def run(args: argparse.Namespace) -> int:
     finally:
         if client is not None:
             client.close()
-    files = save_workspace_results(result, out)
+    geometry = None if args.no_mesh else _geometry(result)
+    files = save_workspace_results(result, out, geometry=geometry)
     if not args.no_figures:
         from cablerobot.studies.workspace_plots import save_workspace_figures
 
         files += save_workspace_figures(result, out)
+    if geometry is not None:
+        from cablerobot.studies.workspace_geometry import save_workspace_geometry
+
+        files += save_workspace_geometry(result, out, at=args.section, robot=robot, meshes=True,
+                                         figures=not args.no_figures)
     summary = summarize_workspace(result)
     if args.grid is None:
         from cablerobot.analysis.workspace_grid import suspended_frame
@@ -358,6 +398,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"{grid.orientations.shape[0]} orientations: one row per orientation, and the total "
               "orientation workspace = the positions feasible at every orientation")
     print(format_workspace_table(summary))
+    if geometry is not None:
+        from cablerobot.studies.workspace_geometry import format_geometry_table
+
+        print(f"\nvolumes: grid = feasible points x cell; hull = inside the marching-cubes surface "
+              f"({geometry['dimension']}-D grid)")
+        print(format_geometry_table(geometry))
     if result.oracle is not None:
         print(f"LP oracle disagreements: {result.oracle_disagreements} of {int(np.size(result.feasible))}")
     print("wrote: " + ", ".join(str(f) for f in files))

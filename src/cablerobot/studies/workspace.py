@@ -286,7 +286,8 @@ def output_memory_bytes(result_or_grid: Any, m: int) -> int:
     return 4 * 8 * rows * cols
 
 
-def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Path]:
+def save_workspace_results(result: WorkspaceResult, out: str | Path,
+                           geometry: dict[str, Any] | None = None) -> list[Path]:
     """Write ``workspace.npz`` (grid-shaped arrays), ``workspace.parquet`` (one row per
     eta, orientation and position; only if pyarrow is installed) and ``summary.json``.
 
@@ -299,7 +300,9 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Pat
     ``interference_free``, ``feasible_without_interference``), also as parquet
     columns (but ``wrench_set``). The parquet file has the forces as columns ``f1 .. fm`` (cable 1 .. m)
     and ``orientation`` (1-based); it is written in batches of
-    :data:`PARQUET_BATCH_ROWS` rows.
+    :data:`PARQUET_BATCH_ROWS` rows. ``geometry`` (from
+    :func:`cablerobot.studies.workspace_geometry.workspace_geometry`: volumes and
+    surfaces) goes into ``summary.json`` as key ``geometry``.
 
     Returns
     -------
@@ -338,7 +341,10 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path) -> list[Pat
         files.append(out / "workspace.parquet")
         _write_parquet(result, files[-1], pa, pq)
     files.append(out / "summary.json")
-    write_json(files[-1], summarize_workspace(result))
+    summary = summarize_workspace(result)
+    if geometry is not None:
+        summary["geometry"] = geometry
+    write_json(files[-1], summary)
     return files
 
 

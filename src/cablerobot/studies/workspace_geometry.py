@@ -42,6 +42,7 @@ from cablerobot.analysis.workspace_hull import (
 
 __all__ = [
     "SECTION_PLANES",
+    "format_geometry_table",
     "plot_workspace_section",
     "save_workspace_geometry",
     "section_indices",
@@ -343,7 +344,7 @@ def save_workspace_geometry(result: WorkspaceResult, out_dir: str | Path, *,
                             meshes: bool = True, figures: bool = True, dpi: int = 110) -> list[Path]:
     """Write the hull meshes and cross-section figures of a workspace result.
 
-    Per eta (``<eta>`` formatted with ``:g``):
+    Per eta (``<eta>`` with two decimals, as ``slices_eta<eta>.png``):
 
     - ``workspace_eta<eta>.stl`` and ``workspace_eta<eta>.ply``: the surface of
       the total orientation workspace (3-D grids only; an empty workspace is
@@ -387,11 +388,43 @@ def save_workspace_geometry(result: WorkspaceResult, out_dir: str | Path, *,
                               UserWarning, stacklevel=2)
             else:
                 for suffix in (".stl", ".ply"):
-                    files.append(mesh.write(out / f"workspace_eta{eta:g}{suffix}"))
+                    files.append(mesh.write(out / f"workspace_eta{eta:.2f}{suffix}"))
         if figures:
             for plane in planes:
                 fig = plot_workspace_section(result, e, plane, at=at, robot=robot)
-                path = out / f"section_{plane}_eta{eta:g}.png"
+                path = out / f"section_{plane}_eta{eta:.2f}.png"
                 fig.savefig(path, dpi=dpi)
                 files.append(path)
     return files
+
+
+def format_geometry_table(geometry: dict[str, Any]) -> str:
+    """Markdown table of :func:`workspace_geometry`: one row per eta (total orientation workspace)
+    and, with several orientations, per orientation.
+
+    Examples
+    --------
+    >>> geo = {"volume_unit": "m^3", "surface_unit": "m^2", "per_eta": [{"eta": 0.5, "total_orientation": {
+    ...     "label": "total", "feasible_positions": 8, "grid_volume": 1.0, "mesh_volume": 0.9,
+    ...     "surface_area": 5.0, "components": 1, "note": None}}]}
+    >>> print(format_geometry_table(geo).splitlines()[2])
+    | 0.5 | total | 8 | 1 | 0.9 | 5 | 1 |
+    """
+    from cablerobot.studies.report_utils import format_number, markdown_table
+
+    vu, su = geometry["volume_unit"], geometry["surface_unit"]
+    header = ["eta", "workspace", "feasible points", f"grid volume {vu}", f"hull volume {vu}",
+              f"surface {su}" if su else "surface", "components"]
+
+    def num(v: Any) -> str:
+        return "-" if v is None else format_number(v)
+
+    rows = []
+    for item in geometry["per_eta"]:
+        entries = [item["total_orientation"], *item.get("per_orientation", [])]
+        for ent in entries:
+            rows.append([format_number(item["eta"]), ent["label"], str(ent["feasible_positions"]),
+                         num(ent["grid_volume"]), num(ent["mesh_volume"]), num(ent["surface_area"]),
+                         num(ent["components"])])
+    return markdown_table(header, rows)
+
