@@ -204,3 +204,207 @@ def test_figure_of_every_robot_has_its_cables_and_pulleys(source: str) -> None:
     for t in traces:  # never a NaN in what is drawn: gaps are None
         for key in ("x", "y", "z"):
             assert all(v is None or np.isfinite(v) for v in t.get(key, []))
+
+
+# ------------------------------------------------------------- obstacles, platform mesh, interference
+
+
+def _obstacle_robot() -> cr.Robot:
+    """copacabana with a box on cable 3, a tetrahedron obstacle and a platform mesh (a plate)."""
+    from cablerobot.model.obstacles import BoxObstacle, MeshObstacle, TriangleMesh
+
+    robot = cr.load_robot("copacabana")
+    g = cr.cable_geometry(robot, OBSTACLE_POSE)
+    c = g.leaving_points[2] + 0.4 * (g.platform_points[2] - g.leaving_points[2])
+    tet = TriangleMesh(
+        [[1.0, -1.0, 0.0], [1.4, -1.0, 0.0], [1.0, -0.6, 0.0], [1.0, -1.0, 0.5]],
+        [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]],
+    )
+    plate = TriangleMesh(
+        [[x, y, z] for x in (-0.3, 0.3) for y in (-0.25, 0.25) for z in (-0.05, 0.05)],
+        [
+            [0, 1, 3],
+            [0, 3, 2],
+            [4, 6, 7],
+            [4, 7, 5],
+            [0, 4, 5],
+            [0, 5, 1],
+            [2, 3, 7],
+            [2, 7, 6],
+            [0, 2, 6],
+            [0, 6, 4],
+            [1, 5, 7],
+            [1, 7, 3],
+        ],
+    )
+    return robot.replace(
+        obstacles=(
+            BoxObstacle("shelf", c - 0.05, c + np.array([0.05, 0.06, 0.07])),
+            MeshObstacle("tent", tet),
+        ),
+        platform_mesh=plate,
+    )
+
+
+OBSTACLE_POSE = np.array([0.1, -0.1, 1.2, 0.05, -0.03, 0.1])
+
+
+def test_scene_and_figure_draw_obstacles_and_the_platform_mesh_where_they_are() -> None:
+    pytest.importorskip("plotly", reason="the view extra (plotly) is not installed")
+    from itertools import product
+
+    from cablerobot.viz.plotly_scene import scene_traces
+
+    robot = _obstacle_robot()
+    scene = build_scene(robot, OBSTACLE_POSE, eta=0.5, clearance=0.0)
+    traces = scene_traces(scene)
+    obs = [t for t in traces if t["meta"]["kind"] == "obstacle"]
+    assert [t["meta"]["obstacle"] for t in obs] == [1, 2]
+    assert [t["meta"]["label"] for t in obs] == ["obstacle 1 ('shelf')", "obstacle 2 ('tent')"]
+    box = robot.obstacles[0]
+    corners = {tuple(c) for c in product(*zip(box.lo.tolist(), box.hi.tolist(), strict=True))}
+    got = np.column_stack([obs[0]["x"], obs[0]["y"], obs[0]["z"]]).astype(float)
+    assert {tuple(p) for p in got.tolist()} == corners and len(got) == 8
+    # the 12 triangles close the box: every triangle's corners span one face (one coordinate shared)
+    tri = got[np.column_stack([obs[0]["i"], obs[0]["j"], obs[0]["k"]])]
+    assert len(tri) == 12 and all(np.any(np.ptp(t, axis=0) == 0.0) for t in tri)
+    vol = sum(np.dot(t[0], np.cross(t[1], t[2])) for t in tri) / 6.0  # outward: positive volume
+    assert vol == pytest.approx(float(np.prod(box.hi - box.lo)), rel=1e-9)
+    np.testing.assert_array_equal(
+        np.column_stack([obs[1]["x"], obs[1]["y"], obs[1]["z"]]), robot.obstacles[1].mesh.vertices
+    )
+    assert obs[0]["meta"]["hit"] and not obs[1]["meta"]["hit"]  # cable 3 meets the shelf only
+    # the platform mesh at the pose: r + R v, with scipy's rotation; no hull surface besides it
+    plat = [t for t in traces if t["meta"]["kind"] == "platform"]
+    assert len(plat) == 1 and plat[0]["meta"]["shape"] == "mesh"
+    R = Rotation.from_euler("xyz", OBSTACLE_POSE[3:]).as_matrix()
+    want = OBSTACLE_POSE[:3] + robot.platform_mesh.vertices @ R.T
+    np.testing.assert_allclose(np.column_stack([plat[0]["x"], plat[0]["y"], plat[0]["z"]]), want, atol=1e-12)
+    np.testing.assert_array_equal(
+        np.column_stack([plat[0]["i"], plat[0]["j"], plat[0]["k"]]), robot.platform_mesh.faces
+    )
+    # everything drawn lies in the scene's box
+    for P in (got, want, robot.obstacles[1].mesh.vertices):
+        assert np.all(P >= scene.lo - 1e-12) and np.all(P <= scene.hi + 1e-12)
+    assert "INTERFERENCE (clearance 0 m): cable 3 meets obstacle 1 ('shelf')" in scene.caption
+
+
+def test_planar_box_is_a_slab_in_the_plane() -> None:
+    from cablerobot.model.obstacles import BoxObstacle
+
+    robot = cr.load_robot("planar4").replace(obstacles=(BoxObstacle("post", [0.4, 0.4], [0.5, 0.6]),))
+    scene = build_scene(robot, [0.0, 0.0, 0.0], clearance=0.0)
+    (ob,) = scene.obstacles
+    np.testing.assert_array_equal(ob.vertices[:, :2].min(axis=0), [0.4, 0.4])
+    np.testing.assert_array_equal(ob.vertices[:, :2].max(axis=0), [0.5, 0.6])
+    z = ob.vertices[:, 2]
+    assert z.min() == -z.max() and 0.0 < z.max() < 0.1 * float(np.linalg.norm(scene.hi - scene.lo))
+    # the cables the slab meets: brute force on samples of the spans (in the plane)
+    g = cr.cable_geometry(robot, [0.0, 0.0, 0.0])
+    t = np.linspace(0.0, 1.0, 2001)[:, None]
+    met = [
+        i
+        for i in range(robot.m)
+        if np.all(
+            np.abs(
+                g.leaving_points[i, :2]
+                + t * (g.platform_points[i, :2] - g.leaving_points[i, :2])
+                - [0.45, 0.5]
+            )
+            <= [0.05, 0.1],
+            axis=1,
+        ).any()
+    ]
+    assert scene.interference is not None and met == [1]
+    assert scene.interference.obstacle_hits == ((1, 0),) and scene.interference.cables == (1,)
+
+
+def test_highlighted_pair_is_the_pair_of_check_interference() -> None:
+    pytest.importorskip("plotly", reason="the view extra (plotly) is not installed")
+    from cablerobot.analysis.interference import check_interference
+    from cablerobot.viz.plotly_scene import scene_traces
+
+    cases = [(cr.load_robot("copacabana"), OBSTACLE_POSE, 0.2)]  # with a clearance: several pairs
+    macarm = DATA / "wirex" / "MACARM.wcrfx"
+    if macarm.exists():  # at its centre its cables cross: 1/5, 2/6, 3/7, 4/8
+        robot = _load(str(macarm))
+        cases.append((robot, default_pose(robot), 0.0))
+    for robot, pose, clearance in cases:
+        res = check_interference(robot, pose, clearance=clearance)
+        scene = build_scene(robot, pose, eta=0.5, clearance=clearance)
+        traces = scene_traces(scene)
+        (band,) = [t for t in traces if t["meta"]["kind"] == "interference"]
+        (pts,) = [t for t in traces if t["meta"]["kind"] == "interference_points"]
+        pairs = band["meta"]["pairs"]
+        assert pairs[0] == [int(res.closest_pair[0]) + 1, int(res.closest_pair[1]) + 1]
+        want = {
+            (i + 1, j + 1) for i in range(robot.m) for j in range(i + 1, robot.m) if res.cable_cable[i, j]
+        }
+        assert {tuple(p) for p in pairs} == want and len(want) >= 4
+        d = [res.distances[a - 1, b - 1] for a, b in pairs]
+        assert d == sorted(d)  # closest first
+        assert sorted(band["meta"]["cables"]) == sorted({c for p in pairs for c in p})
+        # two markers per pair: on the two cables (projection onto each span), as far apart as the pair
+        P = np.column_stack([pts["x"], pts["y"], pts["z"]]).astype(float).reshape(-1, 2, 3)
+        g = cr.cable_geometry(robot, pose)
+        for (a, b), (p, q), dist in zip(pairs, P, d, strict=True):
+            for i, x in ((a - 1, p), (b - 1, q)):
+                s, e = g.leaving_points[i], g.platform_points[i]
+                t = np.clip((x - s) @ (e - s) / ((e - s) @ (e - s)), 0.0, 1.0)
+                assert np.linalg.norm(s + t * (e - s) - x) < 1e-9
+            assert np.linalg.norm(p - q) == pytest.approx(dist, abs=1e-9)
+        # the cables keep their force colours
+        for t in traces:
+            if t["meta"]["kind"] == "cable":
+                assert t["line"]["color"][0] == pytest.approx(scene.forces[t["meta"]["cable"] - 1])
+        a, b = res.pair_labels
+        assert f"{a} and {b} at" in scene.caption.splitlines()[-1]
+
+
+def test_without_clearance_nothing_is_checked_and_a_free_pose_has_no_marks() -> None:
+    pytest.importorskip("plotly", reason="the view extra (plotly) is not installed")
+    from cablerobot.viz.plotly_scene import scene_traces
+
+    robot = cr.load_robot("copacabana")
+    plain = build_scene(robot, OBSTACLE_POSE, eta=0.5)
+    assert plain.interference is None and "interference" not in plain.caption
+    kinds = {t["meta"]["kind"] for t in scene_traces(plain)}
+    assert not kinds & {"interference", "interference_points", "closest_points", "obstacle"}
+    free = build_scene(robot, OBSTACLE_POSE, eta=0.5, clearance=0.0)
+    kinds = [t["meta"]["kind"] for t in scene_traces(free)]
+    assert "interference" not in kinds and kinds.count("closest_points") == 1
+    assert free.caption.splitlines()[-1].startswith("no interference (clearance 0 m); closest cables: cable ")
+
+
+def test_png_draws_obstacles_platform_mesh_and_interference(tmp_path) -> None:
+    pytest.importorskip("matplotlib")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import to_rgb
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    from cablerobot.viz.png import save_png, scene_axes
+    from cablerobot.viz.scene import INTERFERENCE_COLOR, OBSTACLE_COLOR
+
+    robot = _obstacle_robot()
+    scene = build_scene(robot, OBSTACLE_POSE, eta=0.5, clearance=0.0)
+    fig = plt.figure()
+    try:
+        ax = fig.add_subplot(projection="3d")
+        scene_axes(ax, scene)
+        faces = [c for c in ax.collections if isinstance(c, Poly3DCollection)]
+        colours = [tuple(np.round(c.get_facecolor()[0][:3], 6)) for c in faces]
+        # the met shelf in the interference colour, the tent in the obstacle colour
+        assert colours.count(tuple(np.round(to_rgb(INTERFERENCE_COLOR), 6))) == 1
+        assert colours.count(tuple(np.round(to_rgb(OBSTACLE_COLOR), 6))) == 1
+        sizes = sorted(len(c.get_facecolor()) for c in faces)
+        assert sizes.count(12) >= 2 and 4 in sizes  # box and plate (12 triangles each), tetrahedron (4)
+    finally:
+        plt.close(fig)
+    out = save_png(scene, tmp_path / "obstacles.png")
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(out)[..., :3]
+    assert float(np.std(img.mean(axis=2))) > 0.05

@@ -1,4 +1,11 @@
-"""``cablerobot kinematics ROBOT --pose ...``: inverse kinematics and structure matrix at one pose."""
+"""``cablerobot kinematics ROBOT --pose ...``: inverse kinematics, A^T and interference at one pose.
+
+The interference section (``--clearance M``, default 0) comes from
+:func:`cablerobot.analysis.interference.check_interference` on the pulley model's free spans: the
+closest pair of cables with its distance, every pair within the clearance, cables through the
+platform (its mesh or its anchors' hull) and cables meeting one of the robot's obstacles. The exit
+code stays 0 (it is a report); interfering lines start with ``INTERFERENCE``.
+"""
 
 from __future__ import annotations
 
@@ -12,7 +19,7 @@ from cablerobot.cli._common import add_robot_argument, load_cli_robot, parse_pos
 if TYPE_CHECKING:
     from cablerobot.model.robot import Robot
 
-__all__ = ["format_kinematics", "register", "run"]
+__all__ = ["format_interference", "format_kinematics", "register", "run"]
 
 _POSE_NAMES = {"3R3T": "x y z alpha beta gamma", "1R2T": "x y phi", "3T": "x y z", "2T": "x y"}
 _WRENCH_ROWS = {
@@ -32,7 +39,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "lengths, wrap and swivel angles, pulley leaving points, motor angles, and the structure matrix A^T "
         "(rows: force and moment components, columns: cables, numbered from 1). Pose: spatial robots "
         "x y z alpha beta gamma (R = Rz(gamma) Ry(beta) Rx(alpha)), planar robots x y phi, point-mass "
-        "robots x y z, planar point-mass robots x y; metres and radians (degrees with --degrees).",
+        "robots x y z, planar point-mass robots x y; metres and radians (degrees with --degrees). Then the "
+        "interference at the pose: the closest pair of cables and its distance, pairs closer than "
+        "--clearance, cables through the platform (its mesh or its anchors' hull) and cables meeting "
+        "the robot's obstacles, each such line starting with INTERFERENCE (exit code 0 all the same).",
     )
     add_robot_argument(p, optional=False)
     p.add_argument(
@@ -51,7 +61,68 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="pulley",
         help="kinematic model (default: pulley; standard ignores the pulleys)",
     )
+    p.add_argument(
+        "--clearance",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="smallest allowed distance between two cables and between a cable and an obstacle, m "
+        "(default 0: only crossing or touching cables and cables meeting an obstacle are reported)",
+    )
     p.set_defaults(func=run)
+
+
+def format_interference(robot: Robot, pose: np.ndarray, clearance: float = 0.0) -> str:
+    """The interference section printed by ``cablerobot kinematics``.
+
+    Parameters
+    ----------
+    robot : Robot
+    pose : (robot.pose_size,) array_like
+        SI units (m, rad).
+    clearance : float, m
+        Smallest allowed distance between two cables and between a cable and an obstacle.
+
+    Returns
+    -------
+    str
+        A heading and one indented line per finding (:meth:`SceneInterference.lines
+        <cablerobot.viz.scene.SceneInterference.lines>`): the closest pair of cables, one
+        ``INTERFERENCE: ...`` line per pair within the clearance, per cable through the platform
+        and per cable meeting an obstacle, and a last line ``no interference`` or
+        ``INTERFERENCE at this pose: ...``.
+
+    Raises
+    ------
+    ScenarioError
+        Negative or non-finite ``clearance`` (named ``--clearance``).
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> print(format_interference(load_robot("copacabana"), [0, 0, 1.2, 0, 0, 0]).splitlines()[-1])
+      no interference (clearance 0 m)
+    """
+    from cablerobot.errors import ScenarioError
+    from cablerobot.viz.scene import scene_interference
+
+    if not (np.isfinite(clearance) and clearance >= 0.0):
+        raise ScenarioError(f"--clearance: expected a distance >= 0 m, got {clearance!r}")
+    itf = scene_interference(robot, np.asarray(pose, dtype=float), clearance)
+    spans = "free spans from the pulley leaving points" if robot.has_pulleys else "free spans"
+    platform = {
+        "mesh": f"platform mesh ({len(robot.platform_mesh.faces)} triangles)"
+        if robot.platform_mesh is not None
+        else "",
+        "hull": "platform as its anchors' convex hull",
+        "none": "no platform test (anchors on a line or a point)",
+    }[itf.platform_shape]
+    k = len(robot.obstacles)
+    obstacles = f"{k} obstacle{'s' if k != 1 else ''}" if k else "no obstacles"
+    head = (
+        f"interference at this pose (clearance {clearance:g} m)\n  checked: {spans}; {platform}; {obstacles}"
+    )
+    return "\n".join([head, *(f"  {line}" for line in itf.lines(robot))])
 
 
 def format_kinematics(robot: Robot, pose: np.ndarray, model: str = "pulley") -> str:
@@ -120,5 +191,9 @@ def format_kinematics(robot: Robot, pose: np.ndarray, model: str = "pulley") -> 
 def run(args: argparse.Namespace) -> int:
     robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
     pose = parse_pose(args.pose, args.degrees, robot)
+    if not (np.isfinite(args.clearance) and args.clearance >= 0.0):  # before any computation
+        raise ValueError(f"--clearance must be a distance >= 0 m, got {args.clearance}")
     print(format_kinematics(robot, np.array(pose), args.model))
+    print()
+    print(format_interference(robot, np.array(pose), args.clearance))
     return 0

@@ -7,7 +7,9 @@ axes, floor, and the pose and wrench in a caption. ``--log`` animates one or two
 (``handling_std.npz``, ``handling_apc.npz`` of ``cablerobot handling``) with a time slider and a
 play button; ``--workspace`` adds a workspace result (``workspace.npz`` of ``cablerobot
 workspace``) as points coloured by margin, one set per eta. ``--png`` writes the scene as a static
-picture too (matplotlib, no browser).
+picture too (matplotlib, no browser). The robot's obstacles and platform mesh are drawn; at the
+shown pose the interference is checked (``--clearance M``, default 0) and offending cables are
+marked, the pair named in the caption (not in the frames of ``--log``).
 """
 
 from __future__ import annotations
@@ -32,7 +34,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         description="Writes one self-contained HTML file (no network needed to open it) with the robot in "
         "3-D: frame anchors, pulleys and their swivel axes, cables coloured by force on a fixed "
         "scale between f_min and f_max (slack: dashed grey; over f_max: red), values on hover, the "
-        "platform and its axes, world axes and floor, and the pose and wrench in a caption. "
+        "platform (its mesh if the robot has one) and its axes, the robot's obstacles, world axes and "
+        "floor, and the pose, wrench and interference in a caption (interfering cables marked). "
         "Forces: the exact preload at --eta (default 0.5) for gravity, or --forces. --log "
         "animates one or two handling runs (STD and APC side by side) with a time slider; "
         "--workspace adds a workspace result as points coloured by margin. Needs plotly "
@@ -95,6 +98,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         metavar="FILE.png",
         help="also write the scene as a static PNG (matplotlib; with --log: at the first run's load)",
+    )
+    p.add_argument(
+        "--clearance",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="smallest allowed distance between two cables and between a cable and an obstacle, m "
+        "(default 0: crossing or touching); interfering cables are marked at the shown pose "
+        "(with --log: in the --png only)",
     )
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(func=run)
@@ -182,6 +194,8 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--frames must be at least 2, got {args.frames}")
     if not (np.isfinite(args.payload) and args.payload >= 0):
         raise ValueError(f"--payload must be a mass >= 0 kg, got {args.payload}")
+    if not (np.isfinite(args.clearance) and args.clearance >= 0):
+        raise ValueError(f"--clearance must be a distance >= 0 m, got {args.clearance}")
 
     from cablerobot.viz import build_scene
     from cablerobot.viz.plotly_scene import scene_figure, write_html
@@ -216,16 +230,28 @@ def run(args: argparse.Namespace) -> int:
             label, tr = runs[0]
             t_show = tr.events.get("load", float(tr.t[0]))
             k = int(frame_indices(tr.t, np.array([t_show]))[0])
-            sc = build_scene(robot, tr.pose_true[k], forces=tr.forces_true[k], force_label=RUN_FORCES)
+            sc = build_scene(
+                robot,
+                tr.pose_true[k],
+                forces=tr.forces_true[k],
+                force_label=RUN_FORCES,
+                clearance=args.clearance,
+            )
             title = f"{robot.name}: {label} run at t = {tr.t[k]:.2f} s, cables coloured by true force"
             path = full_poses(robot, tr.pose_true)[:, :3]
             jobs.append((png, lambda p: save_png(sc, p, title=title, run_path=path)))
     else:
         if args.forces is not None:
-            sc = build_scene(robot, pose, forces=np.array(args.forces), payload_mass=args.payload)
+            sc = build_scene(
+                robot, pose, forces=np.array(args.forces), payload_mass=args.payload, clearance=args.clearance
+            )
         else:
             sc = build_scene(
-                robot, pose, eta=0.5 if args.eta is None else args.eta, payload_mass=args.payload
+                robot,
+                pose,
+                eta=0.5 if args.eta is None else args.eta,
+                payload_mass=args.payload,
+                clearance=args.clearance,
             )
         fig = scene_figure(sc, extra_traces=extra)
         menus = eta_buttons([t.to_plotly_json() for t in fig.data])
@@ -238,6 +264,8 @@ def run(args: argparse.Namespace) -> int:
             jobs.append((png, lambda p: save_png(sc, p)))
         if not sc.feasible:
             print(f"note: the forces are not feasible at this pose: {sc.message or 'outside the limits'}")
+        if sc.interference is not None and not sc.interference.free:
+            print("note: " + sc.caption.splitlines()[-1])
     written = _write_all(jobs)
     print(f"wrote {', '.join(str(p) for p in written)}")
     return 0

@@ -8,8 +8,19 @@ and ``line.color`` holds that force on the fixed colour axis of :class:`ForceSca
 ``"cable_wrap"`` (the arc wrapped on a pulley, one per pulley), ``"pulley"`` (one disc per
 pulley), ``"pulley_rims"``, ``"swivel_axes"``, ``"winch_side"``, ``"frame_anchors"``,
 ``"platform"``, ``"platform_edges"``, ``"platform_anchors"``, ``"platform_axis"``,
-``"world_axis"``, ``"floor"``, and for the workspace and runs ``"workspace"``, ``"path"``,
-``"path_marker"``, ``"event"``.
+``"world_axis"``, ``"floor"``, ``"obstacle"`` (one translucent mesh per obstacle of the robot;
+``meta["obstacle"]`` its 1-based number, ``meta["label"]``, ``meta["shape"]`` ``"box"`` or
+``"mesh"``, ``meta["hit"]`` whether a cable meets it), ``"obstacle_edges"`` (the boxes' edges), and
+for the workspace and runs ``"workspace"``, ``"path"``, ``"path_marker"``, ``"event"``. The
+``"platform"`` trace is the robot's platform mesh when it has one (``meta["shape"] == "mesh"``;
+the anchors' hull stays as ``"platform_edges"``), else the anchors' hull (``"hull"``).
+
+With the interference checked (``build_scene(..., clearance=...)``): ``"interference"`` (the
+offending cables drawn wide in ``INTERFERENCE_COLOR`` (:mod:`cablerobot.viz.scene`) around their force colour;
+``meta["cables"]`` 1-based, ``meta["pairs"]`` the 1-based pairs within the clearance, closest
+first), ``"interference_points"`` (markers at the closest points of those pairs, two per pair,
+in that order) and, when no cable interferes, ``"closest_points"`` (the closest pair's points,
+small and grey).
 
 plotly is imported when a function here is called (the ``view`` extra).
 """
@@ -24,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from cablerobot.viz._deps import require_plotly
-from cablerobot.viz.scene import Scene
+from cablerobot.viz.scene import INTERFERENCE_COLOR, OBSTACLE_COLOR, Scene
 
 __all__ = [
     "AXIS_COLORS",
@@ -140,8 +151,9 @@ def scene_traces(
                 **common,
             )
         )
-    # frame side: winch stubs, swivel axes, anchors
     nan = np.full(3, np.nan)
+    traces += _obstacle_traces(scene, legend, common)
+    # frame side: winch stubs, swivel axes, anchors
     if scene.pulleys:  # without pulleys the model knows no winch direction
         stubs = np.concatenate([np.vstack([scene.winch_stubs[p.cable], nan]) for p in scene.pulleys])
         traces.append(
@@ -243,10 +255,11 @@ def scene_traces(
                 **common,
             )
         )
-    # platform
-    V = scene.platform_vertices
-    if len(scene.platform_faces):
-        f = scene.platform_faces
+    # platform: its mesh if it has one, else the anchors' hull
+    mesh = scene.platform_mesh_vertices is not None
+    V = scene.platform_mesh_vertices if mesh else scene.platform_vertices
+    f = scene.platform_mesh_faces if mesh else scene.platform_faces
+    if V is not None and f is not None and len(f):
         traces.append(
             _trace(
                 "mesh3d",
@@ -257,8 +270,8 @@ def scene_traces(
                 color=_PLATFORM_COLOR,
                 opacity=0.35,
                 flatshading=True,
-                hovertemplate="platform<extra></extra>",
-                meta={"kind": "platform"},
+                hovertemplate=f"platform{' mesh' if mesh else ''}<extra></extra>",
+                meta={"kind": "platform", "shape": "mesh" if mesh else "hull"},
                 **legend("platform", True),
                 **common,
             )
@@ -272,7 +285,7 @@ def scene_traces(
                 line={"color": "#1f3f66", "width": 4},
                 hoverinfo="skip",
                 meta={"kind": "platform_edges"},
-                **legend("platform", not len(scene.platform_faces)),
+                **legend("platform", not len(scene.platform_faces) and not mesh),
                 **common,
             )
         )
@@ -307,6 +320,7 @@ def scene_traces(
                     **common,
                 )
             )
+    traces += _interference_traces(scene, legend, common, digits)
     # cables last (drawn on top), one trace each
     for i in range(robot.m):
         seg = np.array([geo.leaving_points[i], geo.platform_points[i]])
@@ -314,6 +328,7 @@ def scene_traces(
         state = scene.states[i]
         text = "no force" if fi is None else f"{fi:.1f} N"
         flag = {"slack": " (below f_min)", "over": " (above f_max)"}.get(state, "")
+        itf = _cable_interference(scene, i)
         limits = f"limits {robot.f_min[i]:g} .. {robot.f_max[i]:g} N"
         traces.append(
             _trace(
@@ -326,7 +341,7 @@ def scene_traces(
                 showlegend=bool(showlegend and i == 0),
                 hovertemplate=(
                     f"{robot.cable_label(i)}<br>force {text}{flag}<br>{limits}<br>free length "
-                    f"{geo.free_lengths[i]:.4f} m<extra></extra>"
+                    f"{geo.free_lengths[i]:.4f} m{itf}<extra></extra>"
                 ),
                 meta={"kind": "cable", "cable": i + 1, "force": fi, "state": state},
                 **common,
@@ -335,6 +350,148 @@ def scene_traces(
     if showlegend and robot.m:
         traces[-robot.m]["name"] = "cables"
     return traces
+
+
+def _obstacle_traces(scene: Scene, legend: Any, common: dict[str, Any]) -> list[dict[str, Any]]:
+    """One translucent mesh per obstacle, plus the boxes' edges in one trace."""
+    itf = scene.interference
+    hit = {j for _, j in itf.obstacle_hits} if itf is not None else set()
+    out: list[dict[str, Any]] = []
+    for n, ob in enumerate(scene.obstacles):
+        met = ob.index in hit
+        who = ""
+        if met and itf is not None:
+            who = "<br>met by " + ", ".join(
+                scene.robot.cable_label(i) for i, j in itf.obstacle_hits if j == ob.index
+            )
+        out.append(
+            _trace(
+                "mesh3d",
+                **_xyz(ob.vertices),
+                i=ob.faces[:, 0].tolist(),
+                j=ob.faces[:, 1].tolist(),
+                k=ob.faces[:, 2].tolist(),
+                color=INTERFERENCE_COLOR if met else OBSTACLE_COLOR,
+                opacity=0.3,
+                flatshading=True,
+                hovertemplate=f"{ob.label}: {ob.kind}{who}<extra></extra>",
+                meta={
+                    "kind": "obstacle",
+                    "obstacle": ob.index + 1,
+                    "name": ob.name,
+                    "label": ob.label,
+                    "shape": ob.kind,
+                    "hit": met,
+                },
+                **legend("obstacles", n == 0),
+                **common,
+            )
+        )
+    edges = [ob.edges for ob in scene.obstacles if len(ob.edges)]
+    if edges:
+        out.append(
+            _trace(
+                "scatter3d",
+                **_xyz(np.concatenate(edges)),
+                mode="lines",
+                line={"color": "#8a4a12", "width": 2},
+                hoverinfo="skip",
+                meta={"kind": "obstacle_edges"},
+                **legend("obstacles", False),
+                **common,
+            )
+        )
+    return out
+
+
+def _cable_interference(scene: Scene, i: int) -> str:
+    """Hover text of cable ``i``'s interference (``"<br>INTERFERENCE: ..."``), or empty."""
+    itf = scene.interference
+    if itf is None or i not in itf.cables:
+        return ""
+    lab = scene.robot.cable_label
+    res = itf.result
+    parts = [
+        f"{lab(b if a == i else a)} at {itf.distance_text(float(res.distances[a, b]))}"
+        for a, b in itf.pairs
+        if i in (a, b)
+    ]
+    if i in itf.platform_cables:
+        parts.append("through the platform")
+    parts += [f"meets {res.obstacle_labels[j]}" for c, j in itf.obstacle_hits if c == i]
+    return "<br>INTERFERENCE: " + "; ".join(parts)
+
+
+def _interference_traces(
+    scene: Scene, legend: Any, common: dict[str, Any], digits: int | None
+) -> list[dict[str, Any]]:
+    """The interfering cables as wide bands and the closest points of the pairs (none if unchecked)."""
+    itf = scene.interference
+    if itf is None:
+        return []
+    robot, geo = scene.robot, scene.geometry
+    lab = robot.cable_label
+    nan = np.full(3, np.nan)
+    out: list[dict[str, Any]] = []
+    if itf.cables:
+        rows = np.concatenate(
+            [np.vstack([geo.leaving_points[i], geo.platform_points[i], nan]) for i in itf.cables]
+        )
+        out.append(
+            _trace(
+                "scatter3d",
+                **_xyz(rows, digits),
+                mode="lines",
+                line={"color": INTERFERENCE_COLOR, "width": 16},
+                opacity=0.55,
+                hoverinfo="skip",
+                meta={
+                    "kind": "interference",
+                    "cables": [i + 1 for i in itf.cables],
+                    "pairs": [[i + 1, j + 1] for i, j in itf.pairs],
+                },
+                **legend("interference", True),
+                **common,
+            )
+        )
+    if len(itf.pairs):
+        text = [
+            f"{lab(i)} and {lab(j)}: {itf.distance_text(float(itf.result.distances[i, j]))}"
+            for i, j in itf.pairs
+            for _ in (0, 1)
+        ]
+        out.append(
+            _trace(
+                "scatter3d",
+                **_xyz(itf.pair_points.reshape(-1, 3), digits),
+                mode="markers",
+                marker={"size": 6, "color": INTERFERENCE_COLOR, "symbol": "diamond"},
+                text=text,
+                hovertemplate="closest points of %{text}<extra></extra>",
+                meta={"kind": "interference_points", "pairs": [[i + 1, j + 1] for i, j in itf.pairs]},
+                **legend("interference", not itf.cables),
+                **common,
+            )
+        )
+    elif itf.closest_points is not None and itf.closest_pair is not None:
+        i, j = itf.closest_pair
+        out.append(
+            _trace(
+                "scatter3d",
+                **_xyz(itf.closest_points, digits),
+                mode="lines+markers",
+                line={"color": "#777777", "width": 2, "dash": "dot"},
+                marker={"size": 3, "color": "#777777"},
+                hovertemplate=(
+                    f"closest cables: {lab(i)} and {lab(j)} at {itf.distance_text(itf.min_distance)}"
+                    "<extra></extra>"
+                ),
+                meta={"kind": "closest_points", "pair": [i + 1, j + 1]},
+                **legend("closest cables", True),
+                **common,
+            )
+        )
+    return out
 
 
 def _cable_line(scene: Scene, i: int, width: float, colorbar: bool) -> dict[str, Any]:

@@ -2,8 +2,11 @@
 
 The same geometry and force colour scale as the interactive view: cables coloured by force between
 ``f_min`` and ``f_max`` (slack cables dashed grey, cables above ``f_max`` red and wider), pulleys,
-frame anchors with their cable numbers, the platform hull and axes, world axes, floor, and the
-caption under the picture.
+frame anchors with their cable numbers, the platform (its mesh if the robot has one, else its
+anchors' hull) and axes, the robot's obstacles (translucent, a met one in the interference colour),
+world axes, floor, and the caption under the picture. With the interference checked
+(``build_scene(..., clearance=...)``) the offending cables get a wide band in the interference
+colour and the closest points of the offending pairs a marker.
 """
 
 from __future__ import annotations
@@ -14,7 +17,14 @@ from typing import Any
 import numpy as np
 
 from cablerobot.viz._deps import require_matplotlib
-from cablerobot.viz.scene import FORCE_COLORS, OVER_COLOR, SLACK_COLOR, Scene
+from cablerobot.viz.scene import (
+    FORCE_COLORS,
+    INTERFERENCE_COLOR,
+    OBSTACLE_COLOR,
+    OVER_COLOR,
+    SLACK_COLOR,
+    Scene,
+)
 
 __all__ = ["cable_colors", "force_colormap", "robot_picture", "save_png", "scene_axes"]
 
@@ -98,7 +108,23 @@ def scene_axes(ax: Any, scene: Scene, path: np.ndarray | None = None) -> Any:
         ax.add_collection3d(
             Poly3DCollection([p.rim[:-1]], facecolor="#8c8c9c", alpha=0.5, edgecolor="#4d4d5c", lw=0.5)
         )
-    if len(scene.platform_faces):
+    itf = scene.interference
+    hit = {j for _, j in itf.obstacle_hits} if itf is not None else set()
+    for ob in scene.obstacles:
+        color = INTERFERENCE_COLOR if ob.index in hit else OBSTACLE_COLOR
+        ax.add_collection3d(
+            Poly3DCollection(
+                list(ob.vertices[ob.faces]), facecolor=color, alpha=0.25, edgecolor=color, lw=0.3
+            )
+        )
+        if len(ob.edges):
+            ax.plot(*ob.edges.T, color="#8a4a12", lw=0.8)
+    mesh_v, mesh_f = scene.platform_mesh_vertices, scene.platform_mesh_faces
+    if mesh_v is not None and mesh_f is not None:
+        ax.add_collection3d(
+            Poly3DCollection(list(mesh_v[mesh_f]), facecolor="#4682b4", alpha=0.3, edgecolor="none")
+        )
+    elif len(scene.platform_faces):
         V = scene.platform_vertices
         ax.add_collection3d(
             Poly3DCollection(
@@ -118,6 +144,23 @@ def scene_axes(ax: Any, scene: Scene, path: np.ndarray | None = None) -> Any:
     if path is not None:
         P = np.asarray(path, dtype=float)
         ax.plot(*P.T, color="#ff7f0e", lw=1.2)
+    if itf is not None:
+        for i in itf.cables:
+            ax.plot(
+                *np.array([geo.leaving_points[i], geo.platform_points[i]]).T,
+                color=INTERFERENCE_COLOR,
+                lw=7.0,
+                alpha=0.45,
+                solid_capstyle="round",
+            )
+        if len(itf.pairs):
+            ax.scatter(
+                *itf.pair_points.reshape(-1, 3).T,
+                color=INTERFERENCE_COLOR,
+                marker="D",
+                s=28,
+                depthshade=False,
+            )
     arcs = {p.cable: p.arc for p in scene.pulleys}
     for i in range(robot.m):
         seg = np.array([geo.leaving_points[i], geo.platform_points[i]])

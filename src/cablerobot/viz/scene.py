@@ -14,8 +14,14 @@ returns a :class:`Scene`: what a picture of the robot shows, in world coordinate
   force and its state against the limits (``"slack"`` below ``f_min``, ``"over"`` above ``f_max``);
 - the platform: its anchors' convex hull (:class:`scipy.spatial.ConvexHull`; a polygon when the
   anchors lie in a plane, a point for a point mass) and its frame axes;
+- the platform mesh (``robot.platform_mesh``, moved to the pose) when the robot has one;
+- the robot's obstacles (:class:`ObstacleDrawing`: boxes as their 8 corners and 12 triangles,
+  meshes as given);
 - the world axes and a floor perpendicular to gravity below everything;
-- a caption with the pose and the wrench.
+- with ``clearance=`` (:func:`scene_interference`): the interference at the pose, from
+  :func:`cablerobot.analysis.interference.check_interference` (the cable pairs closer than the
+  clearance with their closest points, cables through the platform or meeting an obstacle);
+- a caption with the pose, the wrench and the interference.
 
 The force colour scale (:class:`ForceScale`) is fixed between ``f_min`` and ``f_max`` of the robot,
 with a grey band below (slack) and a red band above (over the limit), so that the colour of a cable
@@ -29,27 +35,36 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cablerobot.analysis.interference import InterferenceResult
 from cablerobot.errors import PoseError, ScenarioError
 from cablerobot.kinematics.inverse import CableGeometry, KinematicsModel, cable_geometry
 from cablerobot.kinematics.poses import full_poses
+from cablerobot.model.obstacles import BoxObstacle, MeshObstacle, obstacle_label
 from cablerobot.model.robot import Robot
 
 __all__ = [
     "FORCE_COLORS",
+    "INTERFERENCE_COLOR",
+    "OBSTACLE_COLOR",
     "OVER_COLOR",
     "SLACK_COLOR",
     "ForceScale",
+    "ObstacleDrawing",
     "PulleyDrawing",
     "Scene",
+    "SceneInterference",
+    "box_surface",
     "build_scene",
     "cable_states",
     "default_pose",
     "force_scale",
     "format_pose",
     "format_wrench",
+    "obstacle_drawings",
     "platform_outline",
     "scene_bounds",
     "scene_forces",
+    "scene_interference",
 ]
 
 #: colours of the force scale from f_min to f_max (viridis, 6 stops)
@@ -58,6 +73,10 @@ FORCE_COLORS = ("#440154", "#414487", "#2a788e", "#22a884", "#7ad151", "#fde725"
 SLACK_COLOR = "#9a9a9a"
 #: colour of a cable above f_max
 OVER_COLOR = "#e0121b"
+#: colour of the obstacles (drawn translucent); an obstacle that a cable meets takes INTERFERENCE_COLOR
+OBSTACLE_COLOR = "#d9822b"
+#: colour of interfering cables (a wide band around their force colour) and of their closest points
+INTERFERENCE_COLOR = "#ff00c8"
 #: width of the slack and over-limit bands of the colour scale, as a share of f_max - f_min
 BAND_SHARE = 0.08
 #: points on a pulley's rim
@@ -190,6 +209,142 @@ class PulleyDrawing:
 
 
 @dataclass(frozen=True)
+class ObstacleDrawing:
+    """One obstacle of the robot as a triangle surface, world coordinates (m).
+
+    Attributes
+    ----------
+    index : int
+        Position in ``robot.obstacles`` (0-based); :attr:`label` numbers it from 1.
+    name : str
+    label : str
+        ``"obstacle 2 ('shelf')"``, as in the messages of
+        :func:`~cablerobot.analysis.interference.check_interference`.
+    kind : {"box", "mesh"}
+    vertices : (k, 3) ndarray
+        A box's 8 corners (corner ``4 ix + 2 iy + iz`` takes ``lo`` or ``hi`` per axis as
+        ``ix, iy, iz`` are 0 or 1); a mesh's vertices as given. A planar robot's box (which
+        spans every z) is drawn as a slab ``|z| <= 0.03`` times the scene's size.
+    faces : (t, 3) ndarray of int
+        Triangles (12 for a box).
+    edges : (q, 3) ndarray
+        A box's 12 edges as a polyline with NaN rows between segments; empty for a mesh.
+    """
+
+    index: int
+    name: str
+    label: str
+    kind: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    edges: np.ndarray
+
+
+@dataclass(frozen=True)
+class SceneInterference:
+    """Interference of the cables at the scene's pose (see :func:`scene_interference`).
+
+    Cable rows are 0-based here; :meth:`lines` numbers cables from 1.
+
+    Attributes
+    ----------
+    result : InterferenceResult
+        :func:`~cablerobot.analysis.interference.check_interference` at the pose (batch shape ``()``).
+    clearance : float, m
+    closest_pair : tuple of int or None
+        ``result.closest_pair`` (None if no pair was checked, e.g. a point mass).
+    min_distance : float, m
+        Its distance (``inf`` if none).
+    closest_points : (2, 3) ndarray or None
+        The closest points of that pair, on its first and second cable.
+    pairs : tuple of (int, int)
+        Every pair of cables closer than the clearance (or crossing), closest first.
+    pair_points : (len(pairs), 2, 3) ndarray
+        Their closest points.
+    platform_cables : tuple of int
+        Cables that pass through the platform.
+    obstacle_hits : tuple of (int, int)
+        ``(cable, obstacle)`` pairs: the cable meets the obstacle (0-based position in ``robot.obstacles``).
+    cables : tuple of int
+        Every cable in one of the above, sorted.
+    platform_shape : str
+        ``"mesh"`` (``robot.platform_mesh``), ``"hull"`` (the anchors' convex hull) or ``"none"``
+        (anchors on a line or a point: nothing can pass through).
+    tol : float, m
+        Distances up to this print as 0 (``1e-9`` times the robot's size).
+    """
+
+    result: InterferenceResult
+    clearance: float
+    closest_pair: tuple[int, int] | None
+    min_distance: float
+    closest_points: np.ndarray | None
+    pairs: tuple[tuple[int, int], ...]
+    pair_points: np.ndarray
+    platform_cables: tuple[int, ...]
+    obstacle_hits: tuple[tuple[int, int], ...]
+    cables: tuple[int, ...]
+    platform_shape: str
+    tol: float
+
+    @property
+    def free(self) -> bool:
+        """No cable-cable, cable-platform or cable-obstacle interference."""
+        return bool(self.result.free)
+
+    def distance_text(self, d: float) -> str:
+        """``"0.012 m"``; ``"0 m"`` up to :attr:`tol` (crossing or touching)."""
+        return "0 m" if d <= self.tol else f"{d:.4g} m"
+
+    def lines(self, robot: Robot) -> list[str]:
+        """The interference as sentences, one per finding, cables numbered from 1.
+
+        The first line names the closest pair of cables (``"closest cables: cable 3 and
+        cable 7: 0.012 m"``), then one ``"INTERFERENCE: ..."`` line per pair within the
+        clearance, per cable through the platform and per cable meeting an obstacle; the last
+        line is ``"no interference"`` or ``"INTERFERENCE at this pose: ..."`` with the counts.
+        """
+        res = self.result
+        lab = robot.cable_label
+        out = []
+        nskip = len(res.skipped_pairs)
+        if self.closest_pair is None:
+            out.append("closest cables: no pair checked (every pair shares an anchor point)")
+        else:
+            i, j = self.closest_pair
+            skip = f" ({nskip} pairs sharing an anchor point not checked)" if nskip else ""
+            out.append(
+                f"closest cables: {lab(i)} and {lab(j)}: {self.distance_text(self.min_distance)}{skip}"
+            )
+        within = (
+            f", within the clearance {self.clearance:g} m" if self.clearance > 0 else " (they cross or touch)"
+        )
+        for i, j in self.pairs:
+            d = float(res.distances[i, j])
+            out.append(f"INTERFERENCE: {lab(i)} and {lab(j)}: {self.distance_text(d)}{within}")
+        shape = {"mesh": "the platform mesh", "hull": "the platform (its anchors' hull)"}.get(
+            self.platform_shape, ""
+        )
+        for i in self.platform_cables:
+            out.append(f"INTERFERENCE: {lab(i)} passes through {shape}")
+        near = f" (or comes within {self.clearance:g} m of it)" if self.clearance > 0 else ""
+        for i, j in self.obstacle_hits:
+            out.append(f"INTERFERENCE: {lab(i)} meets {res.obstacle_labels[j]}{near}")
+        if self.free:
+            out.append(f"no interference (clearance {self.clearance:g} m)")
+        else:
+            counts = []
+            if self.pairs:
+                counts.append(f"{len(self.pairs)} cable pair{'s' if len(self.pairs) > 1 else ''}")
+            if self.platform_cables:
+                counts.append(f"{len(self.platform_cables)} through the platform")
+            if self.obstacle_hits:
+                counts.append(f"{len(self.obstacle_hits)} cable-obstacle")
+            out.append(f"INTERFERENCE at this pose: {', '.join(counts)} (clearance {self.clearance:g} m)")
+        return out
+
+
+@dataclass(frozen=True)
 class Scene:
     """What a picture of the robot at one pose shows, in world coordinates (m, N).
 
@@ -239,6 +394,13 @@ class Scene:
     lo, hi : (3,) ndarray
         Bounding box of everything drawn.
     payload_mass : float, kg
+    platform_mesh_vertices : (k, 3) ndarray or None
+        ``robot.platform_mesh`` moved to the pose, ``r + R v`` (world); None without a mesh.
+    platform_mesh_faces : (t, 3) ndarray of int or None
+    obstacles : tuple of ObstacleDrawing
+        The robot's obstacles, in the order of ``robot.obstacles``.
+    interference : SceneInterference or None
+        The interference at the pose (``build_scene(..., clearance=...)``); None: not checked.
     """
 
     robot: Robot
@@ -265,6 +427,10 @@ class Scene:
     lo: np.ndarray
     hi: np.ndarray
     payload_mass: float = 0.0
+    platform_mesh_vertices: np.ndarray | None = None
+    platform_mesh_faces: np.ndarray | None = None
+    obstacles: tuple[ObstacleDrawing, ...] = ()
+    interference: SceneInterference | None = None
 
     @property
     def cable_starts(self) -> np.ndarray:
@@ -329,7 +495,11 @@ def scene_caption(scene: Scene) -> str:
     if scene.payload_mass:
         line1 += f", payload {scene.payload_mass:g} kg"
     if scene.forces is None:
-        return line1 + f"\nno forces; gravity needs w_c: {format_wrench(robot, scene.wrench_gravity)}"
+        return (
+            line1
+            + f"\nno forces; gravity needs w_c: {format_wrench(robot, scene.wrench_gravity)}"
+            + _interference_caption(scene)
+        )
     slack = [robot.cable_label(i) for i, s in enumerate(scene.states) if s == "slack"]
     over = [robot.cable_label(i) for i, s in enumerate(scene.states) if s == "over"]
     flags = []
@@ -345,7 +515,36 @@ def scene_caption(scene: Scene) -> str:
     )
     if scene.force_source == "given" or scene.force_source.startswith("of the run"):
         line2 += f"; gravity needs w_c: {format_wrench(robot, scene.wrench_gravity)}"
-    return line1 + "\n" + line2
+    return line1 + "\n" + line2 + _interference_caption(scene)
+
+
+def _interference_caption(scene: Scene) -> str:
+    """``"\\nINTERFERENCE (clearance 0 m): cable 1 and cable 5 at 0 m; ..."``, or empty if not checked."""
+    itf = scene.interference
+    if itf is None:
+        return ""
+    lab = scene.robot.cable_label
+    if itf.free:
+        closest = (
+            "no cable pair checked"
+            if itf.closest_pair is None
+            else f"closest cables: {lab(itf.closest_pair[0])} and {lab(itf.closest_pair[1])} at "
+            f"{itf.distance_text(itf.min_distance)}"
+        )
+        return f"\nno interference (clearance {itf.clearance:g} m); {closest}"
+    res = itf.result
+    parts = []
+    if itf.pairs:
+        parts.append(
+            ", ".join(
+                f"{lab(i)} and {lab(j)} at {itf.distance_text(float(res.distances[i, j]))}"
+                for i, j in itf.pairs
+            )
+        )
+    if itf.platform_cables:
+        parts.append(", ".join(lab(i) for i in itf.platform_cables) + " through the platform")
+    parts += [f"{lab(i)} meets {res.obstacle_labels[j]}" for i, j in itf.obstacle_hits]
+    return f"\nINTERFERENCE (clearance {itf.clearance:g} m): " + "; ".join(parts)
 
 
 # --------------------------------------------------------------------------- poses and forces
@@ -614,6 +813,154 @@ def _floor(robot: Robot, lo: np.ndarray, hi: np.ndarray, size: float) -> np.ndar
     return corners
 
 
+#: corners of a box: corner ``4 ix + 2 iy + iz``; its 6 faces as quads and its 12 edges
+_BOX_QUADS = ((0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3))
+_BOX_EDGES = tuple((a, a | bit) for a in range(8) for bit in (1, 2, 4) if not a & bit)
+
+
+def box_surface(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Corners, triangles and edges of the axis-aligned box ``[lo, hi]``.
+
+    Parameters
+    ----------
+    lo, hi : (3,) array_like, m
+
+    Returns
+    -------
+    vertices : (8, 3) ndarray
+        Corner ``4 ix + 2 iy + iz`` takes ``hi`` in axis x if ``ix = 1`` (and so on), else ``lo``.
+    faces : (12, 3) ndarray of int
+        Two triangles per side, oriented outwards.
+    edges : (36, 3) ndarray
+        The 12 edges as a polyline, NaN rows between segments.
+
+    Examples
+    --------
+    >>> v, f, e = box_surface([0, 0, 0], [1, 2, 3])
+    >>> v[7].tolist(), f.shape, int(np.isnan(e[:, 0]).sum())
+    ([1.0, 2.0, 3.0], (12, 3), 12)
+    """
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    V = np.array([[(hi if (c >> (2 - k)) & 1 else lo)[k] for k in range(3)] for c in range(8)])
+    F = np.array([t for a, b, c, d in _BOX_QUADS for t in ((a, b, c), (a, c, d))], dtype=int)
+    return V, F, _segments([(V[a], V[b]) for a, b in _BOX_EDGES])
+
+
+def obstacle_drawings(robot: Robot, slab: float = 0.0) -> tuple[ObstacleDrawing, ...]:
+    """The robot's obstacles as triangle surfaces (world coordinates, m).
+
+    Parameters
+    ----------
+    robot : Robot
+    slab : float, m
+        Half height of a planar robot's box (which spans every z), drawn as ``|z| <= slab``.
+
+    Returns
+    -------
+    tuple of ObstacleDrawing
+        In the order of ``robot.obstacles``.
+    """
+    out = []
+    for j, ob in enumerate(robot.obstacles):
+        label = obstacle_label(j, ob.name)
+        if isinstance(ob, MeshObstacle):
+            V = np.array(ob.mesh.vertices, dtype=float)
+            F = np.array(ob.mesh.faces, dtype=int)
+            out.append(ObstacleDrawing(j, ob.name, label, "mesh", V, F, np.zeros((0, 3))))
+            continue
+        assert isinstance(ob, BoxObstacle)
+        lo, hi = np.asarray(ob.lo, dtype=float), np.asarray(ob.hi, dtype=float)
+        if lo.shape == (2,):
+            lo, hi = np.append(lo, -slab), np.append(hi, slab)
+        V, F, E = box_surface(lo, hi)
+        out.append(ObstacleDrawing(j, ob.name, label, "box", V, F, E))
+    return tuple(out)
+
+
+def _robot_size(robot: Robot) -> float:
+    """Size of the robot (as the interference check's tolerance uses it), m."""
+    pts = np.vstack([robot.frame_anchors, robot.platform_anchors])
+    return float(max(np.ptp(pts, axis=0).max(), np.abs(pts).max(), np.finfo(float).tiny))
+
+
+def scene_interference(robot: Robot, pose: np.ndarray, clearance: float = 0.0) -> SceneInterference:
+    """The interference of the cables at one pose, with the closest points of the pairs.
+
+    :func:`~cablerobot.analysis.interference.check_interference` (the robot's own obstacles and
+    platform: its mesh or its anchors' hull) on the free spans of the pulley model, plus the
+    closest points of the closest pair and of every pair within the clearance
+    (:func:`~cablerobot.analysis.interference.segment_distance`).
+
+    Parameters
+    ----------
+    robot : Robot
+    pose : (robot.pose_size,) array_like
+        m and rad.
+    clearance : float, m
+        Smallest allowed distance between two cables and between a cable and an obstacle.
+
+    Returns
+    -------
+    SceneInterference
+
+    Raises
+    ------
+    PoseError
+        Bad pose.
+    ScenarioError
+        Negative or non-finite clearance.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> robot = load_robot("copacabana")
+    >>> itf = scene_interference(robot, [0, 0, 1.2, 0, 0, 0])
+    >>> itf.free, itf.lines(robot)[0]
+    (True, 'closest cables: cable 4 and cable 8: 0.1066 m')
+    """
+    from cablerobot.analysis.interference import cable_segments, check_interference, segment_distance
+
+    pose = np.asarray(pose, dtype=float)
+    res = check_interference(robot, pose, clearance=clearance)
+    start, end = cable_segments(robot, pose)
+
+    def points(i: int, j: int) -> np.ndarray:
+        _, cp, cq = segment_distance(start[i], end[i], start[j], end[j])
+        return np.array([cp, cq])
+
+    i0, j0 = (int(x) for x in res.closest_pair)
+    closest = None if i0 < 0 else (i0, j0)
+    iu, ju = np.nonzero(np.triu(res.cable_cable, 1))
+    order = np.argsort(res.distances[iu, ju], kind="stable")
+    pairs = tuple((int(iu[k]), int(ju[k])) for k in order)
+    if closest is not None and closest in pairs:  # ties: the pair check_interference names comes first
+        pairs = (closest, *(p for p in pairs if p != closest))
+    pair_points = np.array([points(i, j) for i, j in pairs]).reshape(-1, 2, 3)
+    platform_cables = tuple(int(i) for i in np.flatnonzero(res.platform_hits))
+    ci, oj = np.nonzero(res.obstacle_hits)
+    obstacle_hits = tuple((int(i), int(j)) for i, j in zip(ci, oj, strict=True))
+    cables = sorted({c for p in pairs for c in p} | set(platform_cables) | {i for i, _ in obstacle_hits})
+    size = _robot_size(robot)
+    b = robot.platform_anchors
+    rank = int(np.sum(np.linalg.svd(b - b.mean(axis=0), compute_uv=False) > 1e-9 * size))
+    shape = "mesh" if robot.platform_mesh is not None else "hull" if rank >= 2 else "none"
+    return SceneInterference(
+        result=res,
+        clearance=float(clearance),
+        closest_pair=closest,
+        min_distance=float(res.min_distance),
+        closest_points=None if closest is None else points(*closest),
+        pairs=pairs,
+        pair_points=pair_points,
+        platform_cables=platform_cables,
+        obstacle_hits=obstacle_hits,
+        cables=tuple(cables),
+        platform_shape=shape,
+        tol=1e-9 * size,
+    )
+
+
 def build_scene(
     robot: Robot,
     pose: np.ndarray | None = None,
@@ -624,6 +971,7 @@ def build_scene(
     model: KinematicsModel = "pulley",
     rim_points: int = RIM_POINTS,
     force_label: str = "given",
+    clearance: float | None = None,
 ) -> Scene:
     """The scene of ``robot`` at ``pose``: geometry in world coordinates plus forces.
 
@@ -646,6 +994,10 @@ def build_scene(
     force_label : str
         How the caption names given ``forces`` (default ``"given"``: then "feasible" also needs
         ``A^T f = w_c``; any other label, e.g. a run's measured forces, only checks the limits).
+    clearance : float, m, optional
+        Check the interference at the pose with this clearance (:func:`scene_interference`;
+        ``0``: crossing or touching cables only) and put it in :attr:`Scene.interference` and the
+        caption. None (default): not checked (animation frames).
 
     Returns
     -------
@@ -712,12 +1064,18 @@ def build_scene(
     plat = float(np.max(np.linalg.norm(robot.platform_anchors - robot.platform_anchors.mean(axis=0), axis=1)))
     axis_length = max(0.6 * plat, 0.04 * size)
     axes = None if point_mass else geo.rotation * axis_length
-    lo, hi = scene_bounds(robot, geo.platform_points, stubs.reshape(-1, 3), *(p.rim for p in pulleys))
+    mesh_v = mesh_f = None
+    if robot.platform_mesh is not None:  # platform frame -> world: r + R v
+        mesh_v = pose6[:3] + robot.platform_mesh.vertices @ geo.rotation.T
+        mesh_f = np.array(robot.platform_mesh.faces, dtype=int)
+    obstacles = obstacle_drawings(robot, slab=0.03 * size)
+    shown = [geo.platform_points, stubs.reshape(-1, 3), *(p.rim for p in pulleys)]
+    shown += [o.vertices for o in obstacles] + ([mesh_v] if mesh_v is not None else [])
+    lo, hi = scene_bounds(robot, *shown)
     floor = _floor(robot, lo, hi, size)
     if floor is not None:
-        lo, hi = scene_bounds(
-            robot, geo.platform_points, stubs.reshape(-1, 3), floor, *(p.rim for p in pulleys)
-        )
+        lo, hi = scene_bounds(robot, *shown, floor)
+    interference = None if clearance is None else scene_interference(robot, pose_arr, clearance)
     return Scene(
         robot=robot,
         pose=pose_arr,
@@ -743,4 +1101,8 @@ def build_scene(
         lo=lo,
         hi=hi,
         payload_mass=float(payload_mass),
+        platform_mesh_vertices=mesh_v,
+        platform_mesh_faces=mesh_f,
+        obstacles=obstacles,
+        interference=interference,
     )
