@@ -88,7 +88,10 @@ def orientation_label(result_or_grid: Any, o: int) -> str:
 def total_orientation_label(result_or_grid: Any) -> str:
     """``"total orientation workspace (feasible at all 3 orientations)"``."""
     grid = getattr(result_or_grid, "grid", result_or_grid)
-    return f"total orientation workspace (feasible at all {grid.orientations.shape[0]} orientations)"
+    count = grid.orientations.shape[0]
+    if count == 1:
+        return "total orientation workspace (the one orientation of the grid)"
+    return f"total orientation workspace (feasible at all {count} orientations)"
 
 
 def summarize_workspace(result: WorkspaceResult) -> dict[str, Any]:
