@@ -1,0 +1,460 @@
+"""Workspace maps at scale: streamed to chunk files, resumable, surviving a lost Dask worker.
+
+:func:`run_workspace` evaluates the same chunks as
+:func:`~cablerobot.analysis.workspace.compute_workspace` (same chunk ranges, same
+unit of work ``_evaluate_range``, so the same numbers), but writes every chunk to
+a run directory as soon as it is finished
+(:class:`~cablerobot.analysis.chunk_store.ChunkStore`: ``manifest.json``,
+``chunks/chunk-NNNNNN.npz``, the append-only ``chunks.jsonl``) instead of
+keeping grid-sized arrays in memory:
+
+- **bounded memory**: at most a few chunks are in flight (local threads or Dask
+  futures, :data:`~cablerobot.analysis.workspace.CHUNKS_IN_FLIGHT_PER_WORKER`
+  per worker); each is written on arrival. At the end the chunk files are
+  streamed into one ``.npy`` file per result array (``arrays/NAME.npy``,
+  grid-shaped, created with :func:`numpy.lib.format.open_memmap` and filled with
+  plain positioned writes, so the written pages count against the page cache,
+  not the process), and the returned
+  :class:`~cablerobot.analysis.workspace.WorkspaceResult` holds read-only
+  memory maps of them: summaries and figures work unchanged while the process
+  memory stays bounded by a few chunks plus a fixed overhead;
+- **resume**: ``resume=True`` on the same directory computes only the chunks not
+  recorded, or recorded but failing their checksum (run key and verification in
+  :mod:`~cablerobot.analysis.chunk_store`); a different robot, grid, etas,
+  options or chunk size is refused with the parts named. Ctrl-C raises
+  :class:`WorkspaceInterrupted` (a ``KeyboardInterrupt``) saying how to resume;
+- **Dask**: with ``client`` (a ``distributed.Client`` or a scheduler address)
+  the chunks are submitted as futures (``pure=False``, ``retries``), a bounded
+  number at a time, and written on the client side as they complete. A lost
+  worker's tasks are recomputed by Dask on the remaining workers; robot and grid
+  are scattered to every worker (``broadcast=True``).
+
+``result.info`` holds ``chunks``, ``chunk``, ``chunks_computed`` (this call),
+``chunks_reused`` (verified from an earlier call), ``chunks_recomputed``
+(recorded but failing verification), ``poses_computed``, ``seconds_compute``
+(wall time of the evaluation), ``seconds_assemble``, ``poses_per_second`` (this
+call's computed poses over ``seconds_compute``), ``seconds_per_pose`` (summed
+task time of all chunks, run and resumed, per pose: one worker's time per pose; None
+where unknown),
+``scheduler``, ``workers``, ``run_dir`` and ``run_key``, besides the keys of
+:func:`~cablerobot.analysis.workspace.compute_workspace`. Result arrays of the
+evaluation that :class:`~cablerobot.analysis.workspace.WorkspaceResult` has no
+field for are listed in ``info["extra_arrays"]`` (name -> ``.npy`` path).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cablerobot.analysis.chunk_store import CHUNK_FORMAT, ChunkStore, canonical_json, compact
+from cablerobot.analysis.workspace import (
+    CHUNKS_IN_FLIGHT_PER_WORKER,
+    DEFAULT_CHUNK,
+    DEFAULT_CONNECT_TIMEOUT,
+    RESULT_DTYPE,
+    WorkspaceResult,
+    _check_chunk,
+    _default_workers,
+    _effective_etas,
+    _etas,
+    _evaluate_range,
+    _limits,
+    _payload,
+    connect_scheduler,
+)
+from cablerobot.analysis.workspace_grid import WorkspaceGrid
+from cablerobot.model.robot import Robot
+
+__all__ = ["DEFAULT_RETRIES", "WorkspaceInterrupted", "pose_axis", "run_workspace"]
+
+#: Dask retries of a chunk whose task raised (a lost worker's tasks are recomputed regardless)
+DEFAULT_RETRIES = 3
+
+ProgressFn = Callable[[int], None]
+
+
+class WorkspaceInterrupted(KeyboardInterrupt):
+    """A workspace run stopped early (Ctrl-C or the ``stop_after`` hook); the folder is resumable.
+
+    Attributes
+    ----------
+    run_dir : Path
+    done, total : int
+        Chunks saved and chunks of the run.
+    """
+
+    def __init__(self, run_dir: Path, done: int, total: int) -> None:
+        self.run_dir, self.done, self.total = Path(run_dir), int(done), int(total)
+        super().__init__(
+            f"workspace run interrupted: {done} of {total} chunks are saved in {run_dir}; run the same "
+            f"command again with --resume (Python: run_workspace(..., resume=True)) to compute only the "
+            f"{total - done} missing")
+
+
+def pose_axis(name: str, ndim: int) -> int:
+    """Index of the pose axis of an array of :func:`~cablerobot.analysis.workspace.evaluate_poses`:
+    the last axis, the last but one for ``forces`` (``(E, N, m)``)."""
+    return ndim - 2 if name == "forces" else ndim - 1
+
+
+def _timed_range(robot: Robot, grid: WorkspaceGrid, start: int, stop: int, etas: np.ndarray,
+                 kwargs: dict[str, Any]) -> tuple[dict[str, np.ndarray], float]:
+    """One task: the compacted arrays of poses ``start .. stop - 1`` and the seconds it took."""
+    t0 = time.perf_counter()
+    out = _evaluate_range(robot, grid, start, stop, etas, **kwargs)
+    return compact(out), time.perf_counter() - t0
+
+
+def _key_parts(robot: Robot, grid: WorkspaceGrid, etas: np.ndarray, kwargs: dict[str, Any],
+               chunk: int) -> tuple[dict[str, Any], dict[str, Any]]:
+    from cablerobot import __version__
+    from cablerobot.model.schema import robot_to_dict
+
+    parts = {
+        "layout": {"format": CHUNK_FORMAT, "package": __version__,
+                   "result_dtype": np.dtype(RESULT_DTYPE).name},
+        "robot": robot_to_dict(robot),
+        "grid": {"axes": [a.tolist() for a in grid.axes], "orientations": grid.orientations.tolist()},
+        "etas": etas.tolist(),
+        "options": kwargs,
+        "chunk": chunk,
+    }
+    opts = canonical_json(kwargs)
+    describe = {
+        "layout": f"cablerobot {__version__}, format {CHUNK_FORMAT}",
+        "robot": f"{robot.name!r}, m={robot.m}",
+        "grid": f"shape {tuple(grid.shape)}",
+        "etas": str([float(e) for e in etas]),
+        "options": opts if len(opts) <= 120 else opts[:117] + "...",
+        "chunk": str(chunk),
+    }
+    return parts, describe
+
+
+def run_workspace(
+    robot: Robot,
+    grid: WorkspaceGrid,
+    etas: Any,
+    out_dir: str | Path,
+    *,
+    resume: bool = False,
+    force: bool = False,
+    chunk: int = DEFAULT_CHUNK,
+    client: Any = None,
+    num_workers: int | None = None,
+    progress: ProgressFn | None = None,
+    stop_after: int | None = None,
+    retries: int = DEFAULT_RETRIES,
+    fsync: bool = True,
+    connect_timeout: float = DEFAULT_CONNECT_TIMEOUT,
+    **evaluate_kwargs: Any,
+) -> WorkspaceResult:
+    """Evaluate the workspace chunk by chunk into ``out_dir``; resumable, bounded memory.
+
+    Parameters
+    ----------
+    robot : Robot
+    grid : WorkspaceGrid
+    etas : float or sequence of float
+        Preload parameters in ``[0, 1]`` (one only for a robot without redundancy, with a warning).
+    out_dir : path
+        Run directory (created; see :mod:`~cablerobot.analysis.chunk_store`).
+    resume : bool
+        Continue the run in ``out_dir``: verified chunks are reused, the others computed.
+    force : bool
+        Without ``resume``: start over in a folder that holds a run (its files are deleted).
+    chunk : int
+        Poses per chunk (part of the run key).
+    client : distributed.Client or str, optional
+        Dask client or scheduler address (then connected and closed here). Default:
+        local threads.
+    num_workers : int, optional
+        Local threads (default: the number of cores).
+    progress : callable, optional
+        Called with a number of chunks finished: once with the reused chunks on resume,
+        then with 1 per chunk written.
+    stop_after : int, optional
+        Test hook: raise :class:`WorkspaceInterrupted` once this many chunks have been
+        written by this call (as Ctrl-C would).
+    retries : int
+        Dask retries of a failing task.
+    fsync : bool
+        fsync chunk files and log lines (crash safety against power loss).
+    connect_timeout : float, s
+        How long to wait for a scheduler given by address.
+    **evaluate_kwargs
+        Options of :func:`~cablerobot.analysis.workspace.evaluate_poses`
+        (``payload_mass``, ``payload_cog``, ``f_min``, ``f_max``, ``verify``,
+        ``keep_forces``, ...); every array it returns is stored.
+
+    Returns
+    -------
+    WorkspaceResult
+        Over read-only memory maps of ``out_dir/arrays/*.npy``; ``info`` as in the module docstring.
+
+    Raises
+    ------
+    WorkspaceInterrupted
+        On Ctrl-C or ``stop_after`` (the folder stays resumable).
+    ScenarioError
+        A folder holding a run without ``resume``/``force``; a run key that differs on resume.
+    ValueError
+        Bad etas, limits, payload or chunk.
+    SchedulerError
+        If ``client`` is an address that cannot be reached.
+    """
+    chunk = _check_chunk(chunk)
+    requested = _etas(etas)
+    etas = _effective_etas(robot, requested, warn=True)
+    kwargs = dict(evaluate_kwargs)
+    pm, pc = _payload(kwargs.pop("payload_mass", 0.0), kwargs.pop("payload_cog", None))
+    lo, hi = _limits(robot, kwargs.pop("f_min", None), kwargs.pop("f_max", None))
+    kwargs = {"payload_mass": pm, "payload_cog": pc, "f_min": lo, "f_max": hi,
+              "verify": bool(kwargs.pop("verify", False)),
+              "keep_forces": bool(kwargs.pop("keep_forces", True)), **kwargs}
+    total = grid.size
+    ranges = [(s, min(s + chunk, total)) for s in range(0, total, chunk)]
+    parts, describe = _key_parts(robot, grid, etas, kwargs, chunk)
+    store = ChunkStore.open(out_dir, parts, ranges, describe=describe, resume=resume, force=force,
+                            fsync=fsync)
+    try:
+        reused = len(store.records)
+        todo = store.missing()
+        info: dict[str, Any] = {
+            "chunks": len(ranges), "chunk": chunk, "eta_has_effect": bool(robot.redundancy > 0),
+            "etas_requested": requested.tolist(), "result_dtype": np.dtype(RESULT_DTYPE).name,
+            "chunks_reused": reused, "chunks_recomputed": len(store.recomputed),
+            "chunks_computed": 0, "run_dir": str(store.root), "run_key": store.run_key,
+        }
+        if progress is not None and reused:
+            progress(reused)
+        t0 = time.perf_counter()
+        try:
+            if client is None:
+                w = _default_workers(num_workers)
+                info["scheduler"], info["workers"] = "threads", w
+                _run_threads(store, robot, grid, etas, kwargs, todo, w, progress, stop_after, info)
+            else:
+                own = isinstance(client, str)
+                cl = connect_scheduler(client, connect_timeout) if own else client
+                try:
+                    info["scheduler"] = str(cl.scheduler.address) if getattr(cl, "scheduler", None) \
+                        else "distributed"
+                    _run_dask(store, cl, robot, grid, etas, kwargs, todo, progress, stop_after, retries, info)
+                    info["workers"] = len(cl.scheduler_info().get("workers", {}))
+                finally:
+                    if own:
+                        cl.close()
+            info["seconds_compute"] = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            arrays = _assemble(store, grid)
+            info["seconds_assemble"] = time.perf_counter() - t1
+        except KeyboardInterrupt as exc:
+            if isinstance(exc, WorkspaceInterrupted):
+                raise
+            raise WorkspaceInterrupted(store.root, len(store.records), len(ranges)) from exc
+        poses_done = sum(b - a for a, b in (ranges[i] for i in todo))
+        info["poses_computed"] = poses_done
+        info["poses_per_second"] = poses_done / info["seconds_compute"] if poses_done else None
+        task_s = [r.seconds for r in store.records.values()]
+        info["seconds_per_pose"] = (float(np.sum(task_s)) / total
+                                    if all(math.isfinite(s) for s in task_s) else None)
+    finally:
+        store.close()
+    return _result(grid, etas, pm, pc, lo, hi, arrays, kwargs, info)
+
+
+def _written(store: ChunkStore, index: int, part: dict[str, np.ndarray], seconds: float,
+             progress: ProgressFn | None, stop_after: int | None, info: dict[str, Any]) -> None:
+    store.write(index, part, seconds)
+    info["chunks_computed"] += 1
+    if progress is not None:
+        progress(1)
+    if stop_after is not None and info["chunks_computed"] >= stop_after:
+        raise WorkspaceInterrupted(store.root, len(store.records), len(store.ranges))
+
+
+def _run_threads(store, robot, grid, etas, kwargs, todo, workers, progress, stop_after, info) -> None:
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    limit = max(2, CHUNKS_IN_FLIGHT_PER_WORKER * workers)
+    queue = iter(todo)
+    pending: dict[Any, int] = {}
+    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="cablerobot-workspace") as pool:
+        def fill() -> None:
+            while len(pending) < limit:
+                i = next(queue, None)
+                if i is None:
+                    return
+                a, b = store.ranges[i]
+                pending[pool.submit(_timed_range, robot, grid, a, b, etas, kwargs)] = i
+
+        try:
+            fill()
+            while pending:
+                done, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+                for fut in sorted(done, key=pending.__getitem__):
+                    i = pending.pop(fut)
+                    part, seconds = fut.result()
+                    _written(store, i, part, seconds, progress, stop_after, info)
+                fill()
+        except BaseException:
+            for fut in pending:
+                fut.cancel()
+            raise
+
+
+def _run_dask(store, client, robot, grid, etas, kwargs, todo, progress, stop_after, retries, info) -> None:
+    import uuid
+
+    import distributed
+
+    if not todo:
+        return
+    _check_worker_versions(client)
+    [robot_f] = client.scatter([robot], broadcast=True, hash=False)
+    [grid_f] = client.scatter([grid], broadcast=True, hash=False)
+    nthreads = sum(client.nthreads().values()) if hasattr(client, "nthreads") else 1
+    limit = max(2, CHUNKS_IN_FLIGHT_PER_WORKER * max(1, nthreads))
+    queue = iter(todo)
+    tag = uuid.uuid4().hex[:8]
+    where: dict[Any, int] = {}
+
+    def submit() -> Any:
+        i = next(queue, None)
+        if i is None:
+            return None
+        a, b = store.ranges[i]
+        fut = client.submit(_timed_range, robot_f, grid_f, a, b, etas, kwargs, pure=False,
+                            retries=int(retries), key=f"workspace-chunk-{i}-{tag}")
+        where[fut.key] = i
+        return fut
+
+    live = [f for f in (submit() for _ in range(limit)) if f is not None]
+    try:
+        ac = distributed.as_completed(list(live), loop=client.loop)
+        for fut in ac:
+            i = where.pop(fut.key)
+            part, seconds = fut.result()
+            live.remove(fut)
+            fut.release()
+            nxt = submit()
+            if nxt is not None:
+                live.append(nxt)
+                ac.add(nxt)
+            _written(store, i, part, seconds, progress, stop_after, info)
+    finally:
+        if live:
+            client.cancel(live)
+        for f in (robot_f, grid_f):
+            f.release()
+
+
+def _package_version() -> str:
+    from cablerobot import __version__
+
+    return __version__
+
+
+def _check_worker_versions(client: Any) -> None:
+    """One warning if a worker runs another cablerobot version (its chunks could differ)."""
+    import warnings
+
+    here = _package_version()
+    try:
+        versions = client.run(_package_version)
+    except Exception as exc:  # e.g. cablerobot not importable on a worker
+        from cablerobot.errors import ScenarioError
+
+        raise ScenarioError(f"a Dask worker cannot run cablerobot ({type(exc).__name__}: {exc}); install "
+                            f"cablerobot {here} on every worker") from exc
+    other = sorted({v for v in versions.values() if v != here})
+    if other:
+        warnings.warn(f"Dask workers run cablerobot {', '.join(other)}, this process {here}: install the "
+                      f"same version everywhere", UserWarning, stacklevel=4)
+
+
+def _assemble(store: ChunkStore, grid: WorkspaceGrid) -> dict[str, np.ndarray]:
+    """Stream the chunk files into grid-shaped ``.npy`` files; read-only memory maps of them."""
+    G, N = tuple(grid.shape), grid.size
+    out_dir = store.array_dir
+    out_dir.mkdir(parents=True, exist_ok=True)
+    first = store.load(0)
+    layout: dict[str, tuple[tuple[int, ...], tuple[int, ...], np.dtype]] = {}
+    files: dict[str, Any] = {}
+    offsets: dict[str, int] = {}
+    tmp: dict[str, Path] = {}
+    try:
+        for name, a in first.items():
+            ax = pose_axis(name, a.ndim)
+            lead, trail = tuple(a.shape[:ax]), tuple(a.shape[ax + 1:])
+            layout[name] = (lead, trail, a.dtype)
+            tmp[name] = out_dir / f".{name}.npy.tmp-{os.getpid()}"
+            mm = np.lib.format.open_memmap(tmp[name], mode="w+", dtype=a.dtype, shape=lead + G + trail)
+            offsets[name] = int(mm.offset)
+            del mm  # the header and the file size are in place; fill with positioned writes
+            files[name] = open(tmp[name], "r+b", buffering=0)  # closed below
+        for i, (a0, b0) in enumerate(store.ranges):
+            part = first if i == 0 else store.load(i)
+            if set(part) != set(layout):
+                raise _layout_error(store, i, f"arrays {sorted(part)}, expected {sorted(layout)}")
+            n = b0 - a0
+            for name, arr in part.items():
+                lead, trail, dt = layout[name]
+                if arr.shape != (*lead, n, *trail) or arr.dtype != dt:
+                    raise _layout_error(store, i, f"{name} of shape {arr.shape} {arr.dtype}, expected "
+                                                  f"{(*lead, n, *trail)} {dt}")
+                L, T = math.prod(lead), math.prod(trail)
+                flat = np.ascontiguousarray(arr).reshape(L, n * T)
+                fh, off, size = files[name], offsets[name], dt.itemsize
+                for j in range(L):
+                    fh.seek(off + (j * N + a0) * T * size)
+                    fh.write(memoryview(flat[j]).cast("B"))
+        for name, fh in files.items():
+            fh.close()
+            os.replace(tmp[name], out_dir / f"{name}.npy")
+        files = {}
+    finally:
+        for fh in files.values():
+            fh.close()
+        for p in tmp.values():
+            p.unlink(missing_ok=True)
+    return {name: np.load(out_dir / f"{name}.npy", mmap_mode="r") for name in layout}
+
+
+def _layout_error(store: ChunkStore, index: int, what: str) -> Exception:
+    from cablerobot.errors import ScenarioError
+
+    return ScenarioError(f"{store.chunk_path(index)}: {what}; start over with --force")
+
+
+def _result(grid, etas, pm, pc, lo, hi, arrays, kwargs, info) -> WorkspaceResult:
+    fields = dataclasses.fields(WorkspaceResult)
+    names = {f.name for f in fields}
+    kw: dict[str, Any] = {"grid": grid, "etas": etas, "payload_mass": pm, "payload_cog": pc,
+                          "f_min": lo, "f_max": hi, "info": info}
+    extra = {}
+    for name, arr in arrays.items():
+        if name in names and name not in kw:
+            kw[name] = arr
+        else:
+            extra[name] = str(Path(info["run_dir"]) / "arrays" / f"{name}.npy")
+    for f in fields:
+        if f.name in kw:
+            continue
+        value = kwargs.get(f.name)
+        if isinstance(value, str):  # e.g. the workspace kind
+            kw[f.name] = value
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            kw[f.name] = None  # e.g. forces without keep_forces
+    if extra:
+        info["extra_arrays"] = extra
+    return WorkspaceResult(**kw)
