@@ -387,6 +387,14 @@ def test_other_modules_handle_2t():
     assert np.any(plant.frame_anchors[:, :2] != VSD.frame_anchors[:, :2])
     np.testing.assert_array_equal(plant.frame_anchors[:, 2], 0.0)  # stays in the plane
     np.testing.assert_array_equal(plant.platform_anchors[:, 2], 0.0)
+    # a point mass stays one point: its anchor error is one offset shared by every cable
+    offsets = plant.platform_anchors - VSD.platform_anchors
+    assert np.any(offsets != 0.0) and np.all(offsets == offsets[0])
+    from cablerobot import load_robot
+
+    pm = load_robot("pointmass4")
+    moved = perturbed_robot(pm, Mismatch(), seed=2).platform_anchors - pm.platform_anchors
+    assert np.all(moved == moved[0]) and np.any(moved[0] != 0.0)
     k, d = translational_stiffness(VSD, np.diag([3.0, 1.0]))
     assert float(k) == 1.0 and np.abs(d).tolist() == [0.0, 1.0]
     with pytest.raises(ValueError, match="vertical path in z"):

@@ -21,7 +21,8 @@ class Mismatch:
     frame_anchor_std : float, m
         Per coordinate of every frame anchor (default 3 mm).
     platform_anchor_std : float, m
-        Per coordinate of every platform anchor (default 1 mm).
+        Per coordinate of every platform anchor (default 1 mm); a point-mass robot
+        (``3T``, ``2T``) gets one offset for all its cables (it stays a point).
     drum_radius_rel_std : float
         Relative error of each drum radius (default 0.5 %).
     EA_rel_std : float
@@ -85,6 +86,9 @@ def perturbed_robot(robot: Robot, mismatch: Mismatch, seed: int | np.random.Gene
     db = rng.standard_normal((m, 3)) * mismatch.platform_anchor_std
     dr = np.clip(rng.standard_normal(m), -3, 3) * mismatch.drum_radius_rel_std
     de = np.clip(rng.standard_normal(m), -3, 3) * mismatch.EA_rel_std
+    if robot.motion_pattern in ("3T", "2T"):
+        # a point mass: every cable ends at the same point, so its error is one offset for all cables
+        db = np.broadcast_to(db[0], db.shape).copy()
     if robot.motion_pattern in ("1R2T", "2T"):
         da[:, 2] = 0.0
         db[:, 2] = 0.0
