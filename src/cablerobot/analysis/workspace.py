@@ -100,6 +100,7 @@ from cablerobot.model.robot import Robot
 __all__ = [
     "DEFAULT_CHUNK",
     "DEFAULT_MAX_MEMORY",
+    "DEFAULT_RETRIES",
     "KINDS",
     "RESULT_DTYPE",
     "LocalScheduler",
@@ -124,6 +125,8 @@ DEFAULT_MAX_MEMORY = 2e9
 RESULT_DTYPE = np.float32
 #: chunks submitted at a time per worker (bounds the results in flight)
 CHUNKS_IN_FLIGHT_PER_WORKER = 4
+#: Dask retries of a chunk whose task raised (a lost worker's tasks are recomputed regardless)
+DEFAULT_RETRIES = 3
 
 #: workspace kinds of :func:`compute_workspace` / :func:`evaluate_poses`
 KINDS: tuple[str, ...] = ("feasible", "wrench-set", "closure")
@@ -595,6 +598,15 @@ class WorkspaceEstimate:
         Peak resident memory of the process before the run (interpreter, libraries).
     output_bytes : int
         Buffers of writing the result files (0 unless the caller sets it).
+    streamed : bool
+        The run streams its chunks to files (``compute_workspace(..., out_dir=...)``):
+        the result arrays live in memory-mapped files, not in the process, and do
+        not count towards ``peak_bytes``; ``mask_bytes`` do instead.
+    mask_bytes : int
+        Streamed runs: grid-sized bool temporaries of the summary and figures
+        (one flag per pose and eta, twice).
+    disk_bytes : int
+        Disk the run needs (the run folder and exports; 0 unless the caller sets it).
     probe_poses : int
         Poses of the probe.
     keep_forces : bool
@@ -613,24 +625,32 @@ class WorkspaceEstimate:
     speedup: float = 1.0
     base_bytes: int = 0
     output_bytes: int = 0
+    streamed: bool = False
+    mask_bytes: int = 0
+    disk_bytes: int = 0
 
     @property
     def peak_bytes(self) -> int:
         """Expected peak memory of the process: what it holds already (``base_bytes``, its peak
-        resident memory so far), the results, and the larger of the chunks in flight and the
-        buffers of writing the files (``output_bytes``, set by the caller that writes them)."""
-        return self.base_bytes + self.result_bytes + max(self.working_bytes, self.output_bytes)
+        resident memory so far), the results (in memory; streamed runs: the bool masks of the
+        summary instead), and the larger of the chunks in flight and the buffers of writing
+        the files (``output_bytes``, set by the caller that writes them)."""
+        held = self.mask_bytes if self.streamed else self.result_bytes
+        return self.base_bytes + held + max(self.working_bytes, self.output_bytes)
 
     def describe(self) -> str:
         """One line for the user."""
         kept = "bool flags, float32 values" + ("" if self.keep_forces else ", no forces")
+        where = (f"results {format_bytes(self.result_bytes)} on disk, memory-mapped: {kept}; summary masks "
+                 f"{format_bytes(self.mask_bytes)}" if self.streamed
+                 else f"results {format_bytes(self.result_bytes)}: {kept}")
+        disk = f", disk about {format_bytes(self.disk_bytes)}" if self.disk_bytes else ""
         return (f"estimate: {self.poses:,} poses x {self.etas} eta in {self.chunks:,} chunks of "
                 f"{self.chunk}, about {_format_seconds(self.seconds)} on {self.workers} worker(s) "
                 f"(speed-up {self.speedup:.1f}x), "
-                f"peak memory about {format_bytes(self.peak_bytes)} (results "
-                f"{format_bytes(self.result_bytes)}: {kept}; chunks in flight "
+                f"peak memory about {format_bytes(self.peak_bytes)} ({where}; chunks in flight "
                 f"{format_bytes(self.working_bytes)}; writing files {format_bytes(self.output_bytes)}; "
-                f"process so far {format_bytes(self.base_bytes)})")
+                f"process so far {format_bytes(self.base_bytes)}){disk}")
 
 
 def _effective_etas(robot: Robot, etas: np.ndarray, warn: bool) -> np.ndarray:
@@ -667,6 +687,7 @@ def estimate_workspace(
     kind: WorkspaceKind = "feasible",
     wrench_set: Any = None,
     interference: float | None = None,
+    streamed: bool = False,
 ) -> WorkspaceEstimate:
     """Estimate time and peak memory of :func:`compute_workspace` from a timed probe.
 
@@ -689,6 +710,10 @@ def estimate_workspace(
         the probe in ``workers`` threads at once: the C kernels release the GIL, the
         numpy parts only partly), separate processes (a Dask cluster: assumed to scale with
         the workers) or one after the other.
+    streamed : bool
+        The run streams to a run folder (``compute_workspace(..., out_dir=...)``): the
+        result arrays are memory-mapped files and the peak memory is bounded by the chunks
+        in flight plus the bool masks of the summary (:attr:`WorkspaceEstimate.streamed`).
 
     Returns
     -------
@@ -744,7 +769,8 @@ def estimate_workspace(
         poses=total, chunks=chunks, chunk=chunk, etas=int(etas.size), workers=w,
         seconds=per_pose * total / speedup, probe_poses=int(probe.shape[0]), speedup=speedup,
         result_bytes=result_bytes_per_pose(robot, etas.size, keep_forces, verify, kind, clearance) * total,
-        working_bytes=int(working), keep_forces=keep_forces, base_bytes=_process_peak_bytes())
+        working_bytes=int(working), keep_forces=keep_forces, base_bytes=_process_peak_bytes(),
+        streamed=bool(streamed), mask_bytes=int(streamed) * (2 * int(etas.size) + 1) * total)
 
 
 def _kind_kwargs(kind: str, ws: Any, clearance: float | None) -> dict[str, Any]:
@@ -798,8 +824,20 @@ def compute_workspace(
     kind: WorkspaceKind = "feasible",
     wrench_set: Any = None,
     interference: float | None = None,
+    out_dir: Any = None,
+    resume: bool = False,
+    force: bool = False,
+    retries: int = DEFAULT_RETRIES,
+    progress_poses: bool = False,
 ) -> WorkspaceResult:
     """Evaluate the workspace on a grid for each eta, chunked through Dask.
+
+    With ``out_dir`` the run is streamed, chunk by chunk, into that run folder by
+    :func:`~cablerobot.analysis.workspace_run.run_workspace` (bounded memory,
+    resumable with ``resume=True``, see docs/cluster.md): the same chunks and numbers,
+    and a result equal to the in-memory one (the same ``kind``, ``wrench_set`` and
+    arrays, held as read-only memory maps of ``out_dir/arrays/*.npy``; ``info`` has
+    the run's keys besides these).
 
     Parameters
     ----------
@@ -841,6 +879,18 @@ def compute_workspace(
         Applied external wrenches, N and N m (kind ``"wrench-set"`` only, required there).
     interference : float, m, optional
         AND "interference-free" with this clearance into the kind (None: not checked).
+    out_dir : path, optional
+        Run folder: stream the chunks there (see above); ``max_memory`` is then not
+        applied (the result arrays are files, not process memory).
+    resume : bool
+        With ``out_dir``: continue the run in it, computing only the missing or corrupt chunks.
+    force : bool
+        With ``out_dir`` and without ``resume``: delete a previous run in it and start over.
+    retries : int
+        Dask retries of a chunk whose task raised (with ``client``).
+    progress_poses : bool
+        With ``out_dir``: call ``progress`` with numbers of poses, first once with the
+        poses reused from the folder (0 on a fresh run), then per chunk written.
 
     Returns
     -------
@@ -851,9 +901,13 @@ def compute_workspace(
     ValueError
         For bad etas, limits, payload, chunk or scheduler names.
     ScenarioError
-        If the result arrays would exceed ``max_memory``; bad kind options.
+        If the result arrays would exceed ``max_memory``; bad kind options; with
+        ``out_dir``: a folder holding another run (resume) or a run without
+        ``resume``/``force``.
     SchedulerError
         If ``client`` is an address that cannot be reached.
+    WorkspaceInterrupted
+        With ``out_dir``, on Ctrl-C (a ``KeyboardInterrupt``; the folder stays resumable).
     """
     if scheduler not in _LOCAL:
         raise ValueError(f"scheduler must be one of {_LOCAL}, got {scheduler!r}")
@@ -864,6 +918,13 @@ def compute_workspace(
     pm, pc = _payload(payload_mass, payload_cog)
     lo, hi = _limits(robot, f_min, f_max)
     total = grid.size
+    if out_dir is not None:
+        return _streamed(robot, grid, requested, out_dir, kind, ws, clearance, resume=resume, force=force,
+                         chunk=chunk, client=client,
+                         num_workers=1 if scheduler == "sync" and client is None else num_workers,
+                         progress=progress, progress_poses=progress_poses, retries=retries,
+                         connect_timeout=connect_timeout, payload_mass=pm, payload_cog=pc, f_min=lo,
+                         f_max=hi, verify=verify, keep_forces=keep_forces)
     need = result_bytes_per_pose(robot, etas.size, keep_forces, verify, kind, clearance) * total
     if max_memory is not None and need > max_memory:
         raise ScenarioError(
@@ -885,7 +946,7 @@ def compute_workspace(
         own = isinstance(client, str)
         cl = connect_scheduler(client, connect_timeout) if own else client
         try:
-            _run_distributed(cl, robot, grid, ranges, etas, kwargs, progress, store)
+            _run_distributed(cl, robot, grid, ranges, etas, kwargs, progress, store, retries)
             info["scheduler"] = str(cl.scheduler.address) if getattr(cl, "scheduler", None) else "distributed"
             info["workers"] = len(cl.scheduler_info().get("workers", {}))
         finally:
@@ -894,6 +955,20 @@ def compute_workspace(
     res = store.result(etas, pm, pc, lo, hi, info)
     import dataclasses
 
+    return dataclasses.replace(res, kind=kind, wrench_set=None if ws is None else ws.vertices.copy())
+
+
+def _streamed(robot: Robot, grid: WorkspaceGrid, etas: np.ndarray, out_dir: Any, kind: str, ws: Any,
+              clearance: float | None, **options: Any) -> WorkspaceResult:
+    """:func:`compute_workspace` with ``out_dir``: :func:`run_workspace` plus the fields it leaves out."""
+    import dataclasses
+
+    from cablerobot.analysis.workspace_run import run_workspace
+
+    with warnings.catch_warnings():  # compute_workspace has warned already (m = n)
+        warnings.filterwarnings("ignore", message=".*has no redundancy.*", category=UserWarning)
+        res = run_workspace(robot, grid, etas, out_dir, **options, **_kind_kwargs(kind, ws, clearance))
+    res.info.update({"kind": kind, "interference_clearance": clearance})
     return dataclasses.replace(res, kind=kind, wrench_set=None if ws is None else ws.vertices.copy())
 
 
@@ -965,7 +1040,8 @@ def _run_local(robot, grid, ranges, etas, kwargs, scheduler, num_workers, progre
                 store.put(a, b, part)
 
 
-def _run_distributed(client, robot, grid, ranges, etas, kwargs, progress, store) -> None:
+def _run_distributed(client, robot, grid, ranges, etas, kwargs, progress, store,
+                     retries: int = DEFAULT_RETRIES) -> None:
     import distributed
 
     [robot_f] = client.scatter([robot], broadcast=True, hash=False)  # own key: no clash with a release
@@ -979,7 +1055,8 @@ def _run_distributed(client, robot, grid, ranges, etas, kwargs, progress, store)
         r = next(todo, None)
         if r is None:
             return None
-        fut = client.submit(_evaluate_range, robot_f, grid_f, r[0], r[1], etas, **kwargs, pure=False)
+        fut = client.submit(_evaluate_range, robot_f, grid_f, r[0], r[1], etas, **kwargs, pure=False,
+                            retries=int(retries))
         where[fut.key] = r
         return fut
 

@@ -59,6 +59,7 @@ from cablerobot.analysis.workspace import (
     CHUNKS_IN_FLIGHT_PER_WORKER,
     DEFAULT_CHUNK,
     DEFAULT_CONNECT_TIMEOUT,
+    DEFAULT_RETRIES,
     RESULT_DTYPE,
     WorkspaceResult,
     _check_chunk,
@@ -74,9 +75,6 @@ from cablerobot.analysis.workspace_grid import WorkspaceGrid
 from cablerobot.model.robot import Robot
 
 __all__ = ["DEFAULT_RETRIES", "WorkspaceInterrupted", "pose_axis", "run_workspace"]
-
-#: Dask retries of a chunk whose task raised (a lost worker's tasks are recomputed regardless)
-DEFAULT_RETRIES = 3
 
 ProgressFn = Callable[[int], None]
 
@@ -151,6 +149,7 @@ def run_workspace(
     client: Any = None,
     num_workers: int | None = None,
     progress: ProgressFn | None = None,
+    progress_poses: bool = False,
     stop_after: int | None = None,
     retries: int = DEFAULT_RETRIES,
     fsync: bool = True,
@@ -181,6 +180,9 @@ def run_workspace(
     progress : callable, optional
         Called with a number of chunks finished: once with the reused chunks on resume,
         then with 1 per chunk written.
+    progress_poses : bool
+        Call ``progress`` with numbers of poses instead: first exactly once with the
+        poses of the reused chunks (0 on a fresh run), then with each written chunk's poses.
     stop_after : int, optional
         Test hook: raise :class:`WorkspaceInterrupted` once this many chunks have been
         written by this call (as Ctrl-C would).
@@ -234,21 +236,27 @@ def run_workspace(
             "chunks_reused": reused, "chunks_recomputed": len(store.recomputed),
             "chunks_computed": 0, "run_dir": str(store.root), "run_key": store.run_key,
         }
-        if progress is not None and reused:
+        step: Callable[[int], None] | None = None  # called with the index of each chunk written
+        if progress is not None:
+            step = ((lambda i: progress(ranges[i][1] - ranges[i][0])) if progress_poses
+                    else (lambda i: progress(1)))
+        if progress is not None and progress_poses:
+            progress(sum(b - a for a, b in (ranges[i] for i in store.records)))
+        elif progress is not None and reused:
             progress(reused)
         t0 = time.perf_counter()
         try:
             if client is None:
                 w = _default_workers(num_workers)
                 info["scheduler"], info["workers"] = "threads", w
-                _run_threads(store, robot, grid, etas, kwargs, todo, w, progress, stop_after, info)
+                _run_threads(store, robot, grid, etas, kwargs, todo, w, step, stop_after, info)
             else:
                 own = isinstance(client, str)
                 cl = connect_scheduler(client, connect_timeout) if own else client
                 try:
                     info["scheduler"] = str(cl.scheduler.address) if getattr(cl, "scheduler", None) \
                         else "distributed"
-                    _run_dask(store, cl, robot, grid, etas, kwargs, todo, progress, stop_after, retries, info)
+                    _run_dask(store, cl, robot, grid, etas, kwargs, todo, step, stop_after, retries, info)
                     info["workers"] = len(cl.scheduler_info().get("workers", {}))
                 finally:
                     if own:
@@ -273,11 +281,11 @@ def run_workspace(
 
 
 def _written(store: ChunkStore, index: int, part: dict[str, np.ndarray], seconds: float,
-             progress: ProgressFn | None, stop_after: int | None, info: dict[str, Any]) -> None:
+             step: ProgressFn | None, stop_after: int | None, info: dict[str, Any]) -> None:
     store.write(index, part, seconds)
     info["chunks_computed"] += 1
-    if progress is not None:
-        progress(1)
+    if step is not None:
+        step(index)
     if stop_after is not None and info["chunks_computed"] >= stop_after:
         raise WorkspaceInterrupted(store.root, len(store.records), len(store.ranges))
 

@@ -20,6 +20,7 @@ __all__ = [
     "add_out_arguments",
     "add_robot_argument",
     "check_out_dir",
+    "check_resume_dir",
     "load_cli_robot",
     "missing_dirs",
     "parse_pose",
@@ -172,6 +173,31 @@ def _why(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
+#: a file inside ``--out`` that marks a resumable run (``cablerobot workspace``'s run folder)
+RESUMABLE_MARKER = "run/manifest.json"
+
+
+def check_resume_dir(path: str | Path, marker: str | Path = RESUMABLE_MARKER) -> Path:
+    """Check that ``--out`` holds a run that ``--resume`` can continue (``path / marker`` exists).
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the folder: it does not exist, is empty, or holds no run.
+    """
+    from cablerobot.errors import ScenarioError
+
+    p = Path(path)
+    if not p.is_dir() or not any(p.iterdir()):
+        state = "does not exist" if not p.exists() else ("is not a folder" if not p.is_dir() else "is empty")
+        raise ScenarioError(f"--resume: --out {p} {state}, so there is no run to continue; "
+                            "run without --resume to start one")
+    if not (p / marker).is_file():
+        raise ScenarioError(f"--resume: --out {p} holds no resumable run (no {Path(marker)}); run without "
+                            "--resume (and with --force to write into this folder) to start one")
+    return p
+
+
 def check_out_dir(path: str | Path, force: bool) -> Path:
     """Check that ``--out`` can be written, leaving nothing behind.
 
@@ -200,6 +226,10 @@ def check_out_dir(path: str | Path, force: bool) -> Path:
     if p.exists() and not p.is_dir():
         raise FileExistsError(f"--out {p} is a file, expected a folder")
     if p.is_dir() and any(p.iterdir()) and not force:
+        if (p / RESUMABLE_MARKER).is_file():  # a resumable run (cablerobot workspace)
+            raise FileExistsError(
+                f"--out {p} holds a workspace run; pass --resume to continue it or --force to start afresh"
+            )
         raise FileExistsError(
             f"--out {p} is not empty; pass --force to write into it (files may be replaced)"
         )

@@ -92,7 +92,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         warnings.showwarning = _show_warning
         try:
             if out is not None:
-                check_out_dir(out, bool(getattr(args, "force", False)))
+                # workspace --resume continues a run in a non-empty folder (the command checks it holds one)
+                check_out_dir(out, bool(getattr(args, "force", False) or getattr(args, "resume", False)))
             code = int(args.func(args) or 0)
             ok = code == 0
             sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit

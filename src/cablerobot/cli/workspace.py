@@ -20,11 +20,21 @@ any kind; the table names the positions lost to it. The options are checked
 before any computation.
 
 The default grid comes from the frame's bounding box
-(:func:`cablerobot.analysis.workspace_grid.default_bounds`). Grids of
-:data:`ESTIMATE_MIN_POSES` poses or more get an estimate of time and memory
-first; a run whose peak memory exceeds ``--max-memory`` (default
-:data:`~cablerobot.analysis.workspace.DEFAULT_MAX_MEMORY`, 2 GB) is refused
-unless ``--force-large`` is given.
+(:func:`cablerobot.analysis.workspace_grid.default_bounds`).
+
+Every run is streamed and resumable: the chunks are written as they finish into
+the run folder ``--out DIR/run/`` (:func:`~cablerobot.analysis.workspace_run.run_workspace`,
+docs/cluster.md), so memory is bounded by the chunks in flight, not by the grid.
+After Ctrl-C (exit 130, one line naming the saved chunks and the command to
+resume) ``--resume`` computes only the missing or corrupt chunks and writes the
+same files as an uninterrupted run; a non-empty DIR without ``--resume`` needs
+``--force`` (start afresh). ``workspace.npz`` and ``workspace.parquet`` duplicate
+``run/arrays/*.npy``: they are written for grids up to :data:`EXPORT_MAX_POSES`
+poses, above that only with ``--export``. Grids of :data:`ESTIMATE_MIN_POSES`
+poses or more get an estimate of time, memory and disk first (a timed probe
+chunk); a run whose estimated peak memory exceeds ``--max-memory`` (default
+:data:`~cablerobot.analysis.workspace.DEFAULT_MAX_MEMORY`, 2 GB), or that needs
+more disk than is free, is refused unless ``--force-large`` is given.
 """
 
 from __future__ import annotations
@@ -35,24 +45,37 @@ from typing import Any
 
 from cablerobot.cli._common import add_out_arguments, add_robot_argument
 
-__all__ = ["ESTIMATE_MIN_POSES", "register", "run"]
+__all__ = ["ESTIMATE_MIN_POSES", "EXPORT_MAX_POSES", "RUN_SUBDIR", "register", "run"]
 
 #: grids with at least this many poses get the up-front estimate (a timed probe chunk)
 ESTIMATE_MIN_POSES = 200_000
+#: grids up to this many poses also get workspace.npz / workspace.parquet unless --export says otherwise
+EXPORT_MAX_POSES = 1_000_000
+#: the run folder (chunk files, manifest, ``arrays/*.npy``) inside ``--out``
+RUN_SUBDIR = "run"
+#: test hook: seconds to sleep after each chunk written (makes an interrupt test deterministic)
+CHUNK_DELAY_ENV = "CABLEROBOT_TEST_CHUNK_DELAY"
+#: exit code after Ctrl-C (as ``cablerobot.cli.main``)
+EXIT_INTERRUPTED = 130
+_EXPORTS = ("npz", "parquet")
+
+_PARSER: argparse.ArgumentParser | None = None  # the subcommand's parser (to print a resume command)
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``workspace`` subcommand."""
+    global _PARSER
     p = subparsers.add_parser(
         "workspace",
         help="wrench-feasible workspace per eta with margin, stiffness and energy (Dask)",
         description="Feasibility of the exact preload solution on a grid of positions (x a set of "
                     "orientations) per eta, with capacity margin, stiffness and holding power per point, "
                     "per orientation and for the total orientation workspace (positions feasible at "
-                    "every orientation). The default grid comes from the frame's bounding box. Large "
-                    "grids get an estimate of time and memory first and are refused above --max-memory "
-                    "unless --force-large. Runs locally on Dask threads, or on a Dask cluster with "
-                    "--scheduler.",
+                    "every orientation). The default grid comes from the frame's bounding box. Every "
+                    "run streams its chunks into DIR/run/ and can be continued after Ctrl-C with "
+                    "--resume. Large grids get an estimate of time, memory and disk first and are "
+                    "refused above --max-memory or the free disk unless --force-large. Runs locally "
+                    "on threads, or on a Dask cluster with --scheduler.",
     )
     add_robot_argument(p)
     p.add_argument("--grid", type=float, nargs="+", metavar="V", default=None,
@@ -75,7 +98,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "(default: local threads)")
     p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for --scheduler (default 10)")
     p.add_argument("--workers", type=int, default=None, help="local threads (default: one per core)")
-    p.add_argument("--chunk", type=int, default=None, help="poses per Dask task (default 4096)")
+    p.add_argument("--chunk", type=int, default=None,
+                   help="poses per chunk: one task and one file of the run folder (default 4096)")
     p.add_argument("--kind", choices=("feasible", "wrench-set", "closure"), default="feasible",
                    help="workspace kind: wrench-feasible for gravity (default), for a set of applied "
                         "wrenches (--wrench-box or --wrench-set, with the capacity margin), or wrench "
@@ -105,11 +129,20 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--no-forces", action="store_true",
                    help="do not keep the cable forces per pose (saves m float32 values per pose and eta)")
     p.add_argument("--max-memory", type=float, default=None, metavar="GB",
-                   help="memory budget in GB (default 2): a larger run is refused unless --force-large")
+                   help="memory budget in GB (default 2) for the chunks in flight, the summary's masks "
+                        "and writing the files: a larger run is refused unless --force-large")
     p.add_argument("--force-large", action="store_true",
-                   help="run even if the estimated peak memory exceeds --max-memory")
+                   help="run even if the estimated peak memory exceeds --max-memory or the run needs "
+                        "more disk than is free")
+    p.add_argument("--export", default="auto", metavar="LIST",
+                   help="grid files besides run/arrays/*.npy: npz, parquet, npz,parquet or none; default "
+                        f"auto: both for grids up to {EXPORT_MAX_POSES:,} poses, none above")
     add_out_arguments(p, "workspace")
+    p.add_argument("--resume", action="store_true",
+                   help="continue the interrupted run in --out (computes only the missing or corrupt "
+                        "chunks; the same robot, grid and options are required)")
     p.set_defaults(func=run)
+    _PARSER = p
 
 
 def _bounds(values: list[float] | None, robot: Any) -> list[tuple[float, float, float]]:
@@ -220,39 +253,121 @@ def _kind_options(args: argparse.Namespace, robot: Any) -> dict[str, Any]:
 
 
 class _Bar:
-    """A tqdm bar driven by a counter callback (quiet without tqdm or when disabled)."""
+    """A tqdm bar in poses (rate and ETA) driven by ``run_workspace(..., progress_poses=True)``.
+
+    The first call gives the poses reused from the run folder (the bar starts there, so rate
+    and ETA count only this run's poses), the next ones the poses of each chunk written.
+    Quiet without tqdm or when disabled. With the environment variable
+    :data:`CHUNK_DELAY_ENV` set (a test hook) it sleeps that many seconds per chunk.
+    """
 
     def __init__(self, total: int, enabled: bool) -> None:
-        self.bar = None
-        if enabled:
-            try:
-                from tqdm import tqdm
-            except ImportError:  # progress extra not installed
-                return
-            self.bar = tqdm(total=total, desc="workspace chunks", leave=False, mininterval=0.5)
+        import os
+
+        self.total, self.enabled, self.bar, self.started = int(total), enabled, None, False
+        self.reused = 0
+        self.delay = float(os.environ.get(CHUNK_DELAY_ENV, "0") or 0)
 
     def __call__(self, k: int) -> None:
+        if not self.started:
+            self.started, self.reused = True, int(k)
+            if self.enabled:
+                try:
+                    from tqdm import tqdm
+                except ImportError:  # progress extra not installed
+                    return
+                self.bar = tqdm(total=self.total, initial=int(k), desc="workspace", unit="pose",
+                                unit_scale=self.total >= 100_000, leave=False, mininterval=0.5)
+            return
         if self.bar is not None:
             self.bar.update(k)
+        if self.delay > 0:
+            import time
+
+            time.sleep(self.delay)
 
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+            self.bar = None
+
+
+def _exports(text: str, poses: int) -> list[str] | None:
+    """The grid files of ``--export``: None (auto, small grid: both, parquet only with pyarrow) or a list."""
+    items = {t.strip().lower() for t in str(text).split(",") if t.strip()}
+    allowed = {"auto", "none", *_EXPORTS}
+    if not items or not items <= allowed or (len(items) > 1 and items & {"auto", "none"}):
+        raise ValueError(f"--export expects npz, parquet, npz,parquet, none or auto, got {text!r}")
+    if items == {"auto"}:
+        return None if poses <= EXPORT_MAX_POSES else []
+    return [] if items == {"none"} else sorted(items)
+
+
+def _disk_bytes(robot: Any, grid: Any, n_etas: int, args: argparse.Namespace, kind_kw: dict[str, Any],
+                export: list[str] | None) -> tuple[int, int]:
+    """Disk a run needs (bytes): ``(run folder, exports)``. The run folder holds every result
+    array twice (chunk files and ``arrays/*.npy``); ``workspace.npz`` (compressed) at most once
+    more, ``workspace.parquet`` the values plus the pose columns per eta."""
+    from cablerobot.analysis.workspace import result_bytes_per_pose
+
+    n = grid.size
+    per_pose = result_bytes_per_pose(robot, n_etas, not args.no_forces, args.verify,
+                                     kind_kw.get("kind", "feasible"), kind_kw.get("interference"))
+    chunks = math.ceil(n / (args.chunk or 4096))
+    run_dir = 2 * per_pose * n + 4096 * chunks + 65536
+    wanted = set(_EXPORTS) if export is None else set(export)
+    extra = 0
+    if "npz" in wanted:
+        extra += per_pose * n
+    if "parquet" in wanted:
+        extra += per_pose * n + n_etas * n * 8 * (len(grid.axes) + grid.orientations.shape[1] + 2)
+    return int(run_dir), int(extra)
+
+
+def _free_disk(path: Any) -> int:
+    """Free bytes on the file system of ``path`` (its nearest existing folder)."""
+    import os
+    import shutil
+    from pathlib import Path
+
+    p = Path(os.path.abspath(path))
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    return int(shutil.disk_usage(p).free)
+
+
+def _saved_bytes(run_dir: Any) -> int:
+    """Bytes of the chunk files already in a run folder (they need no new disk on resume)."""
+    from pathlib import Path
+
+    d = Path(run_dir) / "chunks"
+    if not d.is_dir():
+        return 0
+    return sum(f.stat().st_size for f in d.iterdir() if f.is_file())
 
 
 def _check_size(robot: Any, grid: Any, args: argparse.Namespace, chunk: int, budget: float,
-                client: Any, kind_kw: dict[str, Any] | None = None) -> None:
-    """Print the up-front estimate for a large grid; refuse a run over the memory budget.
+                client: Any, kind_kw: dict[str, Any] | None = None, export: list[str] | None = None,
+                run_dir: Any = None) -> None:
+    """Print the up-front estimate for a large grid; refuse a run over the memory budget or the free disk.
+
+    The run streams its chunks to files, so its memory is that of the chunks in flight
+    (measured by a timed probe for grids of :data:`ESTIMATE_MIN_POSES` poses or more, else
+    twice the float32 results of those chunks, for the float64 results being compacted),
+    the bool masks of the summary and the buffers of writing the parquet file.
 
     Raises
     ------
     ScenarioError
-        If the estimated peak memory exceeds ``budget`` (bytes) and ``--force-large`` is not given.
+        If the estimated peak memory exceeds ``budget`` (bytes), or the disk the run needs
+        exceeds the free space of ``--out``, and ``--force-large`` is not given.
     """
     import dataclasses
     import sys
 
     from cablerobot.analysis.workspace import (
+        CHUNKS_IN_FLIGHT_PER_WORKER,
+        _default_workers,
         _effective_etas,
         _etas,
         estimate_workspace,
@@ -269,26 +384,76 @@ def _check_size(robot: Any, grid: Any, args: argparse.Namespace, chunk: int, bud
     else:
         workers = args.workers
     kind_kw = kind_kw or {}
-    peak = result_bytes_per_pose(robot, etas.size, keep, args.verify, kind_kw.get("kind", "feasible"),
-                                 kind_kw.get("interference")) * grid.size
+    wanted = set(_EXPORTS) if export is None else set(export)
+    output = output_memory_bytes(grid, robot.m) if "parquet" in wanted else 0
+    run_b, extra_b = _disk_bytes(robot, grid, etas.size, args, kind_kw, export)
+    disk = max(0, run_b - (_saved_bytes(run_dir) if args.resume and run_dir is not None else 0)) + extra_b
+    masks = (2 * etas.size + 1) * grid.size
+    per_pose = result_bytes_per_pose(robot, etas.size, keep, args.verify, kind_kw.get("kind", "feasible"),
+                                     kind_kw.get("interference"))
+    n_chunks = math.ceil(grid.size / chunk)
+    in_flight = min(n_chunks, CHUNKS_IN_FLIGHT_PER_WORKER * _default_workers(workers))
+    peak = 2 * per_pose * min(chunk, grid.size) * in_flight + masks + output
     if grid.size >= ESTIMATE_MIN_POSES:
         f_min, f_max = (None, None) if args.limits is None else args.limits
         est = estimate_workspace(robot, grid, etas, chunk=chunk, workers=workers, keep_forces=keep,
                                  verify=args.verify, payload_mass=args.payload, payload_cog=args.payload_cog,
                                  f_min=f_min, f_max=f_max,
-                                 parallel="threads" if client is None else "processes", **kind_kw)
-        est = dataclasses.replace(est, output_bytes=output_memory_bytes(grid, robot.m))
+                                 parallel="threads" if client is None else "processes", streamed=True,
+                                 **kind_kw)
+        est = dataclasses.replace(est, output_bytes=output, disk_bytes=disk)
         print(est.describe(), flush=True)
         peak = est.peak_bytes
     if peak > budget:
-        hint = "--force-large to go on, or a coarser --grid, fewer --eta" + ("" if not keep else
-                                                                             " or --no-forces")
+        hint = "--force-large to go on, or a coarser --grid, fewer --eta, a smaller --chunk" + (
+            "" if not keep else " or --no-forces")
         if not args.force_large:
             raise ScenarioError(
                 f"workspace of {grid.size:,} poses x {etas.size} eta needs about {format_bytes(peak)} "
                 f"of memory, more than --max-memory {format_bytes(budget)}: pass {hint}")
         print(f"cablerobot: note: about {format_bytes(peak)} of memory, above --max-memory "
               f"{format_bytes(budget)}; going on (--force-large)", file=sys.stderr, flush=True)
+    free = _free_disk(args.out)
+    if disk > free:
+        what = (f"run folder {format_bytes(run_b)}" + (f", workspace.npz/.parquet {format_bytes(extra_b)}"
+                                                        if extra_b else ""))
+        if not args.force_large:
+            raise ScenarioError(
+                f"--out {args.out}: the run needs about {format_bytes(disk)} of disk ({what}), only "
+                f"{format_bytes(free)} free: free some space, choose another --out, pass --export none"
+                f"{'' if not keep else ', --no-forces'} or --force-large to go on")
+        print(f"cablerobot: note: about {format_bytes(disk)} of disk, {format_bytes(free)} free; going on "
+              f"(--force-large)", file=sys.stderr, flush=True)
+
+
+def resume_command(args: argparse.Namespace) -> str:
+    """The command line that resumes the run of ``args``: the same options, ``--resume``, no ``--force``."""
+    import shlex
+
+    words = ["cablerobot", "workspace"]
+    if _PARSER is None:  # pragma: no cover - run() is always reached through register()
+        return " ".join([*words, "...", "--resume"])
+    opts: list[str] = []
+    for action in _PARSER._actions:
+        dest = action.dest
+        if dest in ("help", "force", "resume", "func") or not hasattr(args, dest):
+            continue
+        value = getattr(args, dest)
+        if not action.option_strings:
+            if value is not None:
+                words.append(str(value))
+            continue
+        if value == action.default and dest != "out":
+            continue
+        flag = action.option_strings[-1] if action.option_strings[-1].startswith("--") \
+            else action.option_strings[0]
+        if action.nargs == 0:
+            opts.append(flag)
+        elif isinstance(value, (list, tuple)):
+            opts += [flag, *(str(v) for v in value)]
+        else:
+            opts += [flag, str(value)]
+    return shlex.join(words + opts + ["--resume"])
 
 
 def _geometry(result: Any) -> dict[str, Any] | None:
@@ -320,23 +485,36 @@ def _check_section(values: list[float] | None, grid: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the workspace evaluation; returns 0."""
+    """Run the workspace evaluation; returns 0 (130 after Ctrl-C, the run folder resumable)."""
+    import sys
+    from pathlib import Path
+
     import numpy as np
 
     from cablerobot.analysis import DEFAULT_CHUNK, WorkspaceGrid, compute_workspace, connect_scheduler
     from cablerobot.analysis.workspace import DEFAULT_MAX_MEMORY
-    from cablerobot.cli._common import load_cli_robot, prepare_out_dir
+    from cablerobot.analysis.workspace_run import WorkspaceInterrupted
+    from cablerobot.cli._common import check_resume_dir, load_cli_robot, prepare_out_dir
+    from cablerobot.errors import ScenarioError
     from cablerobot.studies.workspace import (
         format_workspace_table,
         save_workspace_results,
         summarize_workspace,
     )
 
+    resume = bool(getattr(args, "resume", False))
+    fresh = bool(args.force)
+    if resume and fresh:
+        raise ScenarioError("give --resume (continue the run in --out) or --force (start afresh), not both")
+    run_dir = Path(args.out) / RUN_SUBDIR
+    if resume:
+        check_resume_dir(args.out, Path(RUN_SUBDIR) / "manifest.json")
     robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
     grid = WorkspaceGrid.from_bounds(robot, _bounds(args.grid, robot),
                                      _orientations(args.orientations, robot, args.degrees))
     kind_kw = _kind_options(args, robot)
     _check_section(args.section, grid)
+    export = _exports(args.export, grid.size)
     f_min, f_max = (None, None) if args.limits is None else args.limits
     chunk = DEFAULT_CHUNK if args.chunk is None else args.chunk
     if chunk < 1:
@@ -350,22 +528,40 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--max-memory must be a positive number of GB, got {args.max_memory}")
     client = connect_scheduler(args.scheduler, timeout=args.timeout) if args.scheduler else None
     try:
-        _check_size(robot, grid, args, chunk, budget, client, kind_kw)
-        out = prepare_out_dir(args.out, args.force)
-        bar = _Bar(math.ceil(grid.size / chunk), not args.no_progress)
+        _check_size(robot, grid, args, chunk, budget, client, kind_kw, export, run_dir)
+        out = prepare_out_dir(args.out, True) if resume else prepare_out_dir(args.out, bool(args.force))
+        bar = _Bar(grid.size, not args.no_progress)
         try:
             result = compute_workspace(
                 robot, grid, args.eta, payload_mass=args.payload, payload_cog=args.payload_cog,
                 f_min=f_min, f_max=f_max, chunk=chunk, client=client, num_workers=args.workers,
-                verify=args.verify, progress=bar, keep_forces=not args.no_forces, **kind_kw,
+                verify=args.verify, progress=bar, keep_forces=not args.no_forces, out_dir=run_dir,
+                resume=resume, force=fresh, progress_poses=True, **kind_kw,
             )
+        except WorkspaceInterrupted as exc:
+            bar.close()
+            print(f"cablerobot: interrupted: {exc.done} of {exc.total} chunks are saved in {exc.run_dir}; "
+                  f"resume with: {resume_command(args)}", file=sys.stderr, flush=True)
+            return EXIT_INTERRUPTED
         finally:
             bar.close()
     finally:
         if client is not None:
             client.close()
+    info = result.info
+    pps, spp = info.get("poses_per_second"), info.get("seconds_per_pose")
+    print(f"chunks: {info['chunks_computed']} computed, {info['chunks_reused']} reused, "
+          f"{info['chunks_recomputed']} recomputed (corrupt or missing files) of {info['chunks']}; "
+          f"{'-' if pps is None else f'{pps:,.0f}'} poses/s over {info['seconds_compute']:.3g} s; "
+          f"{'-' if spp is None else f'{spp:.3g}'} s per pose (one worker, all chunks)")
+    if export == [] and args.export == "auto":
+        print(f"grid of {grid.size:,} poses > {EXPORT_MAX_POSES:,}: no workspace.npz/.parquet (the arrays "
+              f"are {run_dir / 'arrays'}/*.npy); --export npz,parquet writes them")
     geometry = None if args.no_mesh else _geometry(result)
-    files = save_workspace_results(result, out, geometry=geometry)
+    files = save_workspace_results(result, out, geometry=geometry, export=export)
+    for name in ("workspace.npz", "workspace.parquet"):  # an earlier run's (--force), not this run's
+        if out / name not in files:
+            (out / name).unlink(missing_ok=True)
     if not args.no_figures:
         from cablerobot.studies.workspace_plots import save_workspace_figures
 
@@ -406,5 +602,6 @@ def run(args: argparse.Namespace) -> int:
         print(format_geometry_table(geometry))
     if result.oracle is not None:
         print(f"LP oracle disagreements: {result.oracle_disagreements} of {int(np.size(result.feasible))}")
+    files.append(run_dir / "arrays")
     print("wrote: " + ", ".join(str(f) for f in files))
     return 0

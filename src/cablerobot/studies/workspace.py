@@ -290,9 +290,15 @@ def output_memory_bytes(result_or_grid: Any, m: int) -> int:
 
 
 def save_workspace_results(result: WorkspaceResult, out: str | Path,
-                           geometry: dict[str, Any] | None = None) -> list[Path]:
+                           geometry: dict[str, Any] | None = None,
+                           export: Sequence[str] | None = None) -> list[Path]:
     """Write ``workspace.npz`` (grid-shaped arrays), ``workspace.parquet`` (one row per
     eta, orientation and position; only if pyarrow is installed) and ``summary.json``.
+
+    ``export`` selects the grid files: ``None`` (default) both, else a subset of
+    ``("npz", "parquet")`` (empty: ``summary.json`` only, e.g. for a streamed run whose
+    arrays are already in ``run/arrays/*.npy``). ``parquet`` without pyarrow is skipped
+    unless named explicitly (then ImportError).
 
     ``workspace.npz`` holds ``feasible`` (per eta and orientation, ``(E, O, *P)``),
     ``total_orientation_feasible`` (``(E, *P)``: positions feasible at every
@@ -333,16 +339,24 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path,
     for name in (*_KIND_ARRAYS, "feasible_without_interference", "wrench_set"):
         if getattr(result, name) is not None:
             arrays[name] = getattr(result, name)
-    files = [out / "workspace.npz"]
-    np.savez_compressed(files[0], **arrays)
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:
-        pass
-    else:
-        files.append(out / "workspace.parquet")
-        _write_parquet(result, files[-1], pa, pq)
+    wanted = {"npz", "parquet"} if export is None else set(export)
+    unknown = wanted - {"npz", "parquet"}
+    if unknown:
+        raise ValueError(f"export: expected npz and/or parquet, got {', '.join(sorted(unknown))}")
+    files: list[Path] = []
+    if "npz" in wanted:
+        files.append(out / "workspace.npz")
+        np.savez_compressed(files[-1], **arrays)
+    if "parquet" in wanted:
+        try:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+        except ImportError as exc:
+            if export is not None:
+                raise ImportError("workspace.parquet needs pyarrow: pip install pyarrow") from exc
+        else:
+            files.append(out / "workspace.parquet")
+            _write_parquet(result, files[-1], pa, pq)
     files.append(out / "summary.json")
     summary = summarize_workspace(result)
     if geometry is not None:
