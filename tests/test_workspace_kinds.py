@@ -411,3 +411,40 @@ def test_cli_bad_wrench_csv(tmp_path, capsys):
     rc, _, err = _run(capsys, "copacabana", *GRID, "--kind", "wrench-set", "--wrench-set", str(csv),
                       "--out", str(tmp_path / "o"))
     assert rc == 2 and "line 2: 3 values, expected 6 (the robot's n)" in err
+
+
+def test_interference_causes_name_the_cables_and_obstacle():
+    """The causes of the points lost to interference equal a per-pose recount with check_interference."""
+    from cablerobot.model.obstacles import BoxObstacle
+    from cablerobot.studies.workspace import format_interference_causes, interference_causes
+
+    copa = cr.load_robot("copacabana")
+    shelf = BoxObstacle("shelf", np.array([0.3, 0.3, 1.6]), np.array([0.9, 0.9, 1.8]))
+    robot = copa.replace(obstacles=(shelf,))
+    grid = WorkspaceGrid.from_bounds(robot, [(-0.6, 0.6, 7), (-0.6, 0.6, 7), (0.6, 1.8, 7)])
+    res = compute_workspace(robot, grid, [0.5], interference=0.0, scheduler="sync")
+    causes = interference_causes(res, robot)
+    lost = res.feasible_without_interference[0] & ~res.interference_free
+    assert causes["lost_poses"] == causes["checked_poses"] == int(lost.sum()) > 0
+    chk = check_interference(robot, grid.poses()[lost])
+    expect: dict[str, int] = {}
+    for i in range(robot.m):
+        n = int(chk.platform_hits[:, i].sum())
+        if n:
+            expect[f"{robot.cable_label(i)} passes through the platform"] = n
+        n = int(chk.obstacle_hits[:, i, 0].sum())
+        if n:
+            expect[f"{robot.cable_label(i)} meets obstacle 1 ('shelf')"] = n
+        for j in range(i + 1, robot.m):
+            n = int(chk.cable_cable[:, i, j].sum())
+            if n:
+                expect[f"{robot.cable_label(i)} and {robot.cable_label(j)}"] = n
+    got = {c["cause"]: c["poses"] for c in causes["causes"]}
+    assert got == expect and any("shelf" in c for c in got)
+    counts = [c["poses"] for c in causes["causes"]]
+    assert counts == sorted(counts, reverse=True)
+    assert "most often" in format_interference_causes(causes)
+    sample = interference_causes(res, robot, max_poses=3)
+    assert sample["checked_poses"] == 3 and sample["lost_poses"] == causes["lost_poses"]
+    assert "counted on 3 of them" in format_interference_causes(sample)
+    assert interference_causes(compute_workspace(robot, grid, [0.5], scheduler="sync"), robot) is None

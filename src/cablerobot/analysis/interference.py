@@ -24,6 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy.spatial import ConvexHull
@@ -37,6 +38,7 @@ __all__ = [
     "InterferenceResult",
     "cable_segments",
     "check_interference",
+    "interference_reasons",
     "segment_distance",
     "segment_triangle_distance",
     "segment_triangle_intersection",
@@ -741,3 +743,56 @@ def check_interference(
         labels=labels,
         obstacle_labels=tuple(label for label, _, _, _ in obs),
     )
+
+
+def interference_reasons(
+    robot: Robot,
+    poses: np.ndarray,
+    *,
+    clearance: float = 0.0,
+    platform: bool = True,
+    obstacles: Iterable[Any] | None = None,
+) -> list[tuple[str, int]]:
+    """What interferes how often over a batch of poses, most frequent first.
+
+    Parameters
+    ----------
+    robot : Robot
+    poses : (N, robot.pose_size) array_like
+    clearance, platform, obstacles
+        As :func:`check_interference`.
+
+    Returns
+    -------
+    list of (str, int)
+        ``("cable 1 and cable 5", 58)``, ``("cable 4 passes through the platform", 3)``,
+        ``("cable 3 meets obstacle 1 ('shelf')", 2)``: each cause with the number of
+        poses where it occurs (a pose can have several causes); ties in the order
+        pairs, platform, obstacles.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> interference_reasons(load_robot("copacabana"), [[0, 0, 1.2, 0, 0, 0]])
+    []
+    """
+    res = check_interference(robot, np.atleast_2d(np.asarray(poses, dtype=float)), clearance=clearance,
+                             platform=platform, obstacles=obstacles)
+    labels = res.labels
+    m = len(labels)
+    iu, ju = np.triu_indices(m, k=1)
+    counts: list[tuple[str, int]] = []
+    pair_counts = res.cable_cable[..., iu, ju].reshape(-1, iu.size).sum(axis=0)
+    counts += [(f"{labels[i]} and {labels[j]}", int(c))
+               for i, j, c in zip(iu, ju, pair_counts, strict=True) if c]
+    plat = res.platform_hits.reshape(-1, m).sum(axis=0)
+    counts += [(f"{labels[i]} passes through the platform", int(c)) for i, c in enumerate(plat) if c]
+    k = res.obstacle_hits.shape[-1]
+    if k:
+        ob_labels = res.obstacle_labels or tuple(f"obstacle {j + 1}" for j in range(k))
+        obs = res.obstacle_hits.reshape(-1, m, k).sum(axis=0)
+        counts += [(f"{labels[i]} meets {ob_labels[j]}", int(obs[i, j])) for i in range(m) for j in range(k)
+                   if obs[i, j]]
+    order = sorted(range(len(counts)), key=lambda q: (-counts[q][1], q))
+    return [counts[q] for q in order]
+

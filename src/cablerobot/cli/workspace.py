@@ -558,7 +558,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"grid of {grid.size:,} poses > {EXPORT_MAX_POSES:,}: no workspace.npz/.parquet (the arrays "
               f"are {run_dir / 'arrays'}/*.npy); --export npz,parquet writes them")
     geometry = None if args.no_mesh else _geometry(result)
-    files = save_workspace_results(result, out, geometry=geometry, export=export)
+    from cablerobot.studies.workspace import format_interference_causes, interference_causes
+
+    causes = interference_causes(result, robot)
+    files = save_workspace_results(result, out, geometry=geometry, export=export, interference=causes)
     for name in ("workspace.npz", "workspace.parquet"):  # an earlier run's (--force), not this run's
         if out / name not in files:
             (out / name).unlink(missing_ok=True)
@@ -594,6 +597,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"{grid.orientations.shape[0]} orientations: one row per orientation, and the total "
               "orientation workspace = the positions feasible at every orientation")
     print(format_workspace_table(summary))
+    if causes is not None:
+        print(format_interference_causes(causes))
     if geometry is not None:
         from cablerobot.studies.workspace_geometry import format_geometry_table
 

@@ -41,7 +41,9 @@ from cablerobot.studies.report_utils import format_number, markdown_table, write
 __all__ = [
     "DEFAULT_PATH_SPEED",
     "PreloadTradeoff",
+    "format_interference_causes",
     "format_workspace_table",
+    "interference_causes",
     "orientation_label",
     "output_memory_bytes",
     "preload_tradeoff",
@@ -279,6 +281,53 @@ _KIND_ARRAYS = ("set_feasible", "capacity_margin", "closure", "closure_measure",
 PARQUET_BATCH_ROWS = 1 << 17
 
 
+#: at most this many of the poses lost to interference are checked again for :func:`interference_causes`
+INTERFERENCE_CAUSE_POSES = 20_000
+
+
+def interference_causes(result: WorkspaceResult, robot: Robot,
+                        max_poses: int = INTERFERENCE_CAUSE_POSES) -> dict[str, Any] | None:
+    """Which cables (pairs, platform, obstacles) cost the workspace its points lost to interference.
+
+    The poses that belong to the workspace without the interference condition at some
+    eta but interfere (``feasible_without_interference & ~interference_free``) are
+    checked again with :func:`~cablerobot.analysis.interference.interference_reasons`;
+    above ``max_poses`` an evenly spaced sample of them.
+
+    Returns
+    -------
+    dict or None
+        ``lost_poses``, ``checked_poses`` and ``causes`` (list of ``{"cause", "poses"}``,
+        most frequent first, counted over the checked poses); None without the condition.
+    """
+    from cablerobot.analysis.interference import interference_reasons
+
+    if result.interference_free is None or result.feasible_without_interference is None:
+        return None
+    lost = np.any(result.feasible_without_interference, axis=0) & ~np.asarray(result.interference_free)
+    flat = np.flatnonzero(lost.reshape(-1))
+    if flat.size > max_poses:
+        flat = flat[np.linspace(0, flat.size - 1, max_poses).round().astype(np.int64)]
+    causes: list[tuple[str, int]] = []
+    if flat.size:
+        causes = interference_reasons(robot, result.grid.poses_at(flat),
+                                      clearance=float(result.info.get("interference_clearance") or 0.0))
+    return {"lost_poses": int(lost.sum()), "checked_poses": int(flat.size),
+            "causes": [{"cause": c, "poses": n} for c, n in causes]}
+
+
+def format_interference_causes(causes: dict[str, Any], most: int = 5) -> str:
+    """One line: ``"lost to interference: 58 poses; most often cable 1 and cable 5 (58), ..."``."""
+    if not causes["lost_poses"]:
+        return "lost to interference: no pose"
+    sample = "" if causes["checked_poses"] == causes["lost_poses"] else \
+        f" (causes counted on {causes['checked_poses']:,} of them)"
+    top = ", ".join(f"{c['cause']} ({c['poses']:,})" for c in causes["causes"][:most])
+    more = len(causes["causes"]) - most
+    return (f"lost to interference: {causes['lost_poses']:,} poses{sample}; most often {top}"
+            + (f" and {more} more causes" if more > 0 else ""))
+
+
 def output_memory_bytes(result_or_grid: Any, m: int) -> int:
     """Rough peak of the buffers :func:`save_workspace_results` needs (bytes): one parquet batch
     of up to :data:`PARQUET_BATCH_ROWS` rows (pose, flags, values, ``m`` forces) held about four
@@ -291,7 +340,8 @@ def output_memory_bytes(result_or_grid: Any, m: int) -> int:
 
 def save_workspace_results(result: WorkspaceResult, out: str | Path,
                            geometry: dict[str, Any] | None = None,
-                           export: Sequence[str] | None = None) -> list[Path]:
+                           export: Sequence[str] | None = None,
+                           interference: dict[str, Any] | None = None) -> list[Path]:
     """Write ``workspace.npz`` (grid-shaped arrays), ``workspace.parquet`` (one row per
     eta, orientation and position; only if pyarrow is installed) and ``summary.json``.
 
@@ -311,7 +361,8 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path,
     and ``orientation`` (1-based); it is written in batches of
     :data:`PARQUET_BATCH_ROWS` rows. ``geometry`` (from
     :func:`cablerobot.studies.workspace_geometry.workspace_geometry`: volumes and
-    surfaces) goes into ``summary.json`` as key ``geometry``.
+    surfaces) goes into ``summary.json`` as key ``geometry``, ``interference``
+    (:func:`interference_causes`) as key ``interference_causes``.
 
     Returns
     -------
@@ -361,6 +412,8 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path,
     summary = summarize_workspace(result)
     if geometry is not None:
         summary["geometry"] = geometry
+    if interference is not None:
+        summary["interference_causes"] = interference
     write_json(files[-1], summary)
     return files
 
