@@ -38,7 +38,7 @@ from cablerobot.analysis.workspace_hull import (
     workspace_mesh,
     workspace_outline,
 )
-from cablerobot.analysis.workspace_run import WorkspaceInterrupted, run_workspace
+from cablerobot.analysis.workspace_run import WorkspaceInterrupted, open_workspace_run, run_workspace
 from cablerobot.analysis.wrench_sets import WrenchSet, capacity_margin, wrench_closure, wrench_set_feasible
 
 __all__ = [
@@ -71,6 +71,7 @@ __all__ = [
     "motor_currents",
     "motor_torques",
     "natural_frequencies",
+    "open_workspace_run",
     "path_energy",
     "run_workspace",
     "slack_reserve",

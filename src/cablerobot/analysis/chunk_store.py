@@ -13,7 +13,13 @@ A run directory holds
   renamed (:func:`os.replace`) into place;
 - ``chunks.jsonl``: one line per finished chunk (``index``, ``name``,
   ``start``, ``stop``, ``sha256``, ``bytes``, ``seconds``), appended, flushed
-  and fsynced *after* its file is in place.
+  and fsynced *after* its file is in place;
+- ``arrays/NAME.npy`` and ``result.json``: written by
+  :func:`~cablerobot.analysis.workspace_run.run_workspace` once every chunk is
+  in place (the assembled grid-shaped arrays, then, atomically and last, what
+  is needed to rebuild the result without the robot file; see
+  :func:`~cablerobot.analysis.workspace_run.open_workspace_run`). Not part of
+  the run key: folders of older versions have no ``result.json``.
 
 So a kill at any instant (Ctrl-C, ``kill -9``, power loss) leaves every chunk
 either recorded and complete, or not recorded (a stray temporary file or an
@@ -44,7 +50,8 @@ import numpy as np
 
 from cablerobot.errors import ScenarioError
 
-__all__ = ["CHUNK_FORMAT", "ChunkRecord", "ChunkStore", "canonical_json", "compact", "run_key_parts"]
+__all__ = ["CHUNK_FORMAT", "ChunkRecord", "ChunkStore", "canonical_json", "compact", "read_run",
+           "run_key_parts"]
 
 #: version of the directory layout (manifest, chunk files, log); part of the run key
 CHUNK_FORMAT = 1
@@ -53,6 +60,7 @@ MANIFEST = "manifest.json"
 LOG = "chunks.jsonl"
 CHUNK_DIR = "chunks"
 ARRAY_DIR = "arrays"
+RESULT = "result.json"
 LOCK = "lock"
 
 
@@ -255,7 +263,7 @@ class ChunkStore:
     def _clear(self) -> None:
         for name in (CHUNK_DIR, ARRAY_DIR):
             shutil.rmtree(self.root / name, ignore_errors=True)
-        for name in (MANIFEST, LOG):
+        for name in (RESULT, MANIFEST, LOG):
             (self.root / name).unlink(missing_ok=True)
 
     def _open(self, parts, part_keys, describe, resume, force, verify) -> None:
@@ -416,6 +424,14 @@ class ChunkStore:
         """Folder of the assembled grid-shaped ``.npy`` files."""
         return self.root / ARRAY_DIR
 
+    def write_result(self, data: Mapping[str, Any]) -> Path:
+        """Write ``result.json`` (atomically, fsynced with ``fsync``): the description of the
+        assembled result, JSON (numpy values as lists and numbers). Returns its path."""
+        path = self.root / RESULT
+        _atomic_write(path, (json.dumps(data, indent=1, default=_jsonable, allow_nan=True) + "\n").encode(),
+                      self.fsync)
+        return path
+
     def close(self) -> None:
         """Close the log and release the directory lock."""
         if self._log is not None:
@@ -430,3 +446,35 @@ class ChunkStore:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def read_run(root: str | Path) -> tuple[dict[str, Any], dict[int, ChunkRecord]]:
+    """Read a run directory without locking or changing it: its manifest and chunk records.
+
+    Parameters
+    ----------
+    root : path
+        The run directory (holding ``manifest.json``).
+
+    Returns
+    -------
+    manifest : dict
+    records : dict of int to ChunkRecord
+        The latest valid record per chunk (not re-hashed; a torn line is ignored).
+
+    Raises
+    ------
+    ScenarioError
+        No manifest (not a run directory), an unreadable one or another format.
+    """
+    root = Path(root)
+    if not (root / MANIFEST).is_file():
+        raise ScenarioError(f"{root}: not a workspace run folder (no {MANIFEST})")
+    probe = ChunkStore(root, [], "")
+    manifest = probe._read_manifest()
+    try:
+        probe.ranges = [(int(a), int(b)) for a, b in manifest["chunks"]]
+    except (KeyError, TypeError, ValueError):
+        raise ScenarioError(f"{root / MANIFEST}: no valid chunk list; start over with --force") from None
+    probe.run_key = str(manifest.get("run_key", ""))
+    return manifest, probe._read_log()

@@ -40,6 +40,12 @@ where unknown),
 :func:`~cablerobot.analysis.workspace.compute_workspace`. Result arrays of the
 evaluation that :class:`~cablerobot.analysis.workspace.WorkspaceResult` has no
 field for are listed in ``info["extra_arrays"]`` (name -> ``.npy`` path).
+
+Once the arrays are assembled, ``result.json`` (written atomically, last) records
+what rebuilds the result without the robot file (grid axes and orientations,
+etas, limits, payload, kind, wrench-set vertices, interference clearance,
+``keep_forces``/``verify``, the robot's name, the array layout and ``info``):
+:func:`open_workspace_run` reopens a finished run from it.
 """
 
 from __future__ import annotations
@@ -74,7 +80,8 @@ from cablerobot.analysis.workspace import (
 from cablerobot.analysis.workspace_grid import WorkspaceGrid
 from cablerobot.model.robot import Robot
 
-__all__ = ["DEFAULT_RETRIES", "WorkspaceInterrupted", "pose_axis", "run_workspace"]
+__all__ = ["DEFAULT_RETRIES", "RUN_SUBDIR", "WorkspaceInterrupted", "open_workspace_run", "pose_axis",
+           "run_workspace"]
 
 ProgressFn = Callable[[int], None]
 
@@ -275,9 +282,155 @@ def run_workspace(
         task_s = [r.seconds for r in store.records.values()]
         info["seconds_per_pose"] = (float(np.sum(task_s)) / total
                                     if all(math.isfinite(s) for s in task_s) else None)
+        kind, _, clearance = _kind_of(kwargs)
+        info["kind"], info["interference_clearance"] = kind, clearance
+        store.write_result(_describe_result(robot, grid, requested, etas, pm, pc, lo, hi, kwargs, arrays,
+                                            info, store.run_key))
     finally:
         store.close()
     return _result(grid, etas, pm, pc, lo, hi, arrays, kwargs, info)
+
+
+#: version of ``result.json`` (what :func:`open_workspace_run` reads)
+RESULT_FORMAT = 1
+
+
+def _kind_of(kwargs: dict[str, Any]) -> tuple[str, np.ndarray | None, float | None]:
+    """Kind, wrench-set vertices ``(k, n)`` and interference clearance of the evaluation options."""
+    ws = kwargs.get("wrench_set")
+    vertices = None if ws is None else np.asarray(getattr(ws, "vertices", ws), dtype=float)
+    clearance = kwargs.get("interference")
+    clearance = None if clearance is None or clearance is False else (
+        0.0 if clearance is True else float(clearance))
+    return str(kwargs.get("kind", "feasible")), vertices, clearance
+
+
+def _describe_result(robot: Robot, grid: WorkspaceGrid, requested: np.ndarray, etas: np.ndarray, pm: float,
+                     pc: np.ndarray, lo: np.ndarray, hi: np.ndarray, kwargs: dict[str, Any],
+                     arrays: dict[str, np.ndarray], info: dict[str, Any], run_key: str) -> dict[str, Any]:
+    """The content of ``result.json``: everything :func:`open_workspace_run` needs besides the arrays."""
+    kind, vertices, clearance = _kind_of(kwargs)
+    return {
+        "format": RESULT_FORMAT, "run_key": run_key,
+        "robot": {"name": robot.name, "m": int(robot.m), "n": int(robot.n),
+                  "motion_pattern": str(robot.motion_pattern)},
+        "grid": {"axis_names": list(grid.axis_names), "axes": [a.tolist() for a in grid.axes],
+                 "orientations": grid.orientations.tolist(), "shape": list(grid.shape)},
+        "etas": etas.tolist(), "etas_requested": requested.tolist(),
+        "payload_mass": float(pm), "payload_cog": pc.tolist(), "f_min": lo.tolist(), "f_max": hi.tolist(),
+        "kind": kind, "wrench_set": None if vertices is None else vertices.tolist(),
+        "interference_clearance": clearance,
+        "keep_forces": bool(kwargs.get("keep_forces", True)), "verify": bool(kwargs.get("verify", False)),
+        "arrays": {name: {"shape": list(a.shape), "dtype": a.dtype.str} for name, a in arrays.items()},
+        "info": info,
+    }
+
+
+def _run_folder(path: str | Path) -> Path:
+    """``path`` if it holds a manifest, else ``path/run`` if that does (an output folder of the CLI)."""
+    from cablerobot.analysis.chunk_store import MANIFEST
+    from cablerobot.errors import ScenarioError
+
+    p = Path(path)
+    for root in (p, p / RUN_SUBDIR):
+        if (root / MANIFEST).is_file():
+            return root
+    if not p.exists():
+        raise ScenarioError(f"{p}: no such folder (expected a workspace run folder or an output folder of "
+                            f"cablerobot workspace)")
+    raise ScenarioError(f"{p}: not a workspace run folder (no {MANIFEST} in it or in {p / RUN_SUBDIR})")
+
+
+#: the run folder inside an output folder of ``cablerobot workspace --out DIR`` (``DIR/run``)
+RUN_SUBDIR = "run"
+
+
+def open_workspace_run(path: str | Path) -> WorkspaceResult:
+    """Reopen a finished streamed workspace run as a :class:`~cablerobot.analysis.workspace.WorkspaceResult`.
+
+    No robot file is needed: the grid, etas, limits, payload, kind, wrench set and
+    interference clearance are read from the run's ``result.json``, the arrays are
+    read-only memory maps of ``arrays/*.npy`` (nothing grid-sized is read into memory).
+    The result equals the one :func:`run_workspace` (or
+    :func:`~cablerobot.analysis.workspace.compute_workspace` with ``out_dir``) returned.
+
+    Parameters
+    ----------
+    path : path
+        The run folder (holding ``manifest.json``) or an output folder of
+        ``cablerobot workspace --out DIR`` (then ``DIR/run``).
+
+    Returns
+    -------
+    WorkspaceResult
+        ``info`` as the run returned it, with ``run_dir`` (and ``extra_arrays``) pointing
+        at the folder opened.
+
+    Raises
+    ------
+    ScenarioError
+        Not a run folder; an incomplete run (says how many chunks are missing and to
+        resume); a run without ``result.json`` (written by an older version or
+        interrupted while assembling: resuming it reuses every chunk); missing or
+        mismatching arrays.
+    """
+    from cablerobot.analysis.chunk_store import RESULT, read_run
+    from cablerobot.errors import ScenarioError
+
+    root = _run_folder(path)
+    manifest, records = read_run(root)
+    total = len(manifest["chunks"])
+    missing = total - len(records)
+    resume = ("run the same cablerobot workspace command with --resume "
+              "(Python: run_workspace(..., resume=True))")
+    if missing:
+        raise ScenarioError(f"{root}: incomplete workspace run: {missing} of {total} chunks missing; "
+                            f"to finish it, {resume}")
+    rpath = root / RESULT
+    if not rpath.is_file():
+        raise ScenarioError(f"{root}: no {RESULT} (written by an older version of cablerobot, or interrupted "
+                            f"while assembling the arrays); rerun: {resume}, which reuses every chunk "
+                            f"(--force instead if another cablerobot version wrote them)")
+    import json
+
+    try:
+        d = json.loads(rpath.read_text(encoding="utf-8"))
+        if d.get("format") != RESULT_FORMAT:
+            raise ValueError(f"format {d.get('format')!r}, expected {RESULT_FORMAT}")
+        if d.get("run_key") != manifest.get("run_key"):
+            raise ValueError("its run key differs from the manifest's (a stale file)")
+        g = d["grid"]
+        axes = tuple(np.asarray(a, dtype=float) for a in g["axes"])
+        ori = np.asarray(g["orientations"], dtype=float).reshape(int(g["shape"][0]), -1)
+        layout = d["arrays"]
+        info = dict(d["info"])
+    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
+        raise ScenarioError(f"{rpath}: unreadable ({exc}); {resume} to write it again") from None
+    for a in (*axes, ori):
+        a.setflags(write=False)
+    grid = WorkspaceGrid(axes, ori)
+    arrays: dict[str, np.ndarray] = {}
+    for name, spec in layout.items():
+        f = root / "arrays" / f"{name}.npy"
+        try:
+            arr = np.load(f, mmap_mode="r", allow_pickle=False)
+        except (OSError, ValueError) as exc:
+            raise ScenarioError(f"{f}: cannot read it ({exc}); the arrays are not assembled: "
+                                f"{resume}") from None
+        if list(arr.shape) != list(spec["shape"]) or arr.dtype.str != spec["dtype"]:
+            raise ScenarioError(f"{f}: shape {arr.shape} {arr.dtype}, expected {tuple(spec['shape'])} "
+                                f"{np.dtype(spec['dtype'])} ({RESULT}); {resume}")
+        arrays[name] = arr
+    info["run_dir"] = str(root)
+    info.pop("extra_arrays", None)
+    options: dict[str, Any] = {"kind": d["kind"]}
+    if d.get("wrench_set") is not None:
+        options["wrench_set"] = np.asarray(d["wrench_set"], dtype=float)
+    if d.get("interference_clearance") is not None:
+        options["interference"] = float(d["interference_clearance"])
+    return _result(grid, np.asarray(d["etas"], dtype=float), float(d["payload_mass"]),
+                   np.asarray(d["payload_cog"], dtype=float), np.asarray(d["f_min"], dtype=float),
+                   np.asarray(d["f_max"], dtype=float), arrays, options, info)
 
 
 def _written(store: ChunkStore, index: int, part: dict[str, np.ndarray], seconds: float,
@@ -465,4 +618,7 @@ def _result(grid, etas, pm, pc, lo, hi, arrays, kwargs, info) -> WorkspaceResult
             kw[f.name] = None  # e.g. forces without keep_forces
     if extra:
         info["extra_arrays"] = extra
+    _, vertices, _ = _kind_of(kwargs)
+    if vertices is not None:
+        kw["wrench_set"] = vertices.copy()
     return WorkspaceResult(**kw)

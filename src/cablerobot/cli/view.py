@@ -6,7 +6,8 @@ between f_min and f_max (slack dashed grey, over the limit red), the platform hu
 axes, floor, and the pose and wrench in a caption. ``--log`` animates one or two handling runs
 (``handling_std.npz``, ``handling_apc.npz`` of ``cablerobot handling``) with a time slider and a
 play button; ``--workspace`` adds a workspace result (``workspace.npz`` of ``cablerobot
-workspace``) as points coloured by margin, one set per eta. ``--png`` writes the scene as a static
+workspace``, its output folder or its run folder ``DIR/run``) as points coloured by margin, one
+set per eta. ``--png`` writes the scene as a static
 picture too (matplotlib, no browser). The robot's obstacles and platform mesh are drawn; at the
 shown pose the interference is checked (``--clearance M``, default 0) and offending cables are
 marked, the pair named in the caption (not in the frames of ``--log``).
@@ -87,8 +88,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--workspace",
         default=None,
-        metavar="WS.npz",
-        help="workspace.npz of cablerobot workspace: feasible positions coloured by margin, per eta",
+        metavar="PATH",
+        help="a workspace result of cablerobot workspace: its workspace.npz, its --out folder (uses "
+        "DIR/workspace.npz if there, else the run folder DIR/run, as for grids over 10^6 poses) or a "
+        "run folder; feasible positions coloured by margin, per eta (at most about 20000 drawn)",
     )
     p.add_argument(
         "--out", dest="out_html", required=True, metavar="FILE.html", help="the HTML file to write"

@@ -52,7 +52,7 @@ ESTIMATE_MIN_POSES = 200_000
 #: grids up to this many poses also get workspace.npz / workspace.parquet unless --export says otherwise
 EXPORT_MAX_POSES = 1_000_000
 #: the run folder (chunk files, manifest, ``arrays/*.npy``) inside ``--out``
-RUN_SUBDIR = "run"
+RUN_SUBDIR = "run"  # = analysis.workspace_run.RUN_SUBDIR (not imported: keeps the CLI start-up light; tested)
 #: test hook: seconds to sleep after each chunk written (makes an interrupt test deterministic)
 CHUNK_DELAY_ENV = "CABLEROBOT_TEST_CHUNK_DELAY"
 #: exit code after Ctrl-C (as ``cablerobot.cli.main``)
