@@ -37,7 +37,7 @@ def test_writes_results_figures_and_summary(tmp_path, capsys):
     assert "total orientation workspace (feasible at all 2 orientations)" in text
     table_text = text.split("volumes:")[0]  # the feasibility table; the volume table follows
     assert table_text.count("| 0.2 |") == 3  # orientation 1, orientation 2, total
-    assert text.count("| 0.2 |") == 6  # and the same rows in the volume table
+    assert text.split("volumes:")[1].count("| all |") == 3  # one hull for every eta: rows once, eta "all"
     data = np.load(out / "workspace.npz")
     assert data["feasible"].shape == (2, 2, 3, 3, 3)
     np.testing.assert_allclose(data["orientations"][1], [0.0, 0.0, np.radians(10.0)])
@@ -122,7 +122,7 @@ def test_hull_volume_mesh_and_sections(tmp_path, capsys):
         cell = np.prod([np.diff(z[a][:2])[0] for a in ("x", "y", "z")])
     assert total["feasible_positions"] == int(feas.sum()) > 0
     assert total["grid_volume"] == pytest.approx(feas.sum() * cell, rel=1e-12)
-    mesh = trimesh.load(out / "workspace_eta0.50.stl", force="mesh")
+    mesh = trimesh.load(out / "workspace.stl", force="mesh")
     assert mesh.is_watertight and mesh.volume == pytest.approx(total["mesh_volume"], rel=1e-6)
     assert total["mesh_volume"] == pytest.approx(total["grid_volume"], rel=0.25)
     for plane in ("xy", "xz", "yz"):

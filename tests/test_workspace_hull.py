@@ -271,10 +271,10 @@ def test_save_geometry_writes_meshes_and_sections(copacabana_results, tmp_path):
     files = save_workspace_geometry(result, tmp_path, robot=cr.load_robot("copacabana"))
     names = sorted(p.name for p in files)
     assert names == ["section_xy_eta0.50.png", "section_xz_eta0.50.png", "section_yz_eta0.50.png",
-                     "workspace_eta0.50.ply", "workspace_eta0.50.stl"]
+                     "workspace.ply", "workspace.stl"]
     geo = workspace_geometry(result)["per_eta"][0]["total_orientation"]
     for suffix in ("stl", "ply"):
-        back = trimesh.load(tmp_path / f"workspace_eta0.50.{suffix}", force="mesh")
+        back = trimesh.load(tmp_path / f"workspace.{suffix}", force="mesh")
         assert back.volume == pytest.approx(geo["mesh_volume"], rel=1e-5)
     for name in names[:3]:
         _nonblank(tmp_path / name)
@@ -343,3 +343,27 @@ def test_empty_workspace_result_warns_and_writes_sections(tmp_path):
     with pytest.warns(UserWarning, match="no mesh written"):
         files = save_workspace_geometry(result, tmp_path)
     assert sorted(p.suffix for p in files) == [".png"] * 3
+
+
+def test_one_mesh_and_one_table_row_when_every_eta_gives_the_same_workspace(tmp_path):
+    """Feasibility does not depend on eta: one hull for all etas; different masks get one file per eta."""
+    from cablerobot.studies.workspace_geometry import format_geometry_table, same_for_every_eta
+
+    robot = cr.load_robot("copacabana")
+    grid = WorkspaceGrid.from_bounds(robot, [(-0.8, 0.8, 8), (-0.8, 0.8, 8), (0.4, 2.0, 8)])
+    res = compute_workspace(robot, grid, [0.2, 0.8], scheduler="sync")
+    assert same_for_every_eta(res)
+    geo = workspace_geometry(res)
+    assert geo["same_for_every_eta"] and geo["per_eta"][0]["total_orientation"] == \
+        geo["per_eta"][1]["total_orientation"]
+    table = format_geometry_table(geo)
+    assert len(table.splitlines()) == 3 and "| all |" in table
+    files = save_workspace_geometry(res, tmp_path / "same", figures=False)
+    assert sorted(p.name for p in files) == ["workspace.ply", "workspace.stl"]
+    feas = np.array(res.feasible)
+    feas[1].reshape(-1)[np.flatnonzero(feas[1])[0]] = False  # one point less at eta 0.8
+    other = dataclasses.replace(res, feasible=feas)
+    assert not same_for_every_eta(other) and not workspace_geometry(other)["same_for_every_eta"]
+    files = save_workspace_geometry(other, tmp_path / "differ", figures=False)
+    assert sorted(p.name for p in files) == ["workspace_eta0.20.ply", "workspace_eta0.20.stl",
+                                             "workspace_eta0.80.ply", "workspace_eta0.80.stl"]

@@ -121,7 +121,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="point the cross-sections pass through, m (x y z; planar x y; default: the centre "
                         "of the feasible region)")
     p.add_argument("--no-mesh", action="store_true",
-                   help="write no hull mesh (workspace_eta*.stl/.ply) and no volumes from it")
+                   help="write no hull mesh (workspace.stl/.ply) and no volumes from it")
     p.add_argument("--verify", action="store_true",
                    help="check every point against the LP oracle (slow: about a millisecond per pose)")
     p.add_argument("--no-figures", action="store_true", help="write no figures")

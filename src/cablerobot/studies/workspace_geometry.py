@@ -8,7 +8,8 @@
   components (:mod:`cablerobot.analysis.workspace_hull` explains how the two
   volumes differ). JSON-ready, no NaN.
 - :func:`save_workspace_geometry`: writes the hull of the total orientation
-  workspace per eta as ``workspace_eta<eta>.stl`` and ``.ply`` (3-D grids) and
+  workspace as ``workspace.stl`` and ``.ply`` (3-D grids; per eta,
+  ``workspace_eta<eta>.stl``, only where the etas' workspaces differ) and
   the cross-sections ``section_xy_eta<eta>.png``, ``section_xz_eta<eta>.png``,
   ``section_yz_eta<eta>.png`` (:func:`plot_workspace_section`).
 
@@ -44,6 +45,7 @@ __all__ = [
     "SECTION_PLANES",
     "format_geometry_table",
     "plot_workspace_section",
+    "same_for_every_eta",
     "save_workspace_geometry",
     "section_indices",
     "workspace_geometry",
@@ -104,7 +106,9 @@ def workspace_geometry(result: WorkspaceResult) -> dict[str, Any]:
     dict
         ``kind`` (the result's workspace kind), ``dimension`` (grid axes with
         more than one value), ``axes`` (their names), ``volume_unit``,
-        ``surface_unit``, ``method``, ``eta_has_effect`` and ``per_eta``: a
+        ``surface_unit``, ``method``, ``eta_has_effect``, ``same_for_every_eta``
+        (:func:`same_for_every_eta`; then every ``per_eta`` entry holds the same
+        figures) and ``per_eta``: a
         list with, per eta, ``eta``, ``total_orientation`` and (with several
         orientations) ``per_orientation`` (a list, 1-based
         ``orientation_index`` and ``label``). Each entry holds
@@ -133,8 +137,12 @@ def workspace_geometry(result: WorkspaceResult) -> dict[str, Any]:
     dim = len(act)
     vu, su = _units(dim)
     O = grid.orientations.shape[0]
-    per_eta = []
+    same = same_for_every_eta(result)
+    per_eta: list[dict[str, Any]] = []
     for e, eta in enumerate(result.etas):
+        if same and per_eta:  # the same point set: the same figures (computed once)
+            per_eta.append({**per_eta[0], "eta": float(eta)})
+            continue
         feas = result.feasible[e]
         item: dict[str, Any] = {"eta": float(eta),
                                 "total_orientation": {"label": total_orientation_label(grid),
@@ -146,7 +154,18 @@ def workspace_geometry(result: WorkspaceResult) -> dict[str, Any]:
     return {"kind": str(getattr(result, "kind", "feasible")), "dimension": dim,
             "axes": [grid.axis_names[j] for j in act], "volume_unit": vu,
             "surface_unit": su, "method": _METHOD, "eta_has_effect": result.eta_has_effect,
-            "per_eta": per_eta}
+            "same_for_every_eta": same, "per_eta": per_eta}
+
+
+def same_for_every_eta(result: WorkspaceResult) -> bool:
+    """True if every eta gives the same workspace (per orientation).
+
+    Feasibility does not depend on the preload (a distribution inside the limits
+    exists or not), so this holds for every kind up to solver round-off at the
+    workspace's boundary; the volumes and the hull mesh are then the same for every eta.
+    """
+    feas = result.feasible
+    return all(np.array_equal(feas[e], feas[0]) for e in range(1, feas.shape[0]))
 
 
 def _robot_name(robot: Any) -> str | None:
@@ -346,7 +365,9 @@ def save_workspace_geometry(result: WorkspaceResult, out_dir: str | Path, *,
 
     Per eta (``<eta>`` with two decimals, as ``slices_eta<eta>.png``):
 
-    - ``workspace_eta<eta>.stl`` and ``workspace_eta<eta>.ply``: the surface of
+    - ``workspace.stl`` and ``workspace.ply`` when every eta gives the same
+      workspace (:func:`same_for_every_eta`, the rule: feasibility does not depend on
+      the preload), else per eta ``workspace_eta<eta>.stl`` and ``workspace_eta<eta>.ply``: the surface of
       the total orientation workspace (3-D grids only; an empty workspace is
       skipped with one warning);
     - ``section_<plane>_eta<eta>.png`` for each plane of xy, xz, yz whose axes
@@ -380,15 +401,17 @@ def save_workspace_geometry(result: WorkspaceResult, out_dir: str | Path, *,
     if figures and at is not None:
         section_indices(result, 0, at)  # a bad point fails before anything is written
     files: list[Path] = []
+    same = same_for_every_eta(result)
     for e, eta in enumerate(result.etas):
-        if meshes and dim == 3:
+        if meshes and dim == 3 and not (same and e > 0):
             mesh = workspace_mesh(result.total_orientation_feasible[e], grid.axes)
+            stem = "workspace" if same else f"workspace_eta{eta:.2f}"
             if mesh.empty:
-                warnings.warn(f"eta {eta:g}: no position is feasible at every orientation: no mesh written",
-                              UserWarning, stacklevel=2)
+                warnings.warn(f"{'' if same else f'eta {eta:g}: '}no position is feasible at every "
+                              "orientation: no mesh written", UserWarning, stacklevel=2)
             else:
                 for suffix in (".stl", ".ply"):
-                    files.append(mesh.write(out / f"workspace_eta{eta:.2f}{suffix}"))
+                    files.append(mesh.write(out / f"{stem}{suffix}"))
         if figures:
             for plane in planes:
                 fig = plot_workspace_section(result, e, plane, at=at, robot=robot)
@@ -420,10 +443,12 @@ def format_geometry_table(geometry: dict[str, Any]) -> str:
         return "-" if v is None else format_number(v)
 
     rows = []
-    for item in geometry["per_eta"]:
+    same = bool(geometry.get("same_for_every_eta"))
+    for item in geometry["per_eta"][:1] if same else geometry["per_eta"]:
         entries = [item["total_orientation"], *item.get("per_orientation", [])]
         for ent in entries:
-            rows.append([format_number(item["eta"]), ent["label"], str(ent["feasible_positions"]),
+            rows.append(["all" if same and len(geometry["per_eta"]) > 1 else format_number(item["eta"]),
+                         ent["label"], str(ent["feasible_positions"]),
                          num(ent["grid_volume"]), num(ent["mesh_volume"]), num(ent["surface_area"]),
                          num(ent["components"])])
     return markdown_table(header, rows)
