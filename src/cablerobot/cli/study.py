@@ -140,21 +140,10 @@ def run(args: argparse.Namespace) -> int:
     for e in args.eta:
         if not (math.isfinite(e) and 0.0 <= e <= 1.0):
             raise ValueError(f"--eta values must lie in [0, 1], got {e:g}")
-    from cablerobot.studies.path_study import PATH_METHODS, STUDY_METHODS, run_path_study
+    from cablerobot.studies.path_study import PATH_METHODS, check_path_study_options, run_path_study
 
     methods = PATH_METHODS if args.methods is None else tuple(args.methods)
-    for m in methods:
-        if m not in STUDY_METHODS:
-            raise ValueError(f"--methods: unknown method {m!r}; choose from {','.join(STUDY_METHODS)}")
-    if len(set(methods)) != len(methods):
-        raise ValueError(f"--methods: a method is named twice in {','.join(methods)}")
-    if "barycentre" in methods and robot.m - robot.n != 2:
-        raise ValueError(f"--methods: barycentre needs redundancy 2 (a feasible polygon); {robot.name!r} has "
-                         f"m = {robot.m}, n = {robot.n}, redundancy {robot.m - robot.n}")
     every = _every(args.every)
-    for m in every:
-        if m not in STUDY_METHODS:
-            raise ValueError(f"--every: unknown method {m!r}; choose from {','.join(STUDY_METHODS)}")
     method_options = {}
     if args.p is not None:
         if not (math.isfinite(args.p) and args.p >= 1.0):
@@ -165,6 +154,9 @@ def run(args: argparse.Namespace) -> int:
             warnings.warn("--p has no effect: method p_norm is not in --methods", UserWarning, stacklevel=2)
         method_options["p_norm"] = {"p": float(args.p)}
     compare = args.methods is not None
+    # the study's own checks (methods, every, barycentre, limits, ...) before --out is created
+    check_path_study_options(robot, args.eta, f_min, f_max, args.payload, methods, args.cobyla_every,
+                             args.slsqp_every, every or None, method_options or None)
     out = prepare_out_dir(args.out, args.force)
 
     def bar(items, total, desc):

@@ -91,6 +91,7 @@ __all__ = [
     "PathMethod",
     "PathSeries",
     "PathStudyResult",
+    "check_path_study_options",
     "default_path",
     "default_step",
     "path_poses",
@@ -523,7 +524,7 @@ def _strip_batch_index(msg: str) -> str:
     return re.sub(r"\s*at batch index \([0-9, ]*\)", "", msg)
 
 
-def _check_options(
+def check_path_study_options(
     robot: Robot,
     etas: Sequence[float],
     f_min: float | None,
@@ -535,6 +536,15 @@ def _check_options(
     every: Mapping[str, int] | None = None,
     method_options: Mapping[str, Mapping[str, Any]] | None = None,
 ) -> tuple[tuple[float, ...], float, float, tuple[str, ...]]:
+    """Check the options of :func:`run_path_study` before any work (ValueError naming the option).
+
+    Returns
+    -------
+    etas : tuple of float
+    f_min, f_max : float, N
+        The limits used.
+    methods : tuple of str
+    """
     etas_t = tuple(float(e) for e in etas)
     if not etas_t:
         raise ValueError("etas must hold at least one value in [0, 1]")
@@ -554,16 +564,16 @@ def _check_options(
         raise ValueError(f"methods must name at least one of {list(STUDY_METHODS)}")
     for m in meths:
         if m not in STUDY_METHODS:
-            raise ValueError(f"unknown method {m!r}; choose from {list(STUDY_METHODS)}")
+            raise ValueError(f"unknown method {m!r}; choose from {','.join(STUDY_METHODS)}")
     if len(set(meths)) != len(meths):
-        raise ValueError(f"methods must be distinct, got {list(meths)}")
+        raise ValueError(f"methods must be distinct: a method is named twice in {','.join(meths)}")
     if "barycentre" in meths and robot.m - robot.n != 2:
-        raise ValueError(f"method 'barycentre' needs redundancy 2 (a feasible polygon); robot {robot.name!r} "
+        raise ValueError(f"method barycentre needs redundancy 2 (a feasible polygon); robot {robot.name!r} "
                          f"has m = {robot.m} cables, n = {robot.n}, redundancy {robot.m - robot.n}")
     checks = [("cobyla_every", cobyla_every), ("slsqp_every", slsqp_every)]
     for m, v in dict(every or {}).items():
         if m not in STUDY_METHODS:
-            raise ValueError(f"every: unknown method {m!r}; choose from {list(STUDY_METHODS)}")
+            raise ValueError(f"every: unknown method {m!r}; choose from {','.join(STUDY_METHODS)}")
         checks.append((f"every[{m!r}]", v))
     for name, v in checks:
         if isinstance(v, bool) or not isinstance(v, (int, np.integer, float)) or int(v) != v or v < 1:
@@ -683,7 +693,7 @@ def run_path_study(
         preload_forces,
     )
 
-    etas_t, lo, hi, meths = _check_options(
+    etas_t, lo, hi, meths = check_path_study_options(
         robot, etas, f_min, f_max, payload_mass, methods, cobyla_every, slsqp_every, every, method_options
     )
     from cablerobot.statics.distributions import force_distribution
