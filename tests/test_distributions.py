@@ -2,50 +2,25 @@
 
 from __future__ import annotations
 
-import warnings
-from functools import cache
-
 import numpy as np
 import pytest
 from scipy.optimize import linprog, minimize
 from scipy.spatial import ConvexHull, HalfspaceIntersection
-from tests.fuzz.strategies import ROOT
+from tests.fuzz.strategies import inner_poses, named_robot
 
 import cablerobot as cr
 from cablerobot.errors import ModelError
 from cablerobot.statics.distributions import METHODS, force_distribution
 from cablerobot.statics.feasibility import force_distribution_exists
 
-DATA = ROOT.parent / "shared" / "data"
 ROBOTS = ("copacabana", "planar4", "pointmass4", "wirex:CoGiRo.wcrfx", "caspr:CAROCA")
 
 
-@cache
-def _robot(name: str) -> cr.Robot:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if name.startswith("wirex:"):
-            return cr.load_robot(DATA / "wirex" / name[6:])
-        if name.startswith("caspr:"):
-            return cr.load_robot(DATA / "caspr" / name[6:])
-        return cr.load_robot(name)
+_robot = named_robot
 
 
 def _poses(robot: cr.Robot, k: int, seed: int) -> np.ndarray:
-    """``k`` random poses in the inner part of the frame box (suspended robots: below the anchors)."""
-    rng = np.random.default_rng(seed)
-    a = robot.frame_anchors
-    c, span = a.mean(axis=0), np.ptp(a, axis=0)
-    lo, hi = c - 0.2 * span, c + 0.2 * span
-    if span[2] < 0.5 and robot.motion_pattern in ("3R3T", "3T"):  # suspended: all anchors at one height
-        lo[2], hi[2] = a[:, 2].max() - 2.0, a[:, 2].max() - 1.0
-    if robot.pose_size == 3 and robot.motion_pattern != "3T":  # planar [x, y, phi]
-        pos = rng.uniform(lo[:2], hi[:2], (k, 2))
-        return np.column_stack([pos, rng.uniform(-0.1, 0.1, k)])
-    pos = rng.uniform(lo, hi, (k, 3))
-    if robot.pose_size == 3:
-        return pos
-    return np.column_stack([pos, rng.uniform(-0.05, 0.05, (k, 3))])
+    return inner_poses(robot, k, np.random.default_rng(seed))
 
 
 def _case(name: str, k: int = 6, seed: int = 1):

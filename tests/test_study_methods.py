@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
-import warnings
 from functools import cache
 
 import numpy as np
 import pytest
 from scipy.linalg import null_space
 from scipy.optimize import linprog
-from tests.fuzz.strategies import ROOT
+from tests.fuzz.strategies import inner_poses, named_robot
 
 import cablerobot as cr
 from cablerobot.cli.main import main
@@ -22,21 +21,12 @@ from cablerobot.studies.path_study import ETA_METHODS, PATH_METHODS, STUDY_METHO
 from cablerobot.studies.path_summary import format_path_summary, summarize_path_study
 from cablerobot.studies.report_utils import write_json
 
-DATA = ROOT.parent / "shared" / "data"
 ROBOTS = ("copacabana", "planar4", "pointmass4", "wirex:CoGiRo.wcrfx", "caspr:CAROCA")
 #: robots whose frame is not suspended: the uniform preload direction d is far from zero
 UNSUSPENDED = ("copacabana", "planar4", "pointmass4")
 
 
-@cache
-def _robot(name: str) -> cr.Robot:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        if name.startswith("wirex:"):
-            return cr.load_robot(DATA / "wirex" / name[6:])
-        if name.startswith("caspr:"):
-            return cr.load_robot(DATA / "caspr" / name[6:])
-        return cr.load_robot(name)
+_robot = named_robot
 
 
 @cache
@@ -44,17 +34,7 @@ def _case(name: str, k: int = 60, seed: int = 3):
     """``k`` random poses in the inner frame box (suspended: 1-2 m below the anchors), 0-150 kg payload."""
     robot = _robot(name)
     rng = np.random.default_rng(seed)
-    a = robot.frame_anchors
-    c, span = a.mean(axis=0), np.ptp(a, axis=0)
-    lo, hi = c - 0.2 * span, c + 0.2 * span
-    if span[2] < 0.5 and robot.motion_pattern in ("3R3T", "3T"):
-        lo[2], hi[2] = a[:, 2].max() - 2.0, a[:, 2].max() - 1.0
-    if robot.pose_size == 3 and robot.motion_pattern != "3T":
-        poses = np.column_stack([rng.uniform(lo[:2], hi[:2], (k, 2)), rng.uniform(-0.1, 0.1, k)])
-    elif robot.pose_size == 3:
-        poses = rng.uniform(lo, hi, (k, 3))
-    else:
-        poses = np.column_stack([rng.uniform(lo, hi, (k, 3)), rng.uniform(-0.05, 0.05, (k, 3))])
+    poses = inner_poses(robot, k, rng)
     payload = rng.uniform(0.0, 150.0, k)
     w = np.stack([cr.gravity_wrench(robot, p, payload_mass=float(q)) for p, q in zip(poses, payload,
                                                                                       strict=True)])

@@ -57,6 +57,38 @@ def robot(name: str) -> cr.Robot:
 
 
 @cache
+def named_robot(name: str) -> cr.Robot:
+    """A bundled robot or ``"wirex:FILE.wcrfx"`` / ``"caspr:MODEL"`` from ``../shared/data``, loaded once
+    (the loaders' notes about missing data silenced)."""
+    import warnings
+
+    data = ROOT.parent / "shared" / "data"
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for prefix in ("wirex", "caspr"):
+            if name.startswith(prefix + ":"):
+                return cr.load_robot(data / prefix / name[len(prefix) + 1:])
+        return cr.load_robot(name)
+
+
+def inner_poses(r: cr.Robot, k: int, rng: np.random.Generator) -> np.ndarray:
+    """``k`` random poses in the inner part of the frame box (a suspended robot: 1-2 m below its anchors),
+    small rotations; ``(k, r.pose_size)``."""
+    a = r.frame_anchors
+    c, span = a.mean(axis=0), np.ptp(a, axis=0)
+    lo, hi = c - 0.2 * span, c + 0.2 * span
+    if span[2] < 0.5 and r.motion_pattern in ("3R3T", "3T"):  # suspended: all anchors at one height
+        lo[2], hi[2] = a[:, 2].max() - 2.0, a[:, 2].max() - 1.0
+    if r.pose_size == 3 and r.motion_pattern != "3T":  # planar [x, y, phi]
+        pos = rng.uniform(lo[:2], hi[:2], (k, 2))
+        return np.column_stack([pos, rng.uniform(-0.1, 0.1, k)])
+    pos = rng.uniform(lo, hi, (k, 3))
+    if r.pose_size == 3:
+        return pos
+    return np.column_stack([pos, rng.uniform(-0.05, 0.05, (k, 3))])
+
+
+@cache
 def _base_dict(name: str) -> dict[str, Any]:
     return robot_to_dict(robot(name))
 
