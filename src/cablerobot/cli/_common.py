@@ -143,6 +143,25 @@ def robot_for_scenario(robot_arg: str | None, scenario: Any) -> str:
     return scenario.robot
 
 
+def add_clearance_argument(parser: argparse.ArgumentParser, note: str = "") -> None:
+    """Add ``--clearance M`` (default 0) of the interference check; ``note`` ends its help text."""
+    parser.add_argument(
+        "--clearance",
+        type=float,
+        default=0.0,
+        metavar="M",
+        help="smallest allowed distance between two cables and between a cable and an obstacle, m "
+        f"(default 0: crossing or touching){note}",
+    )
+
+
+def check_clearance(value: float) -> float:
+    """``--clearance`` checked before any computation (ValueError naming the option)."""
+    if not (math.isfinite(value) and value >= 0.0):
+        raise ValueError(f"--clearance must be a distance >= 0 m, got {value}")
+    return float(value)
+
+
 def add_out_arguments(parser: argparse.ArgumentParser, default: str) -> None:
     """``--out DIR`` and ``--force``."""
     parser.add_argument("--out", default=default, help=f"output folder (default: {default})")

@@ -14,7 +14,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from cablerobot.cli._common import add_robot_argument, load_cli_robot, parse_pose
+from cablerobot.cli._common import (
+    add_clearance_argument,
+    add_robot_argument,
+    check_clearance,
+    load_cli_robot,
+    parse_pose,
+)
 
 if TYPE_CHECKING:
     from cablerobot.model.robot import Robot
@@ -61,14 +67,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="pulley",
         help="kinematic model (default: pulley; standard ignores the pulleys)",
     )
-    p.add_argument(
-        "--clearance",
-        type=float,
-        default=0.0,
-        metavar="M",
-        help="smallest allowed distance between two cables and between a cable and an obstacle, m "
-        "(default 0: only crossing or touching cables and cables meeting an obstacle are reported)",
-    )
+    add_clearance_argument(p, "; the interference section after the tables reports them")
     p.set_defaults(func=run)
 
 
@@ -191,8 +190,7 @@ def format_kinematics(robot: Robot, pose: np.ndarray, model: str = "pulley") -> 
 def run(args: argparse.Namespace) -> int:
     robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
     pose = parse_pose(args.pose, args.degrees, robot)
-    if not (np.isfinite(args.clearance) and args.clearance >= 0.0):  # before any computation
-        raise ValueError(f"--clearance must be a distance >= 0 m, got {args.clearance}")
+    check_clearance(args.clearance)  # before any computation
     print(format_kinematics(robot, np.array(pose), args.model))
     print()
     print(format_interference(robot, np.array(pose), args.clearance))

@@ -22,7 +22,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
-from cablerobot.cli._common import add_robot_argument
+from cablerobot.cli._common import add_clearance_argument, add_robot_argument, check_clearance
 
 __all__ = ["check_out_file", "register", "run"]
 
@@ -102,15 +102,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="FILE.png",
         help="also write the scene as a static PNG (matplotlib; with --log: at the first run's load)",
     )
-    p.add_argument(
-        "--clearance",
-        type=float,
-        default=0.0,
-        metavar="M",
-        help="smallest allowed distance between two cables and between a cable and an obstacle, m "
-        "(default 0: crossing or touching); interfering cables are marked at the shown pose "
-        "(with --log: in the --png only)",
-    )
+    add_clearance_argument(
+        p, "; interfering cables are marked at the shown pose (with --log: in the --png only)")
     p.add_argument("--force", action="store_true", help="replace existing output files")
     p.set_defaults(func=run)
 
@@ -197,8 +190,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--frames must be at least 2, got {args.frames}")
     if not (np.isfinite(args.payload) and args.payload >= 0):
         raise ValueError(f"--payload must be a mass >= 0 kg, got {args.payload}")
-    if not (np.isfinite(args.clearance) and args.clearance >= 0):
-        raise ValueError(f"--clearance must be a distance >= 0 m, got {args.clearance}")
+    check_clearance(args.clearance)
 
     from cablerobot.viz import build_scene
     from cablerobot.viz.plotly_scene import scene_figure, write_html
