@@ -17,6 +17,8 @@ import math
 
 import numpy as np
 
+from cablerobot.kinematics.fast import _ik_numpy
+
 __all__ = [
     "check_encoders",
     "check_forces",
@@ -162,42 +164,14 @@ def ik_structure(pose, a, b, RA, rp, R, l, u, rb, AT) -> int:
 
 
 def ik_structure_np(y, a, b, RA, rp, l, AT) -> int:
-    """Vectorised :func:`ik_structure` at one spatial pose ``y`` (6,) (same formulas and checks).
+    """Vectorised :func:`ik_structure` at one spatial pose ``y`` (6,): the numpy pulley IK of
+    :mod:`cablerobot.kinematics.fast` (same formulas and checks, swivel tolerance 1e-12).
 
-    Writes ``l`` (m,) and ``AT`` (6, m); returns -1, or the first cable whose geometry is
+    Writes ``l`` (m,) and ``AT`` (6, m); returns -1, or a cable whose geometry is
     undefined (then ``l``, ``AT`` are not written).
     """
-    R = np.empty((3, 3))
-    euler_matrix(y[3], y[4], y[5], R)
-    rb = b @ R.T
-    p = y[:3] + rb
-    d = p - a
-    v = np.einsum("mji,mj->mi", RA, d)
-    has = rp > 0.0
-    rho = np.hypot(v[:, 0], v[:, 1])
-    rho_s = np.where(has, rho, 1.0)
-    BM = np.sqrt((rho - rp) ** 2 + v[:, 2] ** 2)
-    plain = np.sqrt(np.einsum("mi,mi->m", d, d))
-    bad = np.where(has, (rho < 1e-12) | (BM <= rp), plain <= 0.0)
-    if bad.any():
-        return int(np.argmax(bad))
-    BMs = np.where(has, BM, 1.0)
-    lf = np.sqrt(np.maximum(BMs * BMs - rp * rp, 0.0))
-    c1, s1 = lf / BMs, rp / BMs
-    c2, s2 = v[:, 2] / BMs, (rho - rp) / BMs
-    cb, sb = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
-    beta = np.mod(np.arctan2(sb, cb), 2.0 * math.pi)
-    loc_r = rp * (1.0 - cb)
-    loc = np.stack([v[:, 0] / rho_s * loc_r, v[:, 1] / rho_s * loc_r, rp * sb], axis=-1)
-    C = a + np.einsum("mij,mj->mi", RA, loc)
-    lfs = np.where(has, lf, 1.0)
-    u = np.where(has[:, None], (C - p) / lfs[:, None], -d / np.where(has, 1.0, plain)[:, None])
-    l[:] = np.where(has, lf + rp * beta, plain)
-    AT[:3] = u.T
-    AT[3] = rb[:, 1] * u[:, 2] - rb[:, 2] * u[:, 1]
-    AT[4] = rb[:, 2] * u[:, 0] - rb[:, 0] * u[:, 2]
-    AT[5] = rb[:, 0] * u[:, 1] - rb[:, 1] * u[:, 0]
-    return -1
+    code = _ik_numpy(y, a, b, rp, RA, 0, 1e-12, l, AT)
+    return -1 if code == 0 else code % 1000
 
 
 def fk_gauss_newton(lengths, guess, a, b, RA, rp, iterations, tol, out) -> float:
