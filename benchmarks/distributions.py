@@ -11,7 +11,7 @@ robot: the feasible share (beside the LP oracle's, :func:`cablerobot.force_distr
 time per pose (median and range over ``--repeats`` calls; COBYLA on a tenth of the poses, it takes ~60 ms
 each). Every method of ``METHODS`` is a row, the energy-efficient closed forms ``cfee`` / ``acfee`` included,
 with the mean force sum over the feasible poses (what the energy-efficient methods lower).
-A robot ``wirex:FILE`` / ``caspr:NAME`` is read from ``../shared/data``.
+A robot ``wirex:FILE`` / ``caspr:NAME`` is read from the repository's ``tests/data/community``.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np  # noqa: E402
 import cablerobot as cr  # noqa: E402
 from cablerobot.statics.distributions import METHODS  # noqa: E402
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "community"
 
 
 def _robot(name: str) -> cr.Robot:

@@ -35,7 +35,7 @@ from cablerobot.analysis.workspace_hull import grid_volume, workspace_mesh  # no
 from cablerobot.analysis.wrench_sets import WrenchSet  # noqa: E402
 from cablerobot.model.obstacles import BoxObstacle, MeshObstacle, TriangleMesh  # noqa: E402
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "community"
 
 
 def _timed(fn, repeats: int) -> list[float]:

@@ -6,10 +6,10 @@ import argparse
 import os
 from pathlib import Path
 
-#: the community robot files next to the repository (``../shared/data``), if present
-SHARED_DATA = Path(
-    os.environ.get("CABLEROBOT_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
-)
+#: community robot files (WireX ``wirex/*.wcrfx``, CASPR ``caspr/MODEL/``): the repository's copies in
+#: ``tests/data/community``, or another folder of that layout given by ``CABLEROBOT_COMMUNITY_DATA``
+_REPOSITORY_COPY = Path(__file__).resolve().parents[1] / "tests" / "data" / "community"
+COMMUNITY_DATA = Path(os.environ.get("CABLEROBOT_COMMUNITY_DATA", _REPOSITORY_COPY))
 
 
 def parse_args(doc: str, name: str) -> argparse.Namespace:

@@ -7,8 +7,9 @@ What it shows
 2. ``cr.load_robot`` on that file, the summary ``cablerobot info`` prints, cable lengths and the structure
    matrix ``A^T`` at a pose, the exact preload for gravity (``A^T f = w_c`` checked), and the same robot
    saved again with ``cr.save_robot`` and reloaded (a round trip).
-3. A WireX ``.wcrfx`` file and a CASPR model from ``../shared/data`` (if that folder is there; else that
-   part is skipped with a message), loaded with the same ``cr.load_robot``.
+3. A WireX ``.wcrfx`` file and a CASPR model from the repository's ``tests/data/community`` (or the folder
+   ``CABLEROBOT_COMMUNITY_DATA`` names; a folder without them skips that part with a message), loaded with
+   the same ``cr.load_robot``.
 
 Run it
 ------
@@ -19,7 +20,7 @@ Run it
 from __future__ import annotations
 
 import numpy as np
-from _common import SHARED_DATA, parse_args
+from _common import COMMUNITY_DATA, parse_args
 
 import cablerobot as cr
 from cablerobot.cli.info import format_robot_summary
@@ -99,13 +100,13 @@ def main() -> None:
     out.append(f"  saved and reloaded: {saved.name} gives the same anchors and lengths")
 
     # community files: WireX (.wcrfx) and CASPR (a folder with *_cables.xml)
-    wirex = first_file(SHARED_DATA / "wirex", "COPacabana*.wcrfx") or first_file(
-        SHARED_DATA / "wirex", "*.wcrfx"
+    wirex = first_file(COMMUNITY_DATA / "wirex", "COPacabana*.wcrfx") or first_file(
+        COMMUNITY_DATA / "wirex", "*.wcrfx"
     )
-    caspr = first_file(SHARED_DATA / "caspr", "*/*_cables.xml")
+    caspr = first_file(COMMUNITY_DATA / "caspr", "*/*_cables.xml")
     for label, f in (("WireX", wirex), ("CASPR", caspr)):
         if f is None:
-            out.append(f"\n{label}: no file under {SHARED_DATA}; skipped (put the community data there)")
+            out.append(f"\n{label}: no file under {COMMUNITY_DATA}; skipped (put the community data there)")
             continue
         other = cr.load_robot(f)
         out += ["", f"{label} file {f.name}: {other.name}, {other.motion_pattern}, m = {other.m}, "

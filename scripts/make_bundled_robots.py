@@ -1,6 +1,6 @@
 """Regenerate the bundled robot files in src/cablerobot/data/ (run from the project root).
 
-COPacabana comes from ../shared/data/copacabana_handling_2016.json with the
+COPacabana comes from tests/data/community/copacabana_handling_2016.json with the
 paper's platform mass (13.9 kg) and force limits ([50, 700] N) and the
 project's documented assumptions for the data the set lacks (see
 docs/robot-format.md, "Bundled robots").
@@ -19,7 +19,7 @@ DATA = ROOT / "src" / "cablerobot" / "data"
 
 
 def copacabana() -> dict:
-    src = json.loads((ROOT.parent / "shared" / "data" / "copacabana_handling_2016.json").read_text())
+    src = json.loads((ROOT / "tests" / "data" / "community" / "copacabana_handling_2016.json").read_text())
     m = src["paper_platform_mass_kg"]
     # The data set's inertia is a placeholder; assume a box 0.44 x 0.43 x 1.0 m of the platform's mass.
     wx, wy, h = 0.44, 0.43, 1.0

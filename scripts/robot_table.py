@@ -1,10 +1,10 @@
-"""Print the markdown table of every robot file in ``../shared/data`` and the bundled robots.
+"""Print the markdown table of every community robot file (``tests/data/community``) and the bundled robots.
 
 Columns: file, m, n, motion pattern, the warnings its import gives (one line each, shortened), and the
 feasible share of the default workspace grid (``WorkspaceGrid.default``, no rotation, no payload, the
 robot's limits) at eta = 0.5. The table in ``docs/robot-format.md`` ("Robots tested") is its output::
 
-    .venv/bin/python scripts/robot_table.py [--data ../shared/data]
+    .venv/bin/python scripts/robot_table.py [--data tests/data/community]
 """
 
 from __future__ import annotations
@@ -45,7 +45,8 @@ def _row(source: str, label: str) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--data", default=str(Path(__file__).resolve().parents[2] / "shared" / "data"))
+    community = Path(__file__).resolve().parents[1] / "tests" / "data" / "community"
+    parser.add_argument("--data", default=str(community))
     args = parser.parse_args()
     data = Path(args.data)
     sources = [(name, f"bundled `{name}`") for name in cr.bundled_robots()]

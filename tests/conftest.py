@@ -1,17 +1,37 @@
-"""Shared fixtures: the path to ``../shared`` and the bundled robots with interior pose samplers."""
+"""Shared fixtures: the repository's copy of the community robot files and the bundled robots with interior
+pose samplers."""
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import COMMUNITY
 
 from cablerobot import Robot, load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED = ROOT.parent / "shared"
+
+# ---- the suite never reads ../shared: a fresh clone has none; its data are in tests/data/community ----
+_OUTSIDE = os.path.join(str(ROOT.parent), "shared")
+_WATCHED_EVENTS = frozenset({"open", "os.listdir", "os.scandir"})
+
+
+def _refuse_shared(event: str, args: tuple) -> None:
+    """Audit hook: opening or listing anything under ``../shared`` fails the test that does it."""
+    if event not in _WATCHED_EVENTS or not args or not isinstance(args[0], (str, os.PathLike)):
+        return
+    path = os.path.abspath(os.fspath(args[0]))
+    if path == _OUTSIDE or path.startswith(_OUTSIDE + os.sep):
+        raise PermissionError(f"a test read {path}: a fresh clone has no ../shared; use the copies in "
+                              "tests/data/community (tests/community_data.py)")
+
+
+sys.addaudithook(_refuse_shared)
 
 #: per bundled robot: (low, high) of a box of interior poses, in the robot's pose convention (m, rad)
 INTERIOR_BOXES: dict[str, tuple[list[float], list[float]]] = {
@@ -22,11 +42,9 @@ INTERIOR_BOXES: dict[str, tuple[list[float], list[float]]] = {
 
 
 @pytest.fixture(scope="session")
-def shared_dir() -> Path:
-    """``../shared`` relative to the project root (design notes and data)."""
-    if not SHARED.is_dir():
-        pytest.skip(f"{SHARED} not available")
-    return SHARED
+def community_dir() -> Path:
+    """``tests/data/community``: the WireX and CASPR robot files and the WireX reference values."""
+    return COMMUNITY
 
 
 @pytest.fixture(scope="session")
@@ -87,8 +105,6 @@ def pulley_robot(request: pytest.FixtureRequest) -> Robot:
 
 
 # ---- hypothesis profiles (fuzz tests, tests/fuzz/strategies.py scales budgets by max_examples / 100) ----
-import os  # noqa: E402
-
 from hypothesis import settings  # noqa: E402
 
 settings.register_profile("ci", max_examples=100, derandomize=True, deadline=None, print_blob=True)

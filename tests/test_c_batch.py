@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import COMMUNITY as DATA
 
 import cablerobot as cr
 from cablerobot import _ccore
@@ -40,7 +41,6 @@ from cablerobot.statics.exact import FEAS_RTOL, minimax_forces, preload_exact, p
 from cablerobot.statics.nullspace import RANK_TOL, pseudo_inverse_and_nullspace_qr
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
 
 pytestmark = pytest.mark.skipif(not _ccore.available(), reason="C core not built")
 
@@ -55,8 +55,6 @@ K_TOL = 1e-12
 
 
 def _load(path: Path) -> cr.Robot:
-    if not path.exists():
-        pytest.skip(f"robot data {path} not found")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return cr.load_robot(path)

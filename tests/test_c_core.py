@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import COMMUNITY as DATA
 
 import cablerobot as cr
 from cablerobot.errors import PoseError
@@ -34,7 +35,6 @@ from cablerobot.kinematics.inverse import cable_geometry, structure_matrix_from_
 from cablerobot.statics.exact import FEAS_RTOL, preload_exact
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
 _spec = importlib.util.spec_from_file_location("cr_ctypes", ROOT / "tests" / "c" / "cr_ctypes.py")
 cc = importlib.util.module_from_spec(_spec)
 sys.modules["cr_ctypes"] = cc
@@ -59,8 +59,6 @@ PY_STATUS = {"optimal": OK, "infeasible": INFEASIBLE, "violated": ITER_CAP, "fea
 
 
 def _load(path: Path) -> cr.Robot:
-    if not path.exists():
-        pytest.skip(f"robot data {path} not found")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return cr.load_robot(path)

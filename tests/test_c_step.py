@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import COMMUNITY as DATA
 
 from cablerobot import _ccore, cable_lengths, load_robot, motor_angles_from_lengths
 from cablerobot.control import ApcController, SampledReference, StdController, SupervisorOptions
@@ -29,7 +30,6 @@ ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.skipif(not _ccore.available(), reason=f"C core not built: {_ccore.reason()}")
 
 RTOL = 1e-9
-DATA = ROOT.parent / "shared" / "data"
 ENDLESSZ = DATA / "wirex" / "EndlessZ-PaperIAK2013.wcrfx"  # 9 cables, n = 6: redundancy 3
 
 #: t (s) at which the recorded C controllers hand over to Python on purpose (None: never)
@@ -307,9 +307,6 @@ def test_singular_structure_matrix_stays_in_c():
 
 
 def _endlessz():
-    pytest.importorskip("scipy")
-    if not ENDLESSZ.exists():
-        pytest.skip("community robot files not present")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return load_robot(ENDLESSZ)

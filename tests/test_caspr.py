@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import CASPR_DIR
 
 from cablerobot import ModelError, cable_lengths, load_robot
 from cablerobot.model.caspr import (
@@ -31,9 +32,7 @@ from cablerobot.model.caspr import (
 )
 
 ROOT = Path(__file__).resolve().parents[1]
-CASPR_DIR = ROOT.parent / "shared" / "data" / "caspr"
-FOLDERS = sorted(p for p in CASPR_DIR.iterdir() if p.is_dir()) if CASPR_DIR.is_dir() else []
-needs_data = pytest.mark.skipif(not FOLDERS, reason=f"{CASPR_DIR} not available")
+FOLDERS = sorted(p for p in CASPR_DIR.iterdir() if p.is_dir())
 
 
 def _quiet(fn, *args, **kwargs):
@@ -147,7 +146,6 @@ def _all_sets():
 _PATTERN = {"SPATIAL_EULER_XYZ": "3R3T", "PLANAR_XY": "1R2T", "PLANAR_YZ": "1R2T", "P_XY": "2T", "P_XZ": "2T"}
 
 
-@needs_data
 @pytest.mark.parametrize("folder", FOLDERS, ids=[f.name for f in FOLDERS])
 def test_every_model_loads_by_folder_and_by_file(folder):
     cables_file = next(folder.glob("*_cables.xml"))
@@ -168,7 +166,6 @@ def test_every_model_loads_by_folder_and_by_file(folder):
     np.testing.assert_allclose(cable_lengths(by_folder, pose), cable_lengths(by_file, pose), rtol=0, atol=0)
 
 
-@needs_data
 @pytest.mark.parametrize(("folder", "set_id"), list(_all_sets()))
 def test_every_cable_set_matches_caspr_lengths(folder, set_id):
     """Lengths at q_initial and at rotated/shifted poses equal CASPR's formula on the raw XML."""
@@ -194,7 +191,6 @@ def test_every_cable_set_matches_caspr_lengths(folder, set_id):
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * span, err_msg=str(q))
 
 
-@needs_data
 def test_cable_set_selection_and_unknown_id():
     folder = CASPR_DIR / "Example_spatial"
     assert _quiet(load_robot, folder).m == 7  # default_cable_set="basic_7_cables"
@@ -212,7 +208,6 @@ def test_cable_set_selection_and_unknown_id():
     assert info.default_cable_set == "basic_7_cables" and info.joint_type == "SPATIAL_EULER_XYZ"
 
 
-@needs_data
 def test_units_are_kept_fast_is_600_m_wide():
     fast = _quiet(load_robot, CASPR_DIR / "FAST")
     assert fast.platform_mass == pytest.approx(30091.8)
@@ -221,7 +216,6 @@ def test_units_are_kept_fast_is_600_m_wide():
     np.testing.assert_allclose(fast.EA, fast.f_max / IDEAL_CABLE_STRAIN)  # ideal cables: 1 % strain at f_max
 
 
-@needs_data
 def test_stiffness_and_approximation_warnings():
     folder = CASPR_DIR / "2_DoF_VSD"
     linear = _quiet(load_robot, folder, cable_set="basic_linear")
@@ -247,7 +241,6 @@ def test_stiffness_and_approximation_warnings():
     assert planar.m == 4
 
 
-@needs_data
 def test_rotating_pulleys_map_to_the_pulley_model():
     robot = _quiet(load_robot, CASPR_DIR / "CAROCA", cable_set="with_rotating_pulleys")
     np.testing.assert_array_equal(robot.pulley_radii, 0.045)
@@ -257,7 +250,6 @@ def test_rotating_pulleys_map_to_the_pulley_model():
     assert not plain.has_pulleys
 
 
-@needs_data
 def test_com_location_is_the_cog_and_joint_attachments_are_not_offset():
     # both files give a non-zero com_location and attachment_reference="joint"
     for name, set_id in (("IPAnema_2", "original"), ("ACROBOT", "original")):

@@ -48,9 +48,9 @@ def test_info_other_bundled(capsys, name, size):
     assert "none (standard model)" in out
 
 
-def test_info_wirex_file_prints_defaults_as_one_warning_line(capsys, shared_dir):
+def test_info_wirex_file_prints_defaults_as_one_warning_line(capsys, community_dir):
     code, out, err = _run(
-        capsys, ["info", str(shared_dir / "data" / "wirex" / "COPacabana_Handling_2016.wcrfx")]
+        capsys, ["info", str(community_dir / "wirex" / "COPacabana_Handling_2016.wcrfx")]
     )
     assert code == 0
     assert "m=8 n=6 redundancy 2" in out
@@ -69,8 +69,8 @@ def _table(out):
     return rows
 
 
-def test_kinematics_matches_wirex_reference(capsys, shared_dir):
-    case = json.loads((shared_dir / "data" / "wirex_reference_copacabana.json").read_text())["poses"][2]
+def test_kinematics_matches_wirex_reference(capsys, community_dir):
+    case = json.loads((community_dir / "wirex_reference_copacabana.json").read_text())["poses"][2]
     pose = [*case["pose_xyz_m"], *case["pose_abc_deg"]]
     code, out, err = _run(capsys, ["kinematics", "copacabana", "--pose", *map(str, pose), "--degrees"])
     assert code == 0 and err == ""
@@ -87,8 +87,8 @@ def test_kinematics_matches_wirex_reference(capsys, shared_dir):
     np.testing.assert_allclose(AT, case["structure_matrix_pulley_AT"], atol=1e-5)
 
 
-def test_kinematics_standard_model_and_radians(capsys, shared_dir):
-    case = json.loads((shared_dir / "data" / "wirex_reference_copacabana.json").read_text())["poses"][1]
+def test_kinematics_standard_model_and_radians(capsys, community_dir):
+    case = json.loads((community_dir / "wirex_reference_copacabana.json").read_text())["poses"][1]
     pose = [*case["pose_xyz_m"], *np.radians(case["pose_abc_deg"])]
     code, out, _ = _run(
         capsys, ["kinematics", "copacabana", "--model", "standard", "--pose", *map(str, pose)]

@@ -299,8 +299,8 @@ def test_motion_pattern_on_a_bundled_robot_is_one_line(capsys):
     _one_line_error(err, "motion_pattern")
 
 
-def test_study_prints_robot_file_warnings_as_one_line_each(shared_dir, tmp_path, capsys):
-    path = shared_dir / "data" / "wirex" / "COPacabana_Handling_2016.wcrfx"
+def test_study_prints_robot_file_warnings_as_one_line_each(community_dir, tmp_path, capsys):
+    path = community_dir / "wirex" / "COPacabana_Handling_2016.wcrfx"
     code, _, err = _run(capsys, ["study", str(path), "--from", "0", "0", "1", "0", "0", "0", "--to", "0", "0",
                                  "1.02", "0", "0", "0", "--step", "0.01", "--methods", "exact",
                                  "--no-progress", "--out", str(tmp_path / "o")])
@@ -309,8 +309,8 @@ def test_study_prints_robot_file_warnings_as_one_line_each(shared_dir, tmp_path,
     assert "UserWarning" not in err
 
 
-def test_planar_wirex_file_with_motion_pattern_override(shared_dir, capsys):
-    path = shared_dir / "data" / "wirex" / "2DIPAnema2.wcrfx"
+def test_planar_wirex_file_with_motion_pattern_override(community_dir, capsys):
+    path = community_dir / "wirex" / "2DIPAnema2.wcrfx"
     code, out, err = _run(capsys, ["info", str(path), "--motion-pattern", "1R2T"])
     assert code == 0, err
     assert "m=4 n=3 redundancy 1" in out and "1R2T" in out
@@ -405,8 +405,8 @@ def test_info_on_bundled_robots(capsys, name):
     assert "internal (nullspace) force" in out
 
 
-def test_info_on_a_wirex_file(shared_dir, capsys):
-    path = shared_dir / "data" / "wirex" / "CoGiRo.wcrfx"
+def test_info_on_a_wirex_file(community_dir, capsys):
+    path = community_dir / "wirex" / "CoGiRo.wcrfx"
     code, out, err = _run(capsys, ["info", str(path)])
     assert code == 0, err
     with pytest.warns(UserWarning):

@@ -61,11 +61,7 @@ def _check_own_robot(out: Path, stdout: str) -> None:
 
     a, b = cr.load_robot(out / "my_robot.toml"), cr.load_robot(out / "my_robot_saved.toml")
     assert a.m == 8 and a.n == 6 and np.array_equal(a.platform_anchors, b.platform_anchors)
-    shared = ROOT.parent / "shared" / "data"
-    if (shared / "wirex").is_dir():
-        assert "WireX file" in stdout
-    else:
-        assert "WireX: no file" in stdout
+    assert "WireX file" in stdout and "CASPR file" in stdout  # the repository's copies (examples/_common.py)
 
 
 def _check_forces(out: Path, stdout: str) -> None:

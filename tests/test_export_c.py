@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import COMMUNITY as DATA
 
 import cablerobot as cr
 import cablerobot.simulation.runner as runner
@@ -41,7 +42,6 @@ from cablerobot.simulation import load_scenario, run_handling
 from cablerobot.simulation.runner import _force_gains
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
 CC = shutil.which("cc") or shutil.which("gcc")
 MAKE = shutil.which("make")
 needs_cc = pytest.mark.skipif(CC is None or MAKE is None, reason="no C compiler (cc/gcc) or make found")
@@ -540,13 +540,12 @@ def test_cli_refuses_non_empty_out_and_bad_input(tmp_path, capsys):
     assert main(["export-c", str(tmp_path / "nope.toml"), "--out", str(fresh)]) == 2
     _one_error_line(capsys)
     crane = DATA / "caspr" / "NIST_ROBOCRANE"
-    if crane.is_dir():  # m = n: APC refused, STD exported
-        assert main(["export-c", str(crane), "--out", str(fresh)]) == 2
-        assert "APC needs redundant cables" in _one_error_line(capsys)
-        assert main(["export-c", str(crane), "--controller", "std", "--out", str(fresh)]) == 0
-        assert "#define CRP_CONTROLLER_APC 0" in (fresh / "cr_robot_params.h").read_text()
-    else:
-        assert not fresh.exists()
+    assert not fresh.exists()
+    # m = n: APC refused, STD exported
+    assert main(["export-c", str(crane), "--out", str(fresh)]) == 2
+    assert "APC needs redundant cables" in _one_error_line(capsys)
+    assert main(["export-c", str(crane), "--controller", "std", "--out", str(fresh)]) == 0
+    assert "#define CRP_CONTROLLER_APC 0" in (fresh / "cr_robot_params.h").read_text()
 
 
 def test_cli_help(capsys):

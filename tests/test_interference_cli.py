@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from scipy.spatial.distance import cdist
 from scipy.spatial.transform import Rotation
+from tests.community_data import COMMUNITY as DATA
 
 import cablerobot as cr
 from cablerobot.analysis.interference import check_interference
@@ -23,7 +24,6 @@ from cablerobot.cli.main import main
 from cablerobot.model.obstacles import BoxObstacle, MeshObstacle, TriangleMesh
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
 MACARM = DATA / "wirex" / "MACARM.wcrfx"
 POSE = np.array([0.1, -0.1, 1.2, 0.05, 0.0, 0.1])
 #: samples per cable span: spacing below 2 mm on copacabana's spans (< 4 m)
@@ -117,8 +117,6 @@ def test_box_on_a_cable_names_the_cable_and_the_obstacle(tmp_path, capsys) -> No
 
 
 def test_crossing_cables_are_named_by_pair(capsys) -> None:
-    if not MACARM.exists():
-        pytest.skip(f"{MACARM} not available")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         robot = cr.load_robot(str(MACARM))

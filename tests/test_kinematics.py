@@ -27,15 +27,15 @@ FD_STEP = 1e-6  # m or rad
 FD_TOL = 1e-7
 
 
-def _reference_cases(shared_dir):
-    data = json.loads((shared_dir / "data" / "wirex_reference_copacabana.json").read_text())
+def _reference_cases(community_dir):
+    data = json.loads((community_dir / "wirex_reference_copacabana.json").read_text())
     for case in data["poses"]:
         pose = np.r_[case["pose_xyz_m"], np.radians(case["pose_abc_deg"])]
         yield pose, case
 
 
-def test_pulley_model_matches_wirex_reference(copacabana, shared_dir):
-    cases = list(_reference_cases(shared_dir))
+def test_pulley_model_matches_wirex_reference(copacabana, community_dir):
+    cases = list(_reference_cases(community_dir))
     assert len(cases) == 3
     for pose, case in cases:
         geo = cable_geometry(copacabana, pose, "pulley")
@@ -53,8 +53,8 @@ def test_pulley_model_matches_wirex_reference(copacabana, shared_dir):
         )
 
 
-def test_reference_poses_as_one_batch(copacabana, shared_dir):
-    poses, cases = zip(*_reference_cases(shared_dir), strict=True)
+def test_reference_poses_as_one_batch(copacabana, community_dir):
+    poses, cases = zip(*_reference_cases(community_dir), strict=True)
     lengths = cable_lengths(copacabana, np.array(poses))
     assert lengths.shape == (3, 8)
     np.testing.assert_allclose(lengths, [c["cable_lengths_pulley_m"] for c in cases], rtol=0, atol=REF_TOL)

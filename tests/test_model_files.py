@@ -40,11 +40,11 @@ def test_bundled_robots_by_name():
     assert sizes == {"copacabana": (8, 6, "3R3T"), "planar4": (4, 3, "1R2T"), "pointmass4": (4, 3, "3T")}
 
 
-def test_bundled_copacabana_matches_shared_data(copacabana, shared_dir):
-    """Geometry from ../shared/data/copacabana_handling_2016.json, the paper's mass and limits."""
+def test_bundled_copacabana_matches_shared_data(copacabana, community_dir):
+    """Geometry from tests/data/community/copacabana_handling_2016.json, the paper's mass and limits."""
     from cablerobot import rotation_matrix
 
-    src = json.loads((shared_dir / "data" / "copacabana_handling_2016.json").read_text())
+    src = json.loads((community_dir / "copacabana_handling_2016.json").read_text())
     cables = src["cables"]
     np.testing.assert_array_equal(copacabana.frame_anchors, [c["frame_anchor_m"] for c in cables])
     np.testing.assert_array_equal(copacabana.platform_anchors, [c["platform_anchor_m"] for c in cables])

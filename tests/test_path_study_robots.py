@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import CASPR_DIR, WIREX_DIR
 
 from cablerobot import load_robot, structure_matrix
 from cablerobot.cli.main import main
@@ -18,7 +19,6 @@ from cablerobot.studies.path_study import default_path, run_path_study
 from cablerobot.studies.path_summary import format_path_summary, path_study_table, summarize_path_study
 
 ROOT = Path(__file__).resolve().parents[1]
-WIREX = ROOT.parent / "shared" / "data" / "wirex"
 SING_POSE = 1250  # pose (from 0) of the singular pose on FLAT_PATH
 FLAT_PATH = ([0.1, 0.2, 0.75], [0.1, 0.2, 2.75])  # z = 0.75 + k mm: pose 1250 at z = 2.0, the anchor plane
 
@@ -138,9 +138,7 @@ def _robot_2t():
 
 
 def _wirex(name):
-    f = WIREX / f"{name}.wcrfx"
-    if not f.exists():
-        pytest.skip(f"{f} not found")
+    f = WIREX_DIR / f"{name}.wcrfx"
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -217,9 +215,7 @@ def test_default_path_of_a_suspended_robot_runs_below_its_anchors():
 
 @pytest.mark.parametrize("model", ["NIST_ROBOCRANE", "FAST"])
 def test_suspended_caspr_robots_without_redundancy_run_their_default_path(model):
-    folder = ROOT.parent / "shared" / "data" / "caspr" / model
-    if not folder.exists():
-        pytest.skip(f"{folder} not found")
+    folder = CASPR_DIR / model
     try:
         robot, _ = _quiet(load_robot, folder)
     except Exception as exc:  # the CASPR importer is another helper's work in progress

@@ -131,11 +131,9 @@ def test_pattern_definition_and_pose_embedding():
     np.testing.assert_array_equal(reduce_poses(VSD, full), y)
 
 
-def test_caspr_vsd_anchors_match_the_shared_file(shared_dir):
+def test_caspr_vsd_anchors_match_the_community_file(community_dir):
     """The test robot's anchors are those of CASPR's 2_DoF_VSD ``basic`` cable set (read-only data)."""
-    path = shared_dir / "data" / "caspr" / "2_DoF_VSD" / "2_DoF_VSD_cables.xml"
-    if not path.is_file():
-        pytest.skip(f"{path} not available")
+    path = community_dir / "caspr" / "2_DoF_VSD" / "2_DoF_VSD_cables.xml"
     text = re.sub(r"<!DOCTYPE[^>]*>", "", path.read_text())  # an external DTD name only; not resolved
     basic = ET.fromstring(text).find("cable_set[@id='basic']")
     frame = [[float(v) for v in c.find("attachments")[0].findtext("location").split()] for c in basic]

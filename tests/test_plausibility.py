@@ -8,16 +8,14 @@ from __future__ import annotations
 
 import copy
 import warnings
-from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import COMMUNITY as DATA
 
 from cablerobot import load_robot
 from cablerobot.model.plausibility import robot_warnings
 from cablerobot.model.schema import robot_from_dict, robot_to_dict
-
-DATA = Path(__file__).resolve().parents[2] / "shared" / "data"
 
 
 @pytest.fixture(scope="module")

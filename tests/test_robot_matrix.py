@@ -1,4 +1,5 @@
-"""Every robot we know of through every layer: the community files in ``../shared/data``, the bundled ones.
+"""Every robot we know of through every layer: the community files (``tests/data/community``), the bundled
+ones.
 
 Per robot: it loads; its cable lengths at an interior pose equal an independent computation (the pulley's
 leaving point found by root-finding the tangency condition on the pulley circle, not by the package's closed
@@ -15,17 +16,16 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 from scipy.spatial.transform import Rotation
+from tests.community_data import COMMUNITY as DATA
 
 import cablerobot as cr
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
 WIREX = sorted((DATA / "wirex").glob("*.wcrfx"))
 CASPR = sorted(p.parent for p in (DATA / "caspr").glob("*/*_cables.xml"))
 SOURCES = [*cr.bundled_robots(), *(str(p) for p in WIREX), *(str(p) for p in CASPR)]
 IDS = [Path(s).stem if "/" in s else s for s in SOURCES]
 
-pytestmark = pytest.mark.skipif(not WIREX or not CASPR, reason="../shared/data robot files not found")
 
 
 def _load(source: str) -> cr.Robot:

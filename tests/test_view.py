@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import COMMUNITY
 
 import cablerobot as cr
 
@@ -213,10 +214,8 @@ def test_command_checks_before_computing(files, tmp_path, capsys) -> None:
 
 
 def test_every_motion_pattern_and_a_community_robot(tmp_path, capsys) -> None:
-    data = Path(__file__).resolve().parents[1].parent / "shared" / "data"
-    robots = ["planar4", "pointmass4"]
-    community = [data / "wirex" / "IPAnema.wcrfx", data / "caspr" / "Example_point_XZ"]
-    robots += [str(p) for p in community if p.exists()]
+    robots = ["planar4", "pointmass4", str(COMMUNITY / "wirex" / "IPAnema.wcrfx"),
+              str(COMMUNITY / "caspr" / "Example_point_XZ")]
     for k, r in enumerate(robots):
         html = tmp_path / f"r{k}.html"
         code, out, err = _run(["view", r, "--eta", "0.4", "--out", str(html)], capsys)

@@ -14,13 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
+from tests.community_data import COMMUNITY as DATA
 
 import cablerobot as cr
 from cablerobot.viz import build_scene, default_pose, force_scale
 from cablerobot.viz.scene import cable_states, platform_outline, scene_forces
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
 COMMUNITY = [
     *sorted((DATA / "wirex").glob("*.wcrfx")),
     *sorted(p.parent for p in (DATA / "caspr").glob("*/*_cables.xml")),
@@ -127,12 +127,9 @@ def test_default_pose_is_home_or_the_frame_centre() -> None:
         want[:3] = 0.5 * (lo + hi)
         np.testing.assert_allclose(default_pose(robot), want[list(robot.pose_indices)], atol=1e-3)
     # a suspended robot hangs below its anchors, above the floor
-    cogiro = (
-        _load(str(DATA / "wirex" / "CoGiRo.wcrfx")) if (DATA / "wirex" / "CoGiRo.wcrfx").exists() else None
-    )
-    if cogiro is not None:
-        z = default_pose(cogiro)[2]
-        assert 0.0 < z < float(cogiro.frame_anchors[:, 2].min())
+    cogiro = _load(str(DATA / "wirex" / "CoGiRo.wcrfx"))
+    z = default_pose(cogiro)[2]
+    assert 0.0 < z < float(cogiro.frame_anchors[:, 2].min())
 
 
 def test_platform_outline_of_flat_solid_and_point_platforms() -> None:
@@ -326,9 +323,8 @@ def test_highlighted_pair_is_the_pair_of_check_interference() -> None:
 
     cases = [(cr.load_robot("copacabana"), OBSTACLE_POSE, 0.2)]  # with a clearance: several pairs
     macarm = DATA / "wirex" / "MACARM.wcrfx"
-    if macarm.exists():  # at its centre its cables cross: 1/5, 2/6, 3/7, 4/8
-        robot = _load(str(macarm))
-        cases.append((robot, default_pose(robot), 0.0))
+    robot = _load(str(macarm))  # at its centre its cables cross: 1/5, 2/6, 3/7, 4/8
+    cases.append((robot, default_pose(robot), 0.0))
     for robot, pose, clearance in cases:
         res = check_interference(robot, pose, clearance=clearance)
         scene = build_scene(robot, pose, eta=0.5, clearance=clearance)

@@ -8,10 +8,10 @@ import math
 import re
 import warnings
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import WIREX_DIR
 
 from cablerobot import ModelError, cable_lengths, load_robot, save_robot, structure_matrix
 from cablerobot.model.schema import BUILTIN_DEFAULTS
@@ -19,8 +19,8 @@ from cablerobot.model.wirex import WIREX_PULLEY_RADIUS, box_inertia, robot_from_
 
 
 @pytest.fixture(scope="module")
-def wirex_dir(shared_dir):
-    return shared_dir / "data" / "wirex"
+def wirex_dir():
+    return WIREX_DIR
 
 
 @pytest.fixture(scope="module")
@@ -67,10 +67,10 @@ def test_2016_file_holds_the_bundled_copacabana_geometry(wirex_dir, copacabana):
     np.testing.assert_array_equal(robot.platform_inertia, box_inertia(13.9, robot.platform_anchors))
 
 
-def test_2016_file_reproduces_wirex_reference_values(wirex_dir, shared_dir):
+def test_2016_file_reproduces_wirex_reference_values(wirex_dir, community_dir):
     """The a_ij of <base> are row i, column j: kinematics from the XML match WireX's own numbers."""
     robot = _load_quiet(wirex_dir / "COPacabana_Handling_2016.wcrfx")
-    ref = json.loads((shared_dir / "data" / "wirex_reference_copacabana.json").read_text())
+    ref = json.loads((community_dir / "wirex_reference_copacabana.json").read_text())
     for case in ref["poses"]:
         pose = np.r_[case["pose_xyz_m"], np.radians(case["pose_abc_deg"])]
         np.testing.assert_allclose(cable_lengths(robot, pose), case["cable_lengths_pulley_m"], atol=1e-9)
@@ -423,7 +423,6 @@ def test_shared_platform_points_are_legal(wirex_dir):
     assert robot.m == 8 and not np.array_equal(robot.frame_anchors[:4], robot.frame_anchors[4:])
 
 
-WIREX_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "wirex"
 WIREX_FILES = sorted(WIREX_DIR.glob("*.wcrfx"))
 
 

@@ -13,6 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import linprog
 from scipy.spatial import ConvexHull
+from tests.community_data import COMMUNITY as DATA
 
 import cablerobot as cr
 from cablerobot.analysis import WorkspaceGrid, check_interference, compute_workspace, evaluate_poses
@@ -31,7 +32,6 @@ from cablerobot.errors import ScenarioError
 from cablerobot.statics import force_distribution_exists, gravity_wrench
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data"
 WIREX_IPANEMA = DATA / "wirex" / "IPAnema2.wcrfx"
 CASPR_CAROCA = DATA / "caspr" / "CAROCA"
 GRID = ["--grid", "-0.4", "0.4", "3", "-0.4", "0.4", "2", "0.6", "1.6", "2"]
@@ -39,12 +39,8 @@ GRID = ["--grid", "-0.4", "0.4", "3", "-0.4", "0.4", "2", "0.6", "1.6", "2"]
 
 def _robot(name: str) -> cr.Robot:
     if name == "wirex":
-        if not WIREX_IPANEMA.is_file():
-            pytest.skip("../shared/data not present")
         return cr.load_robot(str(WIREX_IPANEMA))
     if name == "caspr":
-        if not CASPR_CAROCA.is_dir():
-            pytest.skip("../shared/data not present")
         return cr.load_robot(str(CASPR_CAROCA))
     return cr.load_robot(name)
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tests.community_data import WIREX_DIR as WIREX
 
 import cablerobot as cr
 from cablerobot.analysis import WorkspaceGrid, compute_workspace, evaluate_poses
@@ -24,7 +25,6 @@ from cablerobot.errors import ScenarioError
 from cablerobot.model.plausibility import frame_box
 
 ROOT = Path(__file__).resolve().parents[1]
-WIREX = ROOT.parent / "shared" / "data" / "wirex"
 
 
 def _planar_point_mass() -> cr.Robot:
@@ -110,8 +110,6 @@ def test_cli_default_grid_for_any_robot(tmp_path, capsys, key):
 @pytest.mark.parametrize("name", ["CoGiRo", "2DIPAnema2"])
 def test_wirex_robots_default_workspace(tmp_path, capsys, name):
     path = WIREX / f"{name}.wcrfx"
-    if not path.is_file():
-        pytest.skip(f"{path} not present")
     rc, text, err = _run(capsys, str(path), "--eta", "0.5", "--no-figures", "--out", str(tmp_path / "w"))
     assert rc == 0, err
     summary = json.loads((tmp_path / "w" / "summary.json").read_text())

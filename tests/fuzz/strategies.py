@@ -21,13 +21,14 @@ import numpy as np
 import tomli_w
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
+from tests.community_data import COMMUNITY, WIREX_DIR
 
 import cablerobot as cr
 from cablerobot.errors import CableRobotError, PoseError
 from cablerobot.model.schema import robot_to_dict
 
 ROOT = Path(__file__).resolve().parents[2]
-WIREX_FILES = sorted((ROOT.parent / "shared" / "data" / "wirex").glob("*.wcrfx"))
+WIREX_FILES = sorted((WIREX_DIR).glob("*.wcrfx"))
 BUNDLED = ("copacabana", "planar4", "pointmass4")
 
 
@@ -58,16 +59,15 @@ def robot(name: str) -> cr.Robot:
 
 @cache
 def named_robot(name: str) -> cr.Robot:
-    """A bundled robot or ``"wirex:FILE.wcrfx"`` / ``"caspr:MODEL"`` from ``../shared/data``, loaded once
-    (the loaders' notes about missing data silenced)."""
+    """A bundled robot or ``"wirex:FILE.wcrfx"`` / ``"caspr:MODEL"`` from ``tests/data/community``, loaded
+    once (the loaders' notes about missing data silenced)."""
     import warnings
 
-    data = ROOT.parent / "shared" / "data"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for prefix in ("wirex", "caspr"):
             if name.startswith(prefix + ":"):
-                return cr.load_robot(data / prefix / name[len(prefix) + 1:])
+                return cr.load_robot(COMMUNITY / prefix / name[len(prefix) + 1:])
         return cr.load_robot(name)
 
 

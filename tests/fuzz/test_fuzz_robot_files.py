@@ -113,7 +113,6 @@ def test_random_bytes_any_suffix(tmp_path, raw, suffix):
     fz.assert_valid_robot(r)
 
 
-@pytest.mark.skipif(not fz.WIREX_FILES, reason="WireX sample files not found in ../shared/data/wirex")
 @fz.examples(60)
 @given(data=st.data())
 def test_mutated_wirex_file(tmp_path, data):
