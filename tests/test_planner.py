@@ -11,6 +11,7 @@ compiler at install).
 from __future__ import annotations
 
 import shutil
+import threading
 import warnings
 import zlib
 
@@ -257,3 +258,128 @@ def test_env_variable_disables_the_core(monkeypatch):
     monkeypatch.setattr(_ccore, "_import", lambda: pytest.fail("import attempted"))
     monkeypatch.setenv(_ccore.ENV_DISABLE, "1")
     assert not _ccore.available() and _ccore.ENV_DISABLE in _ccore.reason()
+
+
+# ---- input checks: the planners raise what the batch functions raise ---------------------------
+def _message(fn) -> tuple[type, str]:
+    with pytest.raises(ValueError) as exc:
+        fn()
+    return type(exc.value), str(exc.value)
+
+
+@pytest.mark.parametrize("entry", [1e300, -1e13, np.inf, np.nan])
+def test_pose_beyond_the_magnitude_cap_names_the_pose(entry, path):
+    robot = robot_named("copacabana")
+    planner, kin = cr.PreloadPlanner(robot), cr.KinematicsPlanner(robot)
+    pose = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    w = cr.gravity_wrench(robot, pose)
+    pose[2] = entry
+    what = "non-finite" if not np.isfinite(entry) else r"values beyond \+-1e\+12"
+    for call in (lambda: planner.solve(pose, w, 0.5), lambda: kin.lengths_and_structure(pose)):
+        with pytest.raises(PoseError, match=f"^`pose` has {what}"):
+            call()
+    # the batch function's message, for its argument `poses`
+    kind, ref = _message(lambda: cr.preload_forces(robot, pose, w, 0.5, method="exact"))
+    kind_p, got = _message(lambda: planner.solve(pose, w, 0.5))
+    assert kind is kind_p is PoseError and got == ref.replace("`poses`", "`pose`")
+
+
+@pytest.mark.parametrize("entry", [1e302, -2e12, np.inf, np.nan])
+def test_wrench_and_eta_checks_are_those_of_preload_forces(entry, path):
+    robot = robot_named("copacabana")
+    planner = cr.PreloadPlanner(robot)
+    pose = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    w = cr.gravity_wrench(robot, pose)
+    w[4] = entry
+    assert _message(lambda: planner.solve(pose, w, 0.5)) == _message(
+        lambda: cr.preload_forces(robot, pose, w, 0.5, method="exact")
+    )
+    w = cr.gravity_wrench(robot, pose)
+    for eta in (np.nan, -0.1, 1.5):
+        kind, msg = _message(lambda eta=eta: planner.solve(pose, w, eta))
+        assert (kind, msg) == _message(lambda eta=eta: cr.preload_forces(robot, pose, w, eta, method="exact"))
+        assert msg.startswith("eta must lie in [0, 1]")
+    # just inside the caps: solved, not refused
+    w[0] = 1e12
+    assert planner.solve(pose, w, 0.5).status == "infeasible"
+
+
+def test_out_arrays_are_checked(path):
+    robot = robot_named("copacabana")
+    planner, kin = cr.PreloadPlanner(robot), cr.KinematicsPlanner(robot)
+    pose = np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    w = cr.gravity_wrench(robot, pose)
+    for bad in (np.empty(robot.m + 1), np.empty(robot.m, dtype=np.float32), [0.0] * robot.m):
+        with pytest.raises(ValueError, match=r"`out` a float64 ndarray with shape \(8,\)"):
+            planner.solve(pose, w, 0.5, out=bad)
+    with pytest.raises(ValueError, match=r"`out\[1\]` a float64 ndarray with shape \(6, 8\)"):
+        kin.lengths_and_structure(pose, out=(np.empty(8), np.empty((8, 6))))
+    with pytest.raises(ValueError, match="tuple"):
+        kin.lengths_and_structure(pose, out=np.empty(8))
+
+
+# ---- threads: one copy per thread ---------------------------------------------------------------
+def _in_threads(work, k: int) -> list:
+    got: list = [None] * k
+    errors: list = []
+
+    def run(i: int) -> None:
+        try:
+            got[i] = work(i)
+        except Exception as exc:  # pragma: no cover - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=run, args=(i,)) for i in range(k)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors, errors
+    return got
+
+
+def test_copies_in_threads_give_the_single_thread_results(path):
+    """Four threads, each with its own ``copy()`` of the planners, give exactly the single-thread
+    answers (a planner shared by the threads did not: its C workspace and buffers are per planner)."""
+    robot = robot_named("copacabana10")
+    poses, w, eta = cases(robot, "copacabana10")
+    rounds, k_poses = (10, POSES) if path == "compiled" else (1, 30)  # the fallback is slow
+    poses, w, eta = poses[:k_poses], w[:k_poses], eta[:k_poses]
+    kin, planner = cr.KinematicsPlanner(robot), cr.PreloadPlanner(robot)
+    want_l = np.array([kin.lengths_and_structure(p)[0] for p in poses])
+    want_AT = np.array([kin.lengths_and_structure(p)[1] for p in poses])
+    want_f = np.array([planner.solve(poses[k], w[k], eta[k]).forces for k in range(k_poses)])
+
+    def work(i: int):
+        my_kin, my_planner = kin.copy(), planner.copy()
+        assert my_kin.compiled == kin.compiled and my_planner.compiled == planner.compiled
+        ls, ATs, fs = [], [], []
+        for _ in range(rounds):
+            for k in range(k_poses):
+                lk, ATk = my_kin.lengths_and_structure(poses[k])
+                ls.append(lk)
+                ATs.append(ATk)
+                fs.append(my_planner.solve(poses[k], w[k], eta[k]).forces)
+        return np.array(ls), np.array(ATs), np.array(fs)
+
+    for ls, ATs, fs in _in_threads(work, 4):
+        assert np.array_equal(ls, np.tile(want_l, (rounds, 1)))
+        assert np.array_equal(ATs, np.tile(want_AT, (rounds, 1, 1)))
+        assert np.array_equal(fs, np.tile(want_f, (rounds, 1)))
+
+
+def test_copy_shares_the_read_only_data_and_owns_its_buffers(path):
+    robot = robot_named("copacabana")
+    planner = cr.PreloadPlanner(robot, f_min=60.0, model="standard")
+    twin = planner.copy()
+    assert twin.robot is planner.robot and twin.model == "standard"
+    assert twin.f_min is planner.f_min and not twin.f_min.flags.writeable and twin.f_min[0] == 60.0
+    kin = cr.KinematicsPlanner(robot)
+    kin2 = kin.copy()
+    pose = np.array([0.1, 0.0, 1.0, 0.0, 0.0, 0.1])
+    if path == "compiled":
+        assert twin._core.ws != planner._core.ws and twin._f is not planner._f
+        assert kin2._core.ws != kin._core.ws and kin2._AT is not kin._AT
+    a = kin.lengths_and_structure(pose)
+    kin2.lengths_and_structure(pose + 0.05)  # does not touch kin's results
+    assert np.array_equal(kin.lengths_and_structure(pose)[1], a[1])

@@ -1,5 +1,7 @@
 """Plant sanity: energy conservation, rest under a static distribution, slack cables."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -166,3 +168,147 @@ def test_unbraked_drive_pays_out(robot):
     plant.advance(np.zeros(robot.m), 0.01)
     assert plant.motor_angles[2] > phi0[2] + 1e-3
     assert plant.f_plat[2] < static_distribution(robot, POSE, 0.3)[2]
+
+
+# ---- the state and the entry checks ------------------------------------------------------------
+def _plants(robot, options=None):
+    """``{"c": compiled plant (if the core is built), "numpy": the reference}``."""
+    from cablerobot.simulation import plant as plant_mod
+
+    out = {}
+    if plant_mod.use_compiled():
+        out["c"] = Plant(robot, options)
+        assert out["c"].compiled
+    real = plant_mod.use_compiled
+    plant_mod.use_compiled = lambda: False
+    try:
+        out["numpy"] = Plant(robot, options)
+    finally:
+        plant_mod.use_compiled = real
+    assert not out["numpy"].compiled
+    return out
+
+
+def _moved_state(plant, rng) -> np.ndarray:
+    x = plant.x.copy()
+    m = plant.m
+    x[0:3] += [0.01, -0.02, 0.005]
+    x[7:10] = [0.05, -0.03, 0.02]
+    x[10:13] = [0.1, -0.05, 0.2]
+    x[13 : 13 + m] += rng.normal(0.0, 0.01, m)
+    x[13 + m : 13 + 2 * m] = rng.normal(0.0, 0.5, m)
+    return x
+
+
+def test_assigned_state_is_the_one_integrated(robot):
+    """``plant.x = new`` goes into the buffer the integrator reads: the same run as writing it in place,
+    on the compiled and the numpy plant (the compiled one used to keep integrating its old buffer)."""
+    rng = np.random.default_rng(7)
+    f = static_distribution(robot, POSE, 0.3)
+    omega = rng.normal(0.0, 1.0, robot.m)
+    runs = {}
+    for kind, plant in _plants(robot).items():
+        for how in ("assign", "in_place"):
+            plant.set_rest(POSE, f)
+            x_new = _moved_state(plant, np.random.default_rng(3))
+            buffer = plant.x
+            if how == "assign":
+                plant.x = list(x_new)  # any real array_like of the right size
+            else:
+                plant.x[:] = x_new
+            assert plant.x is buffer and np.array_equal(plant.x, x_new)
+            if how == "assign":  # the forces were evaluated at the new state
+                assert np.abs(plant.f_plat - f).max() > 1.0
+            for _ in range(5):
+                plant.advance(omega, 1e-3)
+            runs[kind, how] = np.concatenate([plant.x, plant.f_plat, plant.tau])
+    for kind in ("c", "numpy"):
+        if (kind, "assign") in runs:
+            np.testing.assert_array_equal(runs[kind, "assign"], runs[kind, "in_place"])
+    if ("c", "assign") in runs:
+        np.testing.assert_allclose(runs["c", "assign"], runs["numpy", "assign"], rtol=1e-10, atol=1e-10)
+    assert np.abs(runs["numpy", "assign"][:3] - (POSE[:3] + np.array([0.01, -0.02, 0.005]))).max() < 0.01
+
+
+def test_assigning_a_wrong_state_is_refused(robot):
+    from cablerobot.errors import ModelError, PoseError
+
+    for plant in _plants(robot).values():
+        plant.set_rest(POSE, static_distribution(robot, POSE, 0.3))
+        x0, f0 = plant.x.copy(), plant.f_plat.copy()
+        nx = 19 + 3 * robot.m
+        bad_nan = x0.copy()
+        bad_nan[20] = np.nan
+        bad_q = x0.copy()
+        bad_q[3:7] = 0.0
+        for bad, fragment in (
+            (np.zeros(nx - 1), rf"shape \({nx},\)"),
+            (np.zeros((1, nx)), rf"shape \({nx},\)"),
+            (x0.astype(complex), "dtype complex"),
+            (["a"] * nx, "dtype <U1"),
+            (bad_nan, "finite: entry 20 is nan"),
+            (bad_q, "unit quaternion"),
+        ):
+            with pytest.raises(ModelError, match=r"^Plant\.x") as exc:
+                plant.x = bad
+            assert re.search(fragment, str(exc.value)), exc.value
+        far = x0.copy()
+        far[0:3] = robot.frame_anchors[0] - robot.platform_anchors[0]  # anchor 1 at its pulley
+        with pytest.raises(PoseError, match="geometry invalid"):
+            plant.x = far
+        np.testing.assert_array_equal(plant.x, x0)  # every refusal kept the state ...
+        np.testing.assert_allclose(plant.f_plat, f0, rtol=1e-12)  # ... and its forces
+        with pytest.raises(AttributeError):
+            plant.f_plat = np.zeros(robot.m)  # outputs are the plant's buffers: not assignable
+
+
+def test_advance_refuses_durations_beyond_the_substep_cap(robot):
+    from cablerobot import _ccore
+    from cablerobot.errors import ModelError
+    from cablerobot.simulation.plant import MAX_SUBSTEPS
+
+    if _ccore.available():
+        assert _ccore.load().lib.CR_SIM_MAX_SUBSTEPS == MAX_SUBSTEPS
+    for plant in _plants(robot).values():
+        plant.set_rest(POSE, static_distribution(robot, POSE, 0.3))
+        x0 = plant.x.copy()
+        for bad in (1e12, 1e308, MAX_SUBSTEPS * 5e-4 * 1.001):
+            with pytest.raises(ModelError, match=rf"duration .* at most {MAX_SUBSTEPS} \(50 s\)"):
+                plant.advance(np.zeros(robot.m), bad)
+        for bad in (np.nan, -1e-3, 0.0, "1", True, np.array([1e-3]), None):
+            with pytest.raises(ModelError, match=r"duration must be a finite number of seconds > 0, got"):
+                plant.advance(np.zeros(robot.m), bad)
+        with pytest.raises(ModelError, match=r"omega_cmd must have shape \(8,\)"):
+            plant.advance(np.zeros(robot.m + 1), 1e-3)
+        with pytest.raises(ModelError, match=r"jam must be two force vectors"):
+            plant.advance(np.zeros(robot.m), 1e-3, jam=(np.zeros(3), np.zeros(2)))
+        np.testing.assert_array_equal(plant.x, x0)  # nothing integrated
+        assert plant._substeps(MAX_SUBSTEPS * 5e-4) == MAX_SUBSTEPS  # the cap itself is allowed
+        plant.advance([0.0] * robot.m, 1e-3, jam=([0.0, 0.0, 1.0], [0.0, 0.0, 2.0]))  # array_likes work
+        plant.advance(np.zeros(robot.m), np.array(1e-3))  # as do numpy scalars
+        plant.advance(np.zeros(robot.m), np.float32(1e-3))
+
+
+def test_plants_in_threads_give_the_single_thread_results(robot):
+    """One plant per thread (each owns its state and buffers): four threads, the single-thread runs."""
+    import threading
+
+    f = static_distribution(robot, POSE, 0.3)
+    commands = np.random.default_rng(11).normal(0.0, 2.0, (4, 40, robot.m))
+
+    def run(i: int) -> np.ndarray:
+        plant = Plant(robot)
+        plant.set_rest(POSE, f)
+        for om in commands[i]:
+            plant.advance(om, 1e-3)
+        return np.concatenate([plant.x, plant.f_plat])
+
+    want = [run(i) for i in range(4)]
+    got: list = [None] * 4
+    threads = [threading.Thread(target=lambda i=i: got.__setitem__(i, run(i))) for i in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)

@@ -7,7 +7,10 @@ first use (never at package import), and tells which path is active:
 * :func:`available` - True if the compiled core is loaded;
 * :func:`load` - the extension module (``.ffi``, ``.lib``) or None;
 * :func:`warn_fallback` - the one ``UserWarning`` of the fallback, issued once per process on the
-  first use of a fast API without the core.
+  first use of a fast API without the core;
+* :func:`serves` - whether the core takes a robot of ``m`` cables (``m <= CR_MAX_CABLES``, 32), with
+  the one warning of the fallback where it does not: the prepared APIs (planners, plant,
+  controllers) check it once when they are built and run the numpy implementation otherwise.
 
 Set ``CABLEROBOT_DISABLE_CCORE=1`` to force the fallback (e.g. to compare both paths).
 """
@@ -19,14 +22,17 @@ import warnings
 from types import ModuleType
 from typing import Any
 
-__all__ = ["ENV_DISABLE", "PATTERN_CODES", "available", "load", "reason", "warn_fallback"]
+__all__ = [
+    "ENV_DISABLE", "PATTERN_CODES", "available", "load", "max_cables", "reason", "serves", "warn_fallback",
+]
 
 #: environment variable that disables the compiled core (any value but "" and "0")
 ENV_DISABLE = "CABLEROBOT_DISABLE_CCORE"
 #: motion pattern -> ``cr_pattern`` code of the core
 PATTERN_CODES = {"3R3T": 0, "1R2T": 1, "3T": 2, "2T": 3}
 
-#: loader state: "module" (module or None), "reason" (why not), "warned" (bool)
+#: loader state: "module" (module or None), "reason" (why not), "warned" (bool), "warned_m" (set of
+#: cable counts whose "too many cables" warning was issued)
 _STATE: dict[str, Any] = {}
 
 
@@ -88,3 +94,48 @@ def warn_fallback(what: str, stacklevel: int = 2) -> None:
         UserWarning,
         stacklevel=stacklevel + 1,
     )
+
+
+def max_cables() -> int:
+    """``CR_MAX_CABLES`` of the loaded core (the most cables it takes), 0 without the core."""
+    module = load()
+    return 0 if module is None else int(module.lib.CR_MAX_CABLES)
+
+
+def serves(what: str, m: int, robot_name: str | None = None, stacklevel: int = 2) -> bool:
+    """True if ``what`` can run on the compiled core for a robot of ``m`` cables.
+
+    Otherwise issue the one warning of its numpy fallback and return False: without the core
+    :func:`warn_fallback`; with more cables than ``CR_MAX_CABLES`` a ``UserWarning`` naming ``m`` and
+    the cap, once per process and cable count (every prepared API falls back for that robot size,
+    one line says it for all of them).
+
+    Parameters
+    ----------
+    what : str
+        The API that asks, e.g. ``"KinematicsPlanner"``.
+    m : int
+        Number of cables of the robot.
+    robot_name : str, optional
+        Named in the warning.
+    stacklevel : int
+        As :func:`warnings.warn`, counted from the caller of this function.
+    """
+    if load() is None:
+        warn_fallback(what, stacklevel=stacklevel + 1)
+        return False
+    cap = max_cables()
+    if m <= cap:
+        return True
+    done = _STATE.setdefault("warned_m", set())
+    if m not in done:
+        done.add(m)
+        robot = f"robot {robot_name!r} has" if robot_name else "the robot has"
+        warnings.warn(
+            f"{what}: {robot} m = {m} cables, more than the compiled C core takes (m <= CR_MAX_CABLES = "
+            f"{cap}); it and the other prepared APIs run the numpy implementation for it (same results, "
+            "slower)",
+            UserWarning,
+            stacklevel=stacklevel + 1,
+        )
+    return False

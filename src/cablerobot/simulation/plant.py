@@ -25,8 +25,16 @@ Model (DESIGN.md section 3.7):
 
 Implementation: the compiled core (``core_c/cr_sim.c``: ``cr_sim_evaluate``,
 ``cr_sim_rk4_advance``, one call per :meth:`Plant.advance`) when it is available
-(:func:`cablerobot._ccore.available`), else the numpy reference in
-:mod:`cablerobot.simulation._plant_kernel` (same formulas, same results to rounding; far slower).
+(:func:`cablerobot._ccore.available`) and takes the robot (``m <= CR_MAX_CABLES`` = 32 cables),
+else the numpy reference in :mod:`cablerobot.simulation._plant_kernel` (same formulas, same
+results to rounding; far slower; a robot with more cables gets one ``UserWarning`` saying so).
+The compiled integrator works on the plant's own arrays, bound once when the plant is built: the
+state :attr:`Plant.x` and the outputs are properties over those buffers (a new state assigned to
+``plant.x`` is checked and copied into it).
+
+A long :meth:`Plant.advance` is refused above :data:`MAX_SUBSTEPS` RK4 sub-steps per call (the
+core's ``CR_SIM_MAX_SUBSTEPS``: 50 s of simulated time at the default 0.5 ms sub-step): call it
+repeatedly (e.g. once per control cycle) instead.
 
 Integration: classical RK4 with a fixed sub-step (default 0.5 ms, two per
 1 ms control cycle). With the bundled robot the stiffest modes (cables against
@@ -55,7 +63,13 @@ from cablerobot.model.robot import Robot
 from cablerobot.simulation._plant_kernel import N_SP, SP, workspace
 from cablerobot.simulation._plant_kernel import kernels as _plant_kernels
 
-__all__ = ["Payload", "Plant", "PlantOptions", "static_distribution"]
+__all__ = ["MAX_SUBSTEPS", "Payload", "Plant", "PlantOptions", "static_distribution"]
+
+#: most RK4 sub-steps one :meth:`Plant.advance` call integrates (``CR_SIM_MAX_SUBSTEPS`` of the
+#: compiled core; 50 s of simulated time at the default 0.5 ms sub-step)
+MAX_SUBSTEPS = 100_000
+#: allowed deviation of the norm of a state's quaternion from 1 (assigned to :attr:`Plant.x`)
+_QUAT_TOL = 1e-6
 
 
 @dataclass(frozen=True)
@@ -224,7 +238,12 @@ class Plant:
         position, unit quaternion (w, x, y, z), velocity, angular velocity, motor angles, motor
         speeds, the drives' PI integral states, the hanging object's position and velocity).
         Read it through :meth:`pose`, :attr:`motor_angles`, :attr:`motor_speeds` and
-        :attr:`payload_position`; write it only through :meth:`set_rest`.
+        :attr:`payload_position`; set a rest state with :meth:`set_rest`. Entries may be written
+        in place (``plant.x[7:10] = v``); a whole new state may be assigned (``plant.x = x_new``):
+        it is checked (shape ``(19 + 3 m,)``, real, finite, unit quaternion to 1e-6) and copied
+        into the plant's buffer (the one the compiled integrator reads), and the forces are
+        evaluated at it (a :class:`~cablerobot.errors.ModelError` for a wrong state, a
+        :class:`~cablerobot.errors.PoseError` for an invalid geometry; the old state is then kept).
     f_plat : (m,) ndarray, N
         Cable forces at the platform anchors (what a force sensor at the platform reads).
     f_winch : (m,) ndarray, N
@@ -241,9 +260,21 @@ class Plant:
     m : int
         Number of cables.
 
-    ``f_plat``, ``f_winch``, ``tau`` and ``ldot`` are updated in place by :meth:`advance`,
-    :meth:`set_rest`, :meth:`attach_payload` and :meth:`detach_payload` (the values at the end of
-    the call): keep a copy to log them.
+    ``f_plat``, ``f_winch``, ``tau`` and ``ldot`` are read-only attributes over buffers updated in
+    place by :meth:`advance`, :meth:`set_rest`, :meth:`attach_payload` and :meth:`detach_payload`
+    (the values at the end of the call): keep a copy to log them.
+
+    Warns
+    -----
+    UserWarning
+        Once per process for a robot with more cables than the compiled core takes (``m > 32``):
+        the plant runs the numpy reference.
+
+    Notes
+    -----
+    **Not safe to share between threads**: a plant is one simulated robot whose calls write its
+    state and buffers. Plants are independent of each other: run one plant per thread (each owns
+    its state, parameters and work memory; the compiled integrator releases the GIL while it runs).
 
     Examples
     --------
@@ -267,10 +298,11 @@ class Plant:
         self.options = options if options is not None else PlantOptions()
         self.payload = payload
         self.m = robot.m
+        self._m_shape = (robot.m,)
         self._robot = robot
         self._rebuild_cables(robot)
-        self.RA = np.ascontiguousarray(robot.pulley_rotations, dtype=float)
-        self.sp = np.zeros(N_SP)
+        self._RA = np.array(robot.pulley_rotations, dtype=np.float64, order="C")
+        self._sp = np.zeros(N_SP)
         self.sp[SP["gravity"] : SP["gravity"] + 3] = robot.gravity
         self.sp[SP["kp_velocity"]] = self.options.kp_velocity
         self.sp[SP["ki_velocity"]] = self.options.ki_velocity
@@ -281,21 +313,95 @@ class Plant:
         self.sp[SP["c_platform"] : SP["c_platform"] + 3] = robot.platform_cog
         self.payload_attached = False
         self._set_body()
-        self.x = np.zeros(19 + 3 * self.m)
-        self.x[3] = 1.0
-        self.f_plat = np.zeros(self.m)
-        self.f_winch = np.zeros(self.m)
-        self.tau = np.zeros(self.m)
-        self.ldot = np.zeros(self.m)
+        # the buffers the compiled integrator is bound to (never replaced: see the properties)
+        self._x = np.zeros(19 + 3 * self.m)
+        self._x[3] = 1.0
+        self._f_plat = np.zeros(self.m)
+        self._f_winch = np.zeros(self.m)
+        self._tau = np.zeros(self.m)
+        self._ldot = np.zeros(self.m)
         self._omc = np.zeros(self.m)
         self._jam0 = np.zeros(3)
         self._jam1 = np.zeros(3)
         self._cjam0 = np.zeros(3)
-        self._dx = np.zeros_like(self.x)
-        self._c = _CPlant(self) if use_compiled() else None
+        self._dx = np.zeros_like(self._x)
+        compiled = use_compiled() and _ccore.serves("Plant", robot.m, robot.name)
+        self._c = _CPlant(self) if compiled else None
         self._pk = _plant_kernels() if self._c is None else self._c.kernels
         self._advance = self._pk["rk4_advance"]
         self._last_duration, self._last_n_sub = -1.0, 1
+
+    # ---- the bound buffers -----------------------------------------------------
+    @property
+    def x(self) -> np.ndarray:
+        """(19 + 3 m,) ndarray: the state vector (the plant's buffer; see the class docstring)."""
+        return self._x
+
+    @x.setter
+    def x(self, value: np.ndarray) -> None:
+        arr = np.asarray(value)
+        nx = self._x.shape[0]
+        if arr.dtype.kind not in "fiu":
+            raise ModelError(f"Plant.x must be real numbers (float64), got an array of dtype {arr.dtype}")
+        if arr.shape != (nx,):
+            raise ModelError(f"Plant.x must have shape ({nx},) (19 + 3 m, m = {self.m}), got {arr.shape}")
+        arr = arr.astype(np.float64, copy=False)
+        finite = np.isfinite(arr)
+        if not finite.all():
+            i = int(np.argmin(finite))
+            raise ModelError(f"Plant.x must be finite: entry {i} is {float(arr[i])!r}")
+        qn = math.sqrt(float(arr[3:7] @ arr[3:7]))
+        if abs(qn - 1.0) > _QUAT_TOL:
+            raise ModelError(
+                f"Plant.x[3:7] must be a unit quaternion (w, x, y, z) (norm 1 within {_QUAT_TOL:g}), "
+                f"got norm {qn!r}"
+            )
+        if arr is self._x:  # e.g. ``plant.x += dx``: already in the buffer
+            self._evaluate()
+            return
+        old = self._x.copy()
+        self._x[:] = arr
+        try:
+            self._evaluate()
+        except PoseError:
+            self._x[:] = old
+            self._evaluate()
+            raise
+
+    @property
+    def f_plat(self) -> np.ndarray:
+        """(m,) ndarray, N: cable forces at the platform anchors (read-only attribute; see the class)."""
+        return self._f_plat
+
+    @property
+    def f_winch(self) -> np.ndarray:
+        """(m,) ndarray, N: cable forces at the winch after the guidance friction (read-only attribute)."""
+        return self._f_winch
+
+    @property
+    def tau(self) -> np.ndarray:
+        """(m,) ndarray, N m: motor torques of the drives' velocity loops (read-only attribute)."""
+        return self._tau
+
+    @property
+    def ldot(self) -> np.ndarray:
+        """(m,) ndarray, m/s: rates of the free cable lengths (read-only attribute)."""
+        return self._ldot
+
+    @property
+    def cp(self) -> np.ndarray:
+        """(m, 15) ndarray: per-cable parameters of the kernels (layout in ``_plant_kernel``)."""
+        return self._cp
+
+    @property
+    def RA(self) -> np.ndarray:
+        """(m, 3, 3) ndarray: pulley frames."""
+        return self._RA
+
+    @property
+    def sp(self) -> np.ndarray:
+        """(38,) ndarray: scalar parameters of the kernels (``_plant_kernel.SP``)."""
+        return self._sp
 
     @property
     def compiled(self) -> bool:
@@ -314,7 +420,7 @@ class Plant:
             if self.options.cable_damping is None
             else np.full(robot.m, self.options.cable_damping)
         )
-        self.cp = np.ascontiguousarray(
+        self._cp = np.ascontiguousarray(
             np.column_stack(
                 [
                     robot.frame_anchors,
@@ -460,7 +566,9 @@ class Plant:
         omega_cmd : (m,) array_like, rad/s
             Limited to the motor speed limits; a non-finite entry counts as 0.
         duration : float, s
-            Split into equal RK4 sub-steps no longer than ``options.substep``.
+            Split into equal RK4 sub-steps no longer than ``options.substep``; at most
+            :data:`MAX_SUBSTEPS` of them per call (50 s at the default sub-step: integrate longer
+            spans in several calls).
         load_share : (float, float)
             Share of the payload's weight on the hook at the start and end
             (linear in between).
@@ -470,27 +578,30 @@ class Plant:
         Raises
         ------
         ModelError
-            If ``duration`` is not a finite positive number.
+            If ``duration`` is not a finite number of seconds > 0 or needs more than
+            :data:`MAX_SUBSTEPS` sub-steps, ``omega_cmd`` does not hold ``m`` numbers, ``jam`` is
+            not two 3-vectors (nothing is integrated then).
         PoseError
             If the platform reached a pose where the pulley geometry is undefined (or the state
             became non-finite).
         """
-        if not (math.isfinite(duration) and duration > 0.0):
-            raise ModelError(
-                f"Plant.advance: duration must be a finite number of seconds > 0, got {duration!r}"
-            )
+        n_sub = self._substeps(duration)  # checks the duration (then held as a float in _last_duration)
+        dt = self._last_duration / n_sub
         omc = self._omc
-        omc[:] = omega_cmd  # clipped to the speed limits (NaN -> 0) inside the kernel
-        n_sub = self._substeps(duration)
+        if type(omega_cmd) is np.ndarray and omega_cmd.shape == self._m_shape:
+            omc[:] = omega_cmd  # clipped to the speed limits (NaN -> 0) inside the kernel
+        else:
+            self._set_command(omega_cmd)
         c = self._c
         if c is not None:
             if jam is None:
                 self._cjam0[:] = 0.0
                 self._jam1[:] = 0.0
             else:
-                self._cjam0[:] = jam[0]
-                self._jam1[:] = jam[1]
-            bad = c.advance(float(load_share[0]), float(load_share[1]), duration / n_sub, n_sub)
+                j0, j1 = self._jam_pair(jam)
+                self._cjam0[:] = j0
+                self._jam1[:] = j1
+            bad = c.advance(float(load_share[0]), float(load_share[1]), dt, n_sub)
             if bad >= 0:
                 self._raise_advance(bad)
             return
@@ -498,9 +609,7 @@ class Plant:
             j0 = j1 = self._jam0
             self._jam1[:] = 0.0
         else:
-            j0, j1 = jam
-            if type(j0) is not np.ndarray or type(j1) is not np.ndarray:
-                j0, j1 = np.asarray(j0, dtype=np.float64), np.asarray(j1, dtype=np.float64)
+            j0, j1 = self._jam_pair(jam)
             self._jam1[:] = j1
         bad = self._advance(
             self.x,
@@ -512,7 +621,7 @@ class Plant:
             self.cp,
             self.RA,
             self.sp,
-            duration / n_sub,
+            dt,
             n_sub,
             self.f_plat,
             self.f_winch,
@@ -525,12 +634,64 @@ class Plant:
             self._raise_advance(bad)
 
     def _substeps(self, duration: float) -> int:
-        """Number of equal RK4 sub-steps (none longer than ``options.substep``) for ``duration``."""
+        """Number of equal RK4 sub-steps (none longer than ``options.substep``) for ``duration``.
+
+        Raises
+        ------
+        ModelError
+            ``duration`` not a finite number > 0, or more than :data:`MAX_SUBSTEPS` sub-steps.
+        """
+        if type(duration) is not float:
+            duration = _as_seconds(duration)
         if duration == self._last_duration:
             return self._last_n_sub
-        n_sub = max(1, math.ceil(duration / self.options.substep - 1e-9))
+        d = float(duration)
+        if not (math.isfinite(d) and d > 0.0):
+            raise ModelError(
+                f"Plant.advance: duration must be a finite number of seconds > 0, got {duration!r}"
+            )
+        h = self.options.substep
+        ratio = d / h
+        if not ratio <= MAX_SUBSTEPS + 1e-9:
+            raise ModelError(
+                f"Plant.advance: duration {d:g} s needs {ratio:.4g} RK4 sub-steps of {h:g} s; one call "
+                f"integrates at most {MAX_SUBSTEPS} ({MAX_SUBSTEPS * h:g} s): advance in several calls"
+            )
+        n_sub = max(1, math.ceil(ratio - 1e-9))
         self._last_duration, self._last_n_sub = duration, n_sub
         return n_sub
+
+    def _set_command(self, omega_cmd: object) -> None:
+        """Copy the speed commands into their buffer, or a ModelError naming the shape."""
+        try:
+            v = np.asarray(omega_cmd, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ModelError(
+                f"Plant.advance: omega_cmd must be {self.m} motor speeds (rad/s), got {omega_cmd!r:.80}"
+            ) from None
+        if v.shape != self._m_shape:
+            raise ModelError(f"Plant.advance: omega_cmd must have shape ({self.m},) (rad/s), got {v.shape}")
+        self._omc[:] = v
+
+    @staticmethod
+    def _jam_pair(jam: object) -> tuple[np.ndarray, np.ndarray]:
+        """``jam`` as two float64 (3,) arrays (as given if they are), or a ModelError naming it."""
+        if type(jam) is tuple and len(jam) == 2:
+            a, b = jam
+            if type(a) is np.ndarray and type(b) is np.ndarray and a.shape == b.shape == (3,):
+                return a, b
+        try:
+            a, b = (np.asarray(v, dtype=np.float64) for v in jam)  # type: ignore[union-attr]
+        except (TypeError, ValueError):
+            raise ModelError(
+                f"Plant.advance: jam must be two force vectors (start, end) of shape (3,) in N, "
+                f"got {jam!r:.80}"
+            ) from None
+        if a.shape != (3,) or b.shape != (3,):
+            raise ModelError(
+                f"Plant.advance: jam must be two force vectors of shape (3,) (N), got {a.shape}, {b.shape}"
+            )
+        return a, b
 
     def _raise_advance(self, bad: int) -> None:
         """The :class:`PoseError` of an integration that returned ``bad`` (a cable row or ``m``)."""
@@ -643,6 +804,30 @@ def _quat_from_matrix(R: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
+def _as_seconds(duration: object) -> float:
+    """A duration given as an int, a numpy scalar or a 0-d array as a float (ModelError otherwise)."""
+    kind = getattr(duration, "dtype", None)
+    if (
+        isinstance(duration, bool)
+        or not isinstance(duration, (int, float, np.integer, np.floating, np.ndarray))
+        or (kind is not None and (kind.kind not in "fiu" or np.ndim(duration) != 0))
+    ):
+        raise ModelError(
+            f"Plant.advance: duration must be a finite number of seconds > 0, got {duration!r:.60}"
+        )
+    return float(duration)  # type: ignore[arg-type]
+
+
+def _check_buffer(arr: np.ndarray, shape: tuple[int, ...], name: str) -> None:
+    """A buffer the compiled core writes or reads through a pointer: float64, C-contiguous, ``shape``."""
+    ok = type(arr) is np.ndarray and arr.dtype == np.float64 and arr.flags.c_contiguous
+    if not ok or arr.shape != shape:
+        got = f"{arr.dtype} array of shape {arr.shape}" if isinstance(arr, np.ndarray) else type(arr).__name__
+        raise ModelError(
+            f"plant buffer `{name}` must be a C-contiguous float64 array of shape {shape}, got {got}"
+        )
+
+
 class _CPlant:
     """The plant's arrays bound to the compiled core (``cr_plant`` of ``cr_sim.h``).
 
@@ -658,35 +843,41 @@ class _CPlant:
         ffi = self.ffi
         self._keep: list[object] = []
         self.s = ffi.new("cr_plant *")
-        self.s.m = plant.m
-        for name, arr in (
-            ("x", plant.x),
-            ("omc", plant._omc),
-            ("jam0", plant._cjam0),
-            ("jam1", plant._jam1),
-            ("RA", plant.RA),
-            ("sp", plant.sp),
-            ("f_plat", plant.f_plat),
-            ("f_winch", plant.f_winch),
-            ("tau", plant.tau),
-            ("ldot", plant.ldot),
-            ("dx", plant._dx),
+        m = self.s.m = plant.m
+        nx = 19 + 3 * m
+        for name, arr, shape in (
+            ("x", plant._x, (nx,)),
+            ("omc", plant._omc, (m,)),
+            ("jam0", plant._cjam0, (3,)),
+            ("jam1", plant._jam1, (3,)),
+            ("RA", plant._RA, (m, 3, 3)),
+            ("sp", plant._sp, (N_SP,)),
+            ("f_plat", plant._f_plat, (m,)),
+            ("f_winch", plant._f_winch, (m,)),
+            ("tau", plant._tau, (m,)),
+            ("ldot", plant._ldot, (m,)),
+            ("dx", plant._dx, (nx,)),
         ):
-            setattr(self.s, name, self._ptr(arr))
+            setattr(self.s, name, self._ptr(arr, shape, name))
         self.bind_cables(plant)
         self.kernels = {"evaluate": self._evaluate_k, "rk4_advance": self._advance_k}
 
-    def _ptr(self, arr: np.ndarray) -> object:
-        assert arr.dtype == np.float64 and arr.flags.c_contiguous
+    def _ptr(self, arr: np.ndarray, shape: tuple[int, ...], name: str) -> object:
+        """The ``double *`` of one of the plant's buffers, checked once here (kept alive)."""
+        _check_buffer(arr, shape, name)
         p = self.ffi.cast("double *", self.ffi.from_buffer(arr))
         self._keep.append(arr)
         return p
 
     def bind_cables(self, plant: Plant) -> None:
         """(Re)bind ``cp`` and the work memory (``_rebuild_cables`` replaces them)."""
-        assert plant.cp.flags.c_contiguous and plant._ws.flags.c_contiguous
-        self._cp, self._work = plant.cp, plant._ws  # kept alive while bound
-        self.s.cp = self.ffi.cast("double *", self.ffi.from_buffer(plant.cp))
+        m = plant.m
+        _check_buffer(plant._cp, (m, 15), "cp")
+        _check_buffer(plant._ws, plant._ws.shape, "work")
+        if plant._ws.nbytes < int(self.lib.cr_sim_work_size(m)):
+            raise ModelError(f"plant work memory of {plant._ws.nbytes} bytes is too small for {m} cables")
+        self._cp, self._work = plant._cp, plant._ws  # kept alive while bound
+        self.s.cp = self.ffi.cast("double *", self.ffi.from_buffer(plant._cp))
         self.s.work = self.ffi.cast("void *", self.ffi.from_buffer(plant._ws))
 
     def advance(self, s0: float, s1: float, dt: float, n_sub: int) -> int:
@@ -712,8 +903,8 @@ class _CPlant:
         m = cp.shape[0]
         ws = np.zeros(int(self.lib.cr_sim_work_size(m)) // 8) if ws is None else ws
         outs = (dx, f_plat, f_winch, tau, ldot)
-        for o in outs:
-            assert o.dtype == np.float64 and o.flags.c_contiguous
+        for o, name in zip(outs, ("dx", "f_plat", "f_winch", "tau", "ldot"), strict=True):
+            _check_buffer(o, np.shape(o), name)
         keep = [self._d(v) for v in (x, omc, jam, cp, RA, sp)]
         ptr = [k[0] for k in keep] + [self.ffi.from_buffer("double[]", o) for o in outs]
         r = self.lib.cr_sim_evaluate(
@@ -735,8 +926,9 @@ class _CPlant:
     ) -> int:
         m = cp.shape[0]
         ws = np.zeros(int(self.lib.cr_sim_work_size(m)) // 8) if ws is None else ws
-        for o in (x, omc, f_plat, f_winch, tau, ldot):
-            assert o.dtype == np.float64 and o.flags.c_contiguous
+        names = ("x", "omc", "f_plat", "f_winch", "tau", "ldot")
+        for o, name in zip((x, omc, f_plat, f_winch, tau, ldot), names, strict=True):
+            _check_buffer(o, np.shape(o), name)
         keep = [self._d(v) for v in (jam0, jam1, cp, RA, sp)]
         fb = self.ffi.from_buffer
         r = self.lib.cr_sim_rk4_advance(

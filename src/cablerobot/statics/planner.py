@@ -5,12 +5,24 @@
 0.2-1.5 ms, almost all of it Python. A planner is built once per robot (geometry copied into a C
 workspace, limits checked, buffers allocated) and then answers one pose per call in a few
 microseconds through ``cablerobot._cr_core`` (``src/cablerobot/core_c``, the same mathematics as
-the Python reference, DESIGN.md 3.1-3.3). Per call only the shapes are checked in Python; the core
-checks finiteness, ``eta`` and the geometry and returns a status that is mapped here to this
-package's errors and flags.
+the Python reference, DESIGN.md 3.1-3.3). Per call Python checks the shapes and the magnitude of
+``pose`` and ``w_c`` (at most ``MAX_MAGNITUDE`` = 1e12, as the batch functions); the core checks
+finiteness, ``eta`` and the geometry and returns a status. Where it refuses an argument the
+planner runs the batch functions' own checks (:func:`~cablerobot.kinematics.poses.check_poses`,
+the input checks of :func:`~cablerobot.preload_forces`), so both raise the same errors naming the
+same argument.
 
-Without the compiled core (no C compiler at install, or ``CABLEROBOT_DISABLE_CCORE=1``) the
-planners call the numpy reference functions instead: same results, one ``UserWarning`` on first use.
+Without the compiled core (no C compiler at install, or ``CABLEROBOT_DISABLE_CCORE=1``), or for a
+robot with more cables than the core takes (``m > CR_MAX_CABLES`` = 32), the planners call the
+numpy reference functions instead: same results, one ``UserWarning`` naming the reason
+(:func:`cablerobot._ccore.serves`).
+
+Threads: a planner on the compiled core writes its own C workspace and buffers in every call, so
+one planner must not be shared between threads; :meth:`PreloadPlanner.copy` and
+:meth:`KinematicsPlanner.copy` give each thread its own (sharing the read-only robot data; about
+15 us). The compiled calls release the GIL: copies run in parallel and give exactly the
+single-thread results. A :class:`PlannerResult` is a frozen dataclass holding its own forces array
+(or the caller's ``out``) and may be handed to other threads.
 
 Where the core and :func:`~cablerobot.preload_forces` differ (documented in ``cr_core.h``): a QR
 solution that misses ``A^T f = w_c`` is refused as singular by the core where Python retries with
@@ -28,9 +40,10 @@ import numpy as np
 from cablerobot import _ccore
 from cablerobot.errors import PoseError
 from cablerobot.kinematics.inverse import KinematicsModel, _check_model
-from cablerobot.kinematics.poses import POSE_TEXT
+from cablerobot.kinematics.poses import POSE_TEXT, check_poses
 from cablerobot.model.robot import Robot
-from cablerobot.statics._checks import _limits
+from cablerobot.model.schema import MAX_MAGNITUDE
+from cablerobot.statics._checks import _limits, prepare
 from cablerobot.statics.exact import FEAS_RTOL
 from cablerobot.statics.preload import UNIQUE_NOTE, force_scale, preload_forces
 
@@ -104,6 +117,27 @@ class PlannerResult:
     _f_max: np.ndarray | None = field(default=None, repr=False)
 
 
+def _beyond(x: np.ndarray) -> bool:
+    """True if an entry of ``x`` is beyond +-MAX_MAGNITUDE (infinities included).
+
+    The per-call magnitude check of the compiled path (a few hundred ns for a pose); NaN is not
+    caught here but by the core, which refuses non-finite inputs.
+    """
+    v = x.tolist()
+    return max(v) > MAX_MAGNITUDE or min(v) < -MAX_MAGNITUDE
+
+
+def _check_pose(robot: Robot, p: np.ndarray) -> None:
+    """The batch functions' pose check (:func:`check_poses`) for the argument ``pose``."""
+    check_poses(robot, p, "pose")
+
+
+def _check_out(out: np.ndarray, shape: tuple[int, ...], name: str) -> None:
+    if type(out) is not np.ndarray or out.shape != shape or out.dtype != np.float64:
+        got = f"{out.dtype} array of shape {out.shape}" if isinstance(out, np.ndarray) else type(out).__name__
+        raise ValueError(f"Expected `{name}` a float64 ndarray with shape {shape}, got {got}")
+
+
 def _pose_error(robot: Robot, code: int, cable: int, pose: np.ndarray) -> PoseError:
     text = np.array2string(np.asarray(pose, dtype=float), precision=6)
     if code in _POSE_WHY:
@@ -113,7 +147,8 @@ def _pose_error(robot: Robot, code: int, cable: int, pose: np.ndarray) -> PoseEr
             f"structure matrix A^T is rank deficient at pose {text} (singular pose: the cables cannot "
             "balance every wrench)"
         )
-    return PoseError(f"`pose` has non-finite values: {text}")
+    _check_pose(robot, pose)  # non-finite or too large: the batch functions' message
+    return PoseError(f"`pose` {text} is too large for the kinematics (the cable lengths overflow)")
 
 
 class _CoreHandle:
@@ -147,16 +182,22 @@ class _CoreHandle:
     def buffer(self, *shape: int) -> tuple[np.ndarray, object]:
         """A zeroed float64 array and its ``double *`` (kept alive by the array)."""
         arr = np.zeros(shape, dtype=np.float64)
-        return arr, self.ffi.cast("double *", self.ffi.from_buffer(arr))
+        return arr, self.pointer(arr)
+
+    def pointer(self, arr: np.ndarray) -> object:
+        """The ``double *`` of a C-contiguous float64 array (checked once, here; the array must
+        outlive the pointer)."""
+        if type(arr) is not np.ndarray or arr.dtype != np.float64 or not arr.flags.c_contiguous:
+            raise TypeError(f"the C core needs a C-contiguous float64 ndarray, got {arr!r:.60}")
+        return self.ffi.cast("double *", self.ffi.from_buffer(arr))
 
 
 def _core_for(robot: Robot, model: KinematicsModel, what: str) -> _CoreHandle | None:
-    module = _ccore.load()
-    if module is None:
-        _ccore.warn_fallback(what, stacklevel=3)
+    """A C workspace for ``robot``, or None (and the one warning why) where the numpy path runs."""
+    if not _ccore.serves(what, robot.m, robot.name, stacklevel=3):
         return None
     try:
-        return _CoreHandle(module, robot, model)
+        return _CoreHandle(_ccore.load(), robot, model)
     except ValueError as exc:
         warnings.warn(
             f"{what}: robot {robot.name!r} runs without the C core: {exc}", UserWarning, stacklevel=3
@@ -178,7 +219,8 @@ class PreloadPlanner:
     Attributes
     ----------
     compiled : bool
-        True if calls go to the compiled C core, False on the numpy fallback.
+        True if calls go to the compiled C core, False on the numpy fallback (no core, or
+        ``m > CR_MAX_CABLES``).
 
     Raises
     ------
@@ -186,13 +228,22 @@ class PreloadPlanner:
         Unknown ``model``, limits of the wrong shape or non-finite, ``f_min >= f_max`` (names the
         cable).
 
+    Warns
+    -----
+    UserWarning
+        Once per process, where the numpy fallback runs: the core is not built, or the robot has
+        more cables than it takes (names ``m`` and ``CR_MAX_CABLES``).
+
     Notes
     -----
     Same forces, flags and status as ``preload_forces(robot, pose, w_c, eta, f_min, f_max,
     method="exact", model=model)`` (to rounding), except the documented cases of the module
-    docstring. Per call only the shapes of ``pose`` and ``w_c`` are checked in Python; no
-    plausibility warnings (e.g. angles over 2 pi) are issued. Not thread-safe: one planner per
-    thread.
+    docstring; the same input checks and errors. No plausibility warnings (e.g. angles over 2 pi)
+    are issued.
+
+    **Not safe to share between threads**: each call writes the planner's C workspace and
+    buffers. Give every thread its own :meth:`copy` (shares the robot and the limits, owns its
+    workspace and buffers). Results (frozen, own arrays) may be handed to other threads.
 
     Examples
     --------
@@ -207,6 +258,9 @@ class PreloadPlanner:
     ('optimal', True)
     >>> out = np.empty(robot.m)
     >>> planner.solve(pose, w, 0.2, out=out).forces is out
+    True
+    >>> other = planner.copy()  # e.g. for a second thread
+    >>> bool(np.array_equal(other.solve(pose, w, 0.2).forces, out))
     True
     """
 
@@ -230,27 +284,44 @@ class PreloadPlanner:
                 f"f_min must be < f_max: {robot.cable_label(i)} has f_min = {lo[i]:g} N >= "
                 f"f_max = {hi[i]:g} N"
             )
+        # read-only data, shared by every copy of the planner
         self.robot, self.model = robot, model
         self.m, self.n = robot.m, robot.n
         self._pose_shape = (robot.pose_size,)
         self._w_shape = (robot.n,)
+        self._f_shape = (robot.m,)
         self._labels = tuple(robot.cable_label(i) for i in range(robot.m))
         self._note = UNIQUE_NOTE if robot.m == robot.n else ""
         self._tol = FEAS_RTOL * force_scale(lo, hi)
-        self._core = _core_for(robot, model, "PreloadPlanner")
-        if self._core is not None:
-            c = self._core
-            self._lo, self._p_lo = c.buffer(robot.m)
-            self._hi, self._p_hi = c.buffer(robot.m)
-            self._lo[:], self._hi[:] = lo, hi
-            self._pose, self._p_pose = c.buffer(robot.pose_size)
-            self._w, self._p_w = c.buffer(robot.n)
-            self._f, self._p_f = c.buffer(robot.m)
-            self._cycle = c.lib.cr_preload_cycle
-        else:
-            self._lo, self._hi = lo, hi
+        self._lo = np.array(lo, dtype=np.float64, order="C")
+        self._hi = np.array(hi, dtype=np.float64, order="C")
         self._lo.flags.writeable = False
         self._hi.flags.writeable = False
+        self._AT0 = np.zeros((robot.n, robot.m))  # stands for A^T in the w_c / eta checks of prepare
+        self._AT0.flags.writeable = False
+        self._bind(_core_for(robot, model, "PreloadPlanner"))
+
+    def _bind(self, core: _CoreHandle | None) -> None:
+        """Own buffers (and C workspace) of this planner; the limits are only read by the core."""
+        self._core = core
+        if core is not None:
+            self._p_lo, self._p_hi = core.pointer(self._lo), core.pointer(self._hi)
+            self._pose, self._p_pose = core.buffer(*self._pose_shape)
+            self._w, self._p_w = core.buffer(*self._w_shape)
+            self._f, self._p_f = core.buffer(*self._f_shape)
+            self._cycle = core.lib.cr_preload_cycle
+
+    def copy(self) -> PreloadPlanner:
+        """A planner for the same robot, limits and model with its own workspace and buffers.
+
+        For another thread: the copy shares the read-only data (robot, limits, labels) and gives
+        the same results; building it costs about 15 us (no checks, no warning).
+        """
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        c = self._core
+        new._bind(None if c is None else _CoreHandle(_ccore.load(), self.robot, self.model))
+        return new
 
     @property
     def compiled(self) -> bool:
@@ -275,9 +346,10 @@ class PreloadPlanner:
         Parameters
         ----------
         pose : (robot.pose_size,) array_like
-            Pose in the robot's convention (m, rad).
+            Pose in the robot's convention (m, rad), finite, entries within +-1e12.
         w_c : (robot.n,) array_like
-            Wrench the cables exert on the platform (N, N m), e.g. :func:`cablerobot.gravity_wrench`.
+            Wrench the cables exert on the platform (N, N m), e.g. :func:`cablerobot.gravity_wrench`;
+            finite, entries within +-1e12 (as :func:`~cablerobot.preload_forces`).
         eta : float
             Preload level in [0, 1]: ``f_ref = eta f_max + (1 - eta) f_min``.
         out : (m,) ndarray of float64, optional
@@ -290,10 +362,11 @@ class PreloadPlanner:
         Raises
         ------
         PoseError
-            Wrong shape or non-finite ``pose``, invalid pose for the kinematic model (names the
-            cable, 1-based), rank-deficient ``A^T`` (singular pose).
+            Wrong shape, non-finite or too large ``pose``, invalid pose for the kinematic model
+            (names the cable, 1-based), rank-deficient ``A^T`` (singular pose).
         ValueError
-            Wrong shape or non-finite ``w_c``, ``eta`` outside [0, 1].
+            Wrong shape, non-finite or too large ``w_c``, ``eta`` outside [0, 1], ``out`` not a
+            float64 array of shape (m,). The same messages as :func:`~cablerobot.preload_forces`.
         """
         p = np.asarray(pose, dtype=np.float64)
         w = np.asarray(w_c, dtype=np.float64)
@@ -304,8 +377,13 @@ class PreloadPlanner:
             )
         if w.shape != self._w_shape:
             raise ValueError(f"Expected `w_c` with shape {self._w_shape}, got {w.shape}")
+        if out is not None:
+            _check_out(out, self._f_shape, "out")
         if self._core is None:
+            self._check_inputs(p, w, eta)
             return self._solve_fallback(p, w, eta, out)
+        if _beyond(p) or _beyond(w):
+            self._check_inputs(p, w, eta)
         self._pose[:] = p
         self._w[:] = w
         info = self._core.info
@@ -339,14 +417,16 @@ class PreloadPlanner:
             self._hi,
         )
 
+    def _check_inputs(self, p: np.ndarray, w: np.ndarray, eta: float) -> None:
+        """The input checks of :func:`preload_forces` on one pose (raise their errors)."""
+        _check_pose(self.robot, p)
+        prepare(self.robot, None, w, eta, self._lo, self._hi, self.model, self._AT0)
+
     def _error(self, st: int, info, p: np.ndarray, w: np.ndarray, eta: float) -> Exception:
         if st != _INVALID:
             return _pose_error(self.robot, st, info.cable, p)
-        if not np.all(np.isfinite(p)):
-            return PoseError(f"`pose` has non-finite values: {p}")
-        if not np.all(np.isfinite(w)):
-            return ValueError(f"`w_c` has non-finite values: {w}")
-        return ValueError(f"eta must lie in [0, 1], got {eta!r}")
+        self._check_inputs(p, w, eta)  # raises the batch functions' error for the bad argument
+        return _pose_error(self.robot, st, info.cable, p)  # a finite pose whose lengths overflow
 
     def _solve_fallback(
         self, p: np.ndarray, w: np.ndarray, eta: float, out: np.ndarray | None
@@ -380,6 +460,24 @@ class KinematicsPlanner:
     robot : Robot
     model : {"pulley", "standard"}
 
+    Attributes
+    ----------
+    compiled : bool
+        True if calls go to the compiled C core, False on the numpy fallback (no core, or
+        ``m > CR_MAX_CABLES``).
+
+    Warns
+    -----
+    UserWarning
+        Once per process, where the numpy fallback runs: the core is not built, or the robot has
+        more cables than it takes (names ``m`` and ``CR_MAX_CABLES``).
+
+    Notes
+    -----
+    **Not safe to share between threads**: each call writes the planner's C workspace and
+    buffers. Give every thread its own :meth:`copy` (shares the robot, owns its workspace and
+    buffers).
+
     Examples
     --------
     >>> import numpy as np
@@ -396,20 +494,38 @@ class KinematicsPlanner:
 
     def __init__(self, robot: Robot, model: KinematicsModel = "pulley") -> None:
         _check_model(model)
+        # read-only data, shared by every copy of the planner
         self.robot, self.model = robot, model
         self.m, self.n = robot.m, robot.n
         self._pose_shape = (robot.pose_size,)
-        self._core = _core_for(robot, model, "KinematicsPlanner")
-        if self._core is not None:
-            c = self._core
-            self._pose, self._p_pose = c.buffer(robot.pose_size)
-            self._l, self._p_l = c.buffer(robot.m)
-            self._AT, self._p_AT = c.buffer(robot.n, robot.m)
-            self._ik = c.lib.cr_ik
-        else:
+        self._out_shapes = ((robot.m,), (robot.n, robot.m))
+        core = _core_for(robot, model, "KinematicsPlanner")
+        if core is None:
             from cablerobot.kinematics.fast import FastRobot
 
             self._fast = FastRobot.from_robot(robot, model)
+        self._bind(core)
+
+    def _bind(self, core: _CoreHandle | None) -> None:
+        """Own buffers (and C workspace) of this planner."""
+        self._core = core
+        if core is not None:
+            self._pose, self._p_pose = core.buffer(*self._pose_shape)
+            self._l, self._p_l = core.buffer(self.m)
+            self._AT, self._p_AT = core.buffer(self.n, self.m)
+            self._ik = core.lib.cr_ik
+
+    def copy(self) -> KinematicsPlanner:
+        """A planner for the same robot and model with its own workspace and buffers.
+
+        For another thread: the copy shares the read-only robot data and gives the same results;
+        building it costs about 15 us (no checks, no warning).
+        """
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        c = self._core
+        new._bind(None if c is None else _CoreHandle(_ccore.load(), self.robot, self.model))
+        return new
 
     @property
     def compiled(self) -> bool:
@@ -424,7 +540,7 @@ class KinematicsPlanner:
         Parameters
         ----------
         pose : (robot.pose_size,) array_like
-            Pose in the robot's convention (m, rad).
+            Pose in the robot's convention (m, rad), finite, entries within +-1e12.
         out : (lengths (m,), AT (n, m)) float64 ndarrays, optional
             Written in place and returned (no arrays allocated per call).
 
@@ -437,8 +553,11 @@ class KinematicsPlanner:
         Raises
         ------
         PoseError
-            Wrong shape or non-finite pose; invalid pose for the kinematic model (names the
+            Wrong shape, non-finite or too large pose (the messages of
+            :func:`~cablerobot.cable_lengths`); invalid pose for the kinematic model (names the
             cable, 1-based).
+        ValueError
+            ``out`` not two float64 arrays of shapes (m,) and (n, m).
         """
         p = np.asarray(pose, dtype=np.float64)
         if p.shape != self._pose_shape:
@@ -446,16 +565,22 @@ class KinematicsPlanner:
                 f"Expected `pose` with shape {self._pose_shape} ({POSE_TEXT[self.robot.motion_pattern]}), "
                 f"got {p.shape}"
             )
+        if out is not None:
+            if not isinstance(out, tuple) or len(out) != 2:
+                raise ValueError(f"Expected `out` a tuple (lengths, AT), got {type(out).__name__}")
+            _check_out(out[0], self._out_shapes[0], "out[0]")
+            _check_out(out[1], self._out_shapes[1], "out[1]")
         if self._core is None:
             from cablerobot.kinematics.fast import fast_kinematics
 
-            if not np.all(np.isfinite(p)):
-                raise PoseError(f"`pose` has non-finite values: {p}")
-            lengths, AT = fast_kinematics(self._fast, p)
+            _check_pose(self.robot, p)
+            lengths, AT = fast_kinematics(self._fast, p, "numpy")
             if out is None:
                 return lengths, AT
             out[0][:], out[1][:] = lengths, AT
             return out
+        if _beyond(p):
+            _check_pose(self.robot, p)
         self._pose[:] = p
         info = self._core.info
         st = self._ik(self._core.ws, self._p_pose, self._p_l, self._p_AT, info)
