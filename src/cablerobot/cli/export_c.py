@@ -4,16 +4,27 @@ Writes the core's sources, a header with the robot's parameters, the controller'
 supervisor's thresholds, a host example (CSV of raw samples in; motor speed commands, status,
 findings and reactions out; one ``cr_apc_cycle`` / ``cr_std_cycle`` per row), a Makefile, a
 CMakeLists.txt and an integration guide (see :mod:`cablerobot.studies.export_c`).
+
+The force limits are the robot's own, ``kp`` / ``ki`` derived from its drive data
+(:func:`cablerobot.control.tuning.suggest_gains`), the other gains documented defaults or rules on
+the robot's data (the table in :mod:`cablerobot.studies.export_c`); ``--scenario S`` takes the values
+S's ``[controller]`` section sets, and S must be written for this robot (its ``robot`` field; exit 2
+otherwise, also for scenario limits outside the robot's rating). The summary printed names each
+limit and gain written and where it came from (robot, tuning, default or the scenario).
 """
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from cablerobot.cli._common import add_out_arguments, add_robot_argument, load_cli_robot
 
-__all__ = ["register", "run"]
+if TYPE_CHECKING:
+    from cablerobot.studies.export_c import ControllerParameters
+
+__all__ = ["register", "run", "summary_lines"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -26,10 +37,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "f_meas, runs one cr_apc_cycle / cr_std_cycle per row - the supervisor's checks, APC's reactions "
         "and the control law - and writes the motor speed commands, the status and the findings and "
         "reactions of every cycle), a Makefile and CMakeLists.txt (strict C99, a sanitize target) and "
-        "INTEGRATION.md (the cycle contract; TwinCAT 3 and ros2_control). The gains come from the "
-        "scenario's [controller] section, kp and ki derived from the robot where it leaves them out, and "
-        "the supervisor's thresholds are the controller's defaults for the robot, as the handling command "
-        "uses them. Build it with: make -C DIR",
+        "INTEGRATION.md (the cycle contract; TwinCAT 3 and ros2_control). The force limits are the "
+        "robot's own, kp and ki derived from its drive data (control.tuning.suggest_gains), kv, kd, "
+        "output_limit, force_margin and dt documented defaults or rules on the robot's data, the "
+        "supervisor's thresholds the controller's defaults for the robot; --scenario takes the values "
+        "of a scenario's [controller] section written for this robot. The summary names where each "
+        "value came from. Build it with: make -C DIR",
     )
     add_robot_argument(p, optional=False)
     p.add_argument(
@@ -42,30 +55,66 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--scenario",
         default=None,
         metavar="NAME|FILE",
-        help="scenario whose [controller] section gives the gains and limits: a bundled name "
-        "(handling_default, handling_short) or a TOML file (default: handling_short)",
+        help="scenario whose [controller] section (and control_period) gives the gains and limits it "
+        "sets, the robot's rules the rest: a bundled name (handling_default, handling_short: written for "
+        "copacabana) or a TOML file; its robot must be ROBOT, its force limits inside the robot's "
+        "(default: no scenario, every value from the robot)",
     )
     add_out_arguments(p, "cr-export")
     p.set_defaults(func=run)
 
 
+#: (label, unit) of the summary's lines, in order
+_SUMMARY = (
+    ("f_min", "N"), ("f_max", "N"), ("kv", "1/s"), ("kp", "(rad/s)/N"), ("ki", "(rad/s)/(N s)"),
+    ("kd", "(rad/s) s/N"), ("output_limit", "rad/s"), ("force_margin", "N"), ("dt", "s"),
+)  # fmt: skip
+
+
+def summary_lines(p: ControllerParameters) -> list[str]:
+    """The limits and gains written, one line each with where it came from.
+
+    ``f_min`` / ``f_max`` show their range over the cables.
+    """
+    import numpy as np
+
+    from cablerobot.studies.export_c import source_text
+
+    out = []
+    for name, unit in _SUMMARY:
+        v = getattr(p, name)
+        if name in ("f_min", "f_max"):
+            lo, hi = float(np.min(v)), float(np.max(v))
+            text = f"{lo:.6g} {unit} (every cable)" if lo == hi else f"{lo:.6g} .. {hi:.6g} {unit}, per cable"
+        else:
+            text = f"{float(v):.6g} {unit}"
+        out.append(f"  {name:<13} {text:<30} {source_text(p, name)}")
+    out.append(f"  {'supervisor':<13} {'thresholds in crp_fill_sup':<30} {source_text(p, 'supervision')}")
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     from cablerobot.simulation import bundled_scenarios, load_scenario
-    from cablerobot.studies.export_c import DEFAULT_SCENARIO, export_c
+    from cablerobot.studies.export_c import export_c
 
-    name = DEFAULT_SCENARIO if args.scenario is None else args.scenario
-    if name not in bundled_scenarios() and not Path(name).is_file():
-        raise FileNotFoundError(
-            f"--scenario {name}: no such file nor a bundled scenario ({', '.join(bundled_scenarios())})"
-        )
-    scenario = load_scenario(name)
+    scenario = None
+    if args.scenario is not None:
+        name = args.scenario
+        if name not in bundled_scenarios() and not Path(name).is_file():
+            raise FileNotFoundError(
+                f"--scenario {name}: no such file nor a bundled scenario ({', '.join(bundled_scenarios())})"
+            )
+        scenario = load_scenario(name)
     robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
     res = export_c(robot, args.out, controller=args.controller, scenario=scenario)
     p = res.parameters
     print(
-        f"cablerobot: exported the {p.controller.upper()} core for {robot.name!r} (m={robot.m}, n={robot.n}, "
-        f"dt={p.dt:g} s, scenario {p.scenario}) to {res.out_dir}/: {len(res.files)} files"
+        f"cablerobot: exported the {p.controller.upper()} core for {robot.name!r} (m={robot.m}, n={robot.n}"
+        + (f", scenario {p.scenario}" if p.scenario else "")
+        + f") to {res.out_dir}/: {len(res.files)} files; limits and gains written:"
     )
+    for line in summary_lines(p):
+        print(line)
     print(
         f"build and replay: make -C {res.out_dir} && {res.out_dir}/cr_host samples.csv omega.csv events.csv "
         f"(see {res.out_dir}/INTEGRATION.md)"
