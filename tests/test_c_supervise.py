@@ -200,15 +200,22 @@ CASES = {  # name: (seed, m, nw, detect_loss, options)
 }
 
 
+class _Drives:
+    """What for_robot reads: force limits, and the drives and frame for the encoder checks."""
+
+    def __init__(self, f_max: np.ndarray, f_min: np.ndarray) -> None:
+        m = f_max.size
+        self.f_max, self.f_min = f_max, f_min
+        self.gear_ratios, self.drum_radii = np.full(m, 5.0), np.linspace(0.04, 0.06, m)
+        self.length_offsets = np.linspace(0.0, 0.5, m)
+        self.frame_anchors = np.array([[2.0, 1.5, 3.0], [-2.0, -1.5, 0.0]] * m)[:m]
+
+
 def _opts(case):
     seed, m, nw, loss, opts = CASES[case]
     if opts is None:
 
-        class _R:  # what for_robot reads
-            f_max = np.full(m, 3000.0)
-            f_min = np.full(m, 20.0)
-
-        opts = SupervisorOptions.for_robot(_R())
+        opts = SupervisorOptions.for_robot(_Drives(np.full(m, 3000.0), np.full(m, 20.0)))
     return seed, m, nw, loss, opts
 
 
@@ -242,7 +249,7 @@ def test_the_streams_exercise_every_check(lib):
 
 def test_options_and_derived_values(lib):
     """Defaults, for_robot scaling, the derived coefficients (round half to even) and the validation."""
-    got = np.zeros(15)
+    got = np.zeros(len(cs.OPTION_FIELDS))
     lib.crs_options(0, 0.0, 0.0, got.ctypes.data_as(cs._D))
     np.testing.assert_array_equal(got, cs.options_vector(SupervisorOptions()))
     rng = np.random.default_rng(7)
@@ -254,14 +261,11 @@ def test_options_and_derived_values(lib):
         *rng.uniform(0, 5000, (20, 2)),
     ]:
 
-        class _R:
-            f_max = np.array([fmax * 0.5, fmax])
-            f_min = np.array([fmin, fmin + 1.0])
-
         lib.crs_options(1, fmax, fmin, got.ctypes.data_as(cs._D))
-        np.testing.assert_array_equal(
-            got, cs.options_vector(SupervisorOptions.for_robot(_R())), err_msg=f"{fmax}"
-        )
+        want = cs.options_vector(SupervisorOptions.for_robot(_Drives(np.array([fmax * 0.5, fmax]),
+                                                                        np.array([fmin, fmin + 1.0]))))
+        n_force = cs.OPTION_FIELDS.index("encoder_low")  # C's for_robot scales the force thresholds
+        np.testing.assert_array_equal(got[:n_force], want[:n_force], err_msg=f"{fmax}")
     d = np.zeros(4)
     sp = np.array([50.0, 80.0, 20.0])
     for dt, lt in [

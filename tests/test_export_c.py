@@ -11,8 +11,11 @@ the same feasible flags and the same findings and reactions as the Python event 
   encoder that stays off and two snapped cables injected into the readings and the plant by the
   runner's ``[[faults]]``: every finding and reaction kind), also under AddressSanitizer + UBSan;
 - box8 (APC and STD) and planar4 (APC, motion pattern 1R2T) on synthetic readings (noise, a lag,
-  NaN readings, an infeasible stretch), against Python controllers built with gains derived
-  independently of the exporter (``run_handling``'s own ``_force_gains``).
+  NaN readings, an infeasible stretch), exported without a scenario, against Python controllers
+  built with the parameters the export's documented rules give, computed independently of the
+  exporter (``tests/test_export_params.py``'s ``robot_rules``: the robot's limits, ``suggest_gains``).
+
+copacabana is exported with ``--scenario handling_short``, the scenario of the runs it reproduces.
 
 Build tests skip without a C compiler / make.
 """
@@ -30,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from tests.community_data import COMMUNITY as DATA
+from tests.test_export_params import robot_rules
 
 import cablerobot as cr
 import cablerobot.simulation.runner as runner
@@ -84,9 +88,15 @@ def build_dir(tmp_path_factory):
 _BUILT: dict[tuple[str, str, str], Path] = {}
 
 
+#: the scenario a robot's export takes its controller section from (None: the robot's rules)
+EXPORT_SCENARIO = {"copacabana": "handling_short", "box8": None, "planar4": None}
+
+
 def _export(tmp: Path, name: str, kind: str) -> Path:
     out = tmp / f"{name}_{kind}"
-    assert main(["export-c", ROBOT_ARGS[name], "--controller", kind, "--out", str(out)]) == 0
+    sc = EXPORT_SCENARIO[name]
+    extra = [] if sc is None else ["--scenario", sc]
+    assert main(["export-c", ROBOT_ARGS[name], "--controller", kind, *extra, "--out", str(out)]) == 0
     return out
 
 
@@ -156,16 +166,28 @@ def readings(name: str) -> dict[str, np.ndarray]:
 
 
 def _python_controller(kind: str, robot: cr.Robot, ref: SampledReference):
-    """The controller ``run_handling`` builds for handling_short (supervisor on, its defaults)."""
-    sc = load_scenario("handling_short")
-    c = sc.controller
+    """The controller the export of ``robot`` stands for (supervisor on, its defaults): the one
+    ``run_handling`` builds for handling_short on copacabana, else one with the parameters of the
+    export's rules for the robot (computed by ``robot_rules``, not by the exporter)."""
+    if robot.name == "copacabana":
+        sc = load_scenario("handling_short")
+        c = sc.controller
+        if kind == "std":
+            return StdController(robot, ref, kv=c.kv, velocity_feedforward=c.velocity_feedforward)
+        kp, ki = _force_gains(robot, sc, sc.trajectory.home())
+        return ApcController(
+            robot, ref, kv=c.kv, kp=kp, ki=ki, kd=c.kd, output_limit=c.output_limit,
+            f_min=c.f_min, f_max=c.f_max, velocity_feedforward=c.velocity_feedforward,
+            force_margin=c.force_margin, integral_leak_time=c.integral_leak_time,
+        )  # fmt: skip
+    r = robot_rules(robot)
+    vff = bool(r["velocity_feedforward"])
     if kind == "std":
-        return StdController(robot, ref, kv=c.kv, velocity_feedforward=c.velocity_feedforward)
-    kp, ki = _force_gains(robot, sc, sc.trajectory.home())
+        return StdController(robot, ref, kv=r["kv"], velocity_feedforward=vff)
     return ApcController(
-        robot, ref, kv=c.kv, kp=kp, ki=ki, kd=c.kd, output_limit=c.output_limit,
-        f_min=c.f_min, f_max=c.f_max, velocity_feedforward=c.velocity_feedforward,
-        force_margin=c.force_margin, integral_leak_time=c.integral_leak_time,
+        robot, ref, kv=r["kv"], kp=r["kp"], ki=r["ki"], kd=r["kd"], output_limit=r["output_limit"],
+        f_min=r["f_min"], f_max=r["f_max"], velocity_feedforward=vff, force_margin=r["force_margin"],
+        integral_leak_time=r["integral_leak_time"],
     )  # fmt: skip
 
 
@@ -437,7 +459,8 @@ def test_export_sanitizers_and_cmake(build_dir, tmp_path):
     assert any(ln.startswith("cr_host: t = 3.") and "cable 3: sensor_fault: " in ln for ln in lines), lines
     assert any("cable 5: cable_loss: " in ln for ln in lines) and any(": replan: " in ln for ln in lines)
     # an invalid target pose (cable 2's platform anchor at its frame anchor) in the middle of three
-    # cycles: the host holds the command and names the cable, as the Python controller's PoseError
+    # cycles: the host commands the safe response (zero speed) and names the cable, as the Python
+    # controller's PoseError (whose controller commands the same hold)
     robot = robot_named("copacabana")
     three = {k: v[:3].copy() for k, v in r.items()}
     three["poses"][1, :3] = robot.frame_anchors[1] - robot.platform_anchors[1]
@@ -446,15 +469,17 @@ def test_export_sanitizers_and_cmake(build_dir, tmp_path):
     held = subprocess.run([exe, "-", "-"], input=_csv_text(three), capture_output=True, text=True, timeout=60)
     assert held.returncode == 0
     rows = np.loadtxt(held.stdout.splitlines(), delimiter=",", skiprows=1, ndmin=2)
-    np.testing.assert_array_equal(rows[1, 1:9], rows[0, 1:9])  # the previous command, held
+    assert np.any(rows[0, 1:9] != 0.0)
+    np.testing.assert_array_equal(rows[1, 1:9], 0.0)  # the safe response
     assert 11 <= rows[1, 9] <= 13 and rows[1, 11] in (-2, -3) and rows[2, 11] >= 0
     ctl = _python_controller("apc", robot, SampledReference(0.0, DT, three["poses"], three["eta"]))
     ctl.step(0.0, three["phi"][0], three["f"][0])
     with pytest.raises(cr.PoseError) as exc:
         ctl.step(DT, three["phi"][1], three["f"][1])
+    assert ctl.holding and np.all(ctl.omega == 0.0)
     cable = re.search(r"cable (\d+)", held.stderr)
     assert cable and f"cable {cable.group(1)}:" in str(exc.value), (held.stderr, str(exc.value))
-    assert len(held.stderr.strip().splitlines()) == 1 and "holding the previous command" in held.stderr
+    assert len(held.stderr.strip().splitlines()) == 1 and "safe response (hold)" in held.stderr
     # a bad row: one line on stderr, exit 1
     bad = tmp_path / "bad.csv"
     bad.write_text("header\n0.0,1.0,2.0\n")
@@ -490,15 +515,14 @@ def test_export_writes_exact_parameters(tmp_path):
     np.testing.assert_array_equal(arr("pulley_radii"), robot.pulley_radii)
     np.testing.assert_array_equal(arr("length_offsets"), robot.length_offsets)
     np.testing.assert_array_equal(arr("scale"), robot.gear_ratios / robot.drum_radii)
-    c = load_scenario("handling_short").controller
-    for key in ("f_min", "f_max"):
-        want = getattr(robot, key) if getattr(c, key) is None else getattr(c, key)
-        np.testing.assert_array_equal(arr(key), np.broadcast_to(want, (robot.m,)))
+    # without a scenario: the robot's own limits (box8: 40 .. 800 N, not handling_short's 50 .. 700 N)
+    np.testing.assert_array_equal(arr("f_min"), robot.f_min)
+    np.testing.assert_array_equal(arr("f_max"), robot.f_max)
     assert "#define CRP_M 8" in head and "#define CRP_CONTROLLER_APC 1" in head
     # the supervisor's thresholds: the defaults scaled to box8's f_max = 800 N (not round numbers),
     # loss_force from the f_min APC plans with (SupervisorOptions.for_robot, computed here by hand)
     sc = max(1.0, float(np.max(robot.f_max)) / 700.0)
-    f_min = np.broadcast_to(robot.f_min if c.f_min is None else c.f_min, (robot.m,))
+    f_min = robot.f_min
     d = SupervisorOptions()
     assert sc > 1.0
     expected = {

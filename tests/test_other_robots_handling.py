@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -389,7 +390,14 @@ def test_supervisor_thresholds_follow_the_robot_force_limits():
     for k in range(100):
         ctl.step(k * 1e-3, phi, f + rng.normal(0.0, 0.3, 8))
     assert not [e for e in ctl.events if e.kind == "cable_loss"]
-    assert SupervisorOptions.for_robot(load_robot("copacabana")) == SupervisorOptions()
+    # the bundled robot gets the plain force thresholds; its encoder range is its own (0 .. 3 diagonals
+    # of cable on 100 rad/m drums, no length offsets), its trust tolerance 5 cm of cable
+    copa = load_robot("copacabana")
+    o = SupervisorOptions.for_robot(copa)
+    assert replace(o, encoder_low=-np.inf, encoder_high=np.inf) == SupervisorOptions()
+    a = copa.frame_anchors
+    diag = float(np.linalg.norm(a.max(axis=0) - a.min(axis=0)))
+    assert o.encoder_low == 0.0 and o.encoder_high == pytest.approx(3.0 * diag * 100.0, rel=1e-12)
 
 
 def test_loss_threshold_follows_the_planned_f_min_not_the_robot_file():

@@ -1,6 +1,6 @@
 /* cr_react_driver.c - runs crr_run on a binary input file for the sanitizer build (tests only).
  * Usage: cr_react_driver IN OUT. IN: int32 [m, pattern, count, pose_size], then float64 a (3m),
- * b (3m), rp (m), RA (9m), prm (10), l0, scale, smax, fmin, fmax (m each), opt (15), t (count),
+ * b (3m), rp (m), RA (9m), prm (10), l0, scale, smax, fmin, fmax (m each), opt (CRR_NOPT), t (count),
  * poses (count * pose_size), eta (count), phi, f (count * m each). OUT: float64 omega, ftar,
  * fmax_eff (count * m each), then int32 plan, loop (count * m each), std_mode, events, findings,
  * feasible, status (count each). Exit 0 on success. */

@@ -7,7 +7,7 @@
  * and checks the cycle's return mask against its outputs (-3 if they disagree).
  * Inputs: the geometry (as cr_robot), prm[10] = [dt, kv, velocity_feedforward, kp, ki, kd,
  * output_limit, derivative_filter, force_margin, integral_leak_time], drive data and limits (m,),
- * opt[15] = the cr_sup_options fields in order, t (count,), poses (count, pose_size), eta (count,),
+ * opt[CRR_NOPT] = the cr_sup_options fields in order, t (count,), poses (count, pose_size), eta (count,),
  * raw readings phi, f (count, m). Outputs per cycle: omega, ftar, fmax_eff (count, m), plan, loop
  * (count, m) 0/1, std_mode, events (CR_REACT_EV_* of the reaction, 0 without one), findings (of
  * cr_sup_measure | cr_sup_wrench), feasible, status (count,). Returns 0, or a cr_status (a pose
@@ -18,7 +18,7 @@
 #include "cr_core.h"
 
 #define CRR_NPRM 10
-#define CRR_NOPT 15
+#define CRR_NOPT 19
 
 int crr_run(int m, int pattern, const double *a, const double *b, const double *rp, const double *RA,
             const double *prm, const double *l0, const double *scale, const double *smax, const double *fmin,

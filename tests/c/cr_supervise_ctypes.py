@@ -1,7 +1,7 @@
 """Build the core with the supervisor harness and run ``cr_sup_*`` through ctypes (tests only).
 
 Used by ``tests/test_c_supervise.py``; not part of the package (the pip-installed binding is a
-later step of issue 10). Options travel as 15 float64 values in the order of ``cr_sup_options``
+later step of issue 10). Options travel as 19 float64 values in the order of ``cr_sup_options``
 (:data:`OPTION_FIELDS`, the fields of :class:`cablerobot.control.SupervisorOptions`).
 """
 
@@ -28,7 +28,8 @@ else:
 OPTION_FIELDS = (
     "enabled", "force_low", "force_high", "max_force_step", "freeze_cycles", "loss_force", "loss_time",
     "encoder_speed_factor", "encoder_tolerance", "encoder_timeout", "drive_speed_error", "drive_time",
-    "drive_force_margin", "wrench_time_constant", "wrench_threshold",
+    "drive_force_margin", "wrench_time_constant", "wrench_threshold", "encoder_low", "encoder_high",
+    "encoder_trust_tolerance", "hold_deceleration",
 )  # fmt: skip
 #: finding / flag bits of cr_core.h
 F_NONFINITE, F_RANGE, F_JUMP, F_FROZEN, E_JUMP = 1, 2, 4, 8, 16
@@ -74,7 +75,7 @@ def _p(a: np.ndarray, t: Any) -> Any:
 
 
 def options_vector(opts: Any) -> np.ndarray:
-    """A SupervisorOptions as the 15 doubles of the harness."""
+    """A SupervisorOptions as the doubles of the harness (OPTION_FIELDS)."""
     return np.array([float(getattr(opts, k)) for k in OPTION_FIELDS])
 
 

@@ -1,7 +1,7 @@
 /* cr_supervise_driver.c - runs crs_run on inputs from a file, for the sanitizer build.
  *
  * Usage: cr_supervise_driver IN OUT. IN holds float64 values: m, ncyc, detect_loss, nw, dt,
- * speed_max (m), options (15), then t (ncyc), phi, omega, f (ncyc, m each), w (ncyc, nw),
+ * speed_max (m), options (CRS_N_OPT), then t (ncyc), phi, omega, f (ncyc, m each), w (ncyc, nw),
  * armed (ncyc). OUT gets float64: status, then phi_out, f_out, flags, find_m, find_w, same, low,
  * speed_err, w_ref, state, glob in the layout of crs_run. Test helper, not part of the core. */
 #include <stdio.h>

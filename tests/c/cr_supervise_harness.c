@@ -18,6 +18,10 @@ void crs_options_to_struct(const double *opt, cr_sup_options *o)
     o->drive_force_margin = opt[12];
     o->wrench_time_constant = opt[13];
     o->wrench_threshold = opt[14];
+    o->encoder_low = opt[15];
+    o->encoder_high = opt[16];
+    o->encoder_trust_tolerance = opt[17];
+    o->hold_deceleration = opt[18];
 }
 
 void crs_options_from_struct(const cr_sup_options *o, double *opt)
@@ -37,6 +41,10 @@ void crs_options_from_struct(const cr_sup_options *o, double *opt)
     opt[12] = o->drive_force_margin;
     opt[13] = o->wrench_time_constant;
     opt[14] = o->wrench_threshold;
+    opt[15] = o->encoder_low;
+    opt[16] = o->encoder_high;
+    opt[17] = o->encoder_trust_tolerance;
+    opt[18] = o->hold_deceleration;
 }
 
 void crs_options(int scaled, double f_max_max, double f_min_min, double *opt)

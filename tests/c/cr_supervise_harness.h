@@ -4,14 +4,14 @@
 
 #include "cr_core.h"
 
-#define CRS_N_OPT 15   /* options as doubles, in the order of cr_sup_options */
+#define CRS_N_OPT 19   /* options as doubles, in the order of cr_sup_options */
 #define CRS_N_STATE 5  /* per cable: sensor_ok cable_ok encoder_ok drive_saturated suspect */
 #define CRS_N_GLOB 4   /* per cycle: wrench_anomaly changed n_excluded n_glitch */
 
 void crs_options_to_struct(const double *opt, cr_sup_options *o);
 void crs_options_from_struct(const cr_sup_options *o, double *opt);
 
-/* defaults (scaled = 0) or for_robot(f_max_max, f_min_min) (scaled = 1) into opt (15,) */
+/* defaults (scaled = 0) or for_robot(f_max_max, f_min_min) (scaled = 1) into opt (CRS_N_OPT,) */
 void crs_options(int scaled, double f_max_max, double f_min_min, double *opt);
 
 /* init status, and max_step, a_drive, a_wrench, loss_need into derived (4,) */

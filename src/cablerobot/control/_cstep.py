@@ -12,9 +12,10 @@ events and the public scalars. A pose error raises :class:`~cablerobot.errors.Po
 Python path does.
 
 :meth:`CStep.hand_over` copies the whole state (laws, PID, supervisor counters, latches and
-filters, the reaction masks) into the Python objects; it is the last resort for a call C cannot
-take (inputs of the wrong size, checked before the call, so the state is exact) and lets the
-controller continue on the Python path.
+filters, the reaction masks) into the Python objects, so that the controller can continue on the
+Python path (the tests use it to check the two paths' states against each other). Inputs C cannot
+take (readings of the wrong size, a reference of the wrong width) are refused with a
+:class:`~cablerobot.errors.ModelError` before anything runs; nothing reaches C unchecked.
 
 The controller's public arrays (``omega``, ``phi_d``, ``observed_wrench``, ``structure_matrix``,
 ``forces_target``, ``pid.integral``) are numpy views onto the C buffers while the C path runs, so
@@ -35,14 +36,16 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["CStep"]
 
-# finding bits of cr_core.h (CR_SUP_EV_*) and reaction bits (CR_REACT_*)
+# finding bits of cr_core.h (CR_SUP_EV_*), flag bits (CR_SUP_E_*) and reaction bits (CR_REACT_*)
 _SENSOR, _LOSS, _GLITCH, _RECOVERED, _REREF, _DRIVE = 256, 512, 1024, 2048, 4096, 8192
 _ANOMALY, _NORMAL = 16384, 32768
+_CLOCK, _UNTRUSTED, _TRUSTED = 65536, 131072, 262144
+_E_RANGE, _E_TARGET = 32, 64
 _EV_REDUCED, _EV_REPLAN, _EV_FALLBACK = 1, 2, 4
 _NO_REDUNDANCY = 1
 _SINGULAR = 3  # CR_SINGULAR
 # return values of cr_apc_cycle / cr_std_cycle: committed (>= 0, a mask) or not (< 0)
-_LOG, _FLAGGED, _STD_MODE = 1, 2, 4  # CR_CYCLE_LOG, CR_CYCLE_FLAGGED, CR_CYCLE_STD_MODE
+_LOG, _FLAGGED, _STD_MODE, _HOLD = 1, 2, 4, 8  # CR_CYCLE_LOG, _FLAGGED, _STD_MODE, _HOLD
 _CYCLE_STATUS, _CYCLE_STATUS_LOG = -2, -3  # a pose error (or bad argument) of the step
 _NDARRAY, _F64 = np.ndarray, np.dtype(np.float64)
 
@@ -117,7 +120,8 @@ class CStep:
         for name in (
             "force_low", "force_high", "max_force_step", "loss_force", "loss_time", "encoder_speed_factor",
             "encoder_tolerance", "encoder_timeout", "drive_speed_error", "drive_time", "drive_force_margin",
-            "wrench_time_constant", "wrench_threshold",
+            "wrench_time_constant", "wrench_threshold", "encoder_low", "encoder_high",
+            "encoder_trust_tolerance", "hold_deceleration",
         ):  # fmt: skip
             setattr(so, name, float(getattr(o, name)))
         so.enabled, so.freeze_cycles = int(o.enabled), int(o.freeze_cycles)
@@ -145,7 +149,8 @@ class CStep:
         self._pinned: tuple[Any, Any, Any, Any] = (None, None, None, None)
         self.from_buffer = ffi.from_buffer
         self.s_omega = self.s.omega
-        self._bind(ctl.reference)
+        self.pose_size = int(robot.pose_size)
+        self.bind(ctl.reference)
         self.cycle = lib.cr_apc_cycle_ref if self.apc else lib.cr_std_cycle_ref
         # the controller's arrays become views onto the C buffers: the controller keeps this
         # object (and with it the C memory) for its whole life, also after a handover
@@ -176,15 +181,17 @@ class CStep:
             ctl._target_pose, ctl._eta = last
         ctl._have_prev = bool(s.have_prev)
         ctl._omega_prev[:] = ctl.omega
-        ctl._phi_prev[:] = _view(ffi, sup.phi_prev, m)
-        ctl._have_phi = bool(sup.have_phi_prev)
         py = ctl.supervisor
+        py._phi_prev[:] = _view(ffi, sup.phi_prev, m)
+        py._have_phi_prev = bool(sup.have_phi_prev)
+        py.holding, py.clock_bad, py._t_last = bool(sup.holding), bool(sup.clock_bad), float(sup.t_last)
+        py._distrusted[:] = _view(ffi, sup.distrusted, m, np.intc) != 0
         py.loss_armed = bool(sup.loss_armed)
         py.changed = bool(sup.changed)
         py.wrench_anomaly = bool(sup.wrench_anomaly)
         py.n_excluded = int(sup.n_excluded)
         py._n_glitch = int(sup.n_glitch)
-        py._have_f, py._have_phi, py._have_w = bool(sup.have_f), bool(sup.have_phi), bool(sup.have_w)
+        py._have_f, py._have_w = bool(sup.have_f), bool(sup.have_w)
         py._quiet = bool(sup.quiet)
         py._turbulent_until = float(sup.turbulent_until)
         py._w_ref[:] = list(sup.w_ref)
@@ -226,6 +233,8 @@ class CStep:
         o = py.options
         found = int(cy.findings)
         fl = cy.flags
+        if found & _CLOCK:
+            py.log(t, "clock_fault", -1, py.clock_why(t, float(sup.t_last)))
         if found & (_GLITCH | _RECOVERED | _REREF):
             for i in range(m):
                 b = fl[i]
@@ -245,6 +254,17 @@ class CStep:
                     )
                     why = f"{what} (> {sup.max_step:.3f} rad possible); using prediction"
                     py.log(t, "encoder_glitch", i, why)
+        if found & _UNTRUSTED:
+            for i in range(m):
+                b = fl[i]
+                if b & _UNTRUSTED:
+                    tg = float(sup.phi_target[i]) if b & _E_TARGET else math.nan
+                    why = py.untrusted_why(float(p[i]), tg, b & (_E_RANGE | _E_TARGET))
+                    py.log(t, "encoder_untrusted", i, why)
+        if found & _TRUSTED:
+            for i in range(m):
+                if fl[i] & _TRUSTED:
+                    py.log(t, "encoder_trusted", i, "every encoder reads plausibly; control resumes")
         if found & _DRIVE:
             for i in range(m):
                 if fl[i] & _DRIVE:
@@ -292,19 +312,41 @@ class CStep:
         self._masks(ctl)
 
     def reset(self) -> None:
-        """Forget the history in C (as the controller's ``reset``)."""
+        """Forget the history in C (as the controller's ``reset``: the encoders are validated again)."""
         if self.apc:
             self.lib.cr_apc_reset(self.c)
         else:
             self.lib.cr_std_reset(self.c)
+        self.lib.cr_sup_revalidate(self.sup)
 
-    def _bind(self, ref: Any) -> None:
-        """The reference's samples as C pointers (re-bound if the controller's reference changes)."""
+    def bind(self, ref: Any) -> None:
+        """The reference's samples as C pointers (the controller's ``reference`` setter calls it).
+
+        Checked once here, never per cycle: C reads ``pose_size`` doubles per sample and one eta,
+        so the buffers must be C-contiguous float64 of shapes ``(K, pose_size)`` and ``(K,)``
+        (copies are made where they are not).
+
+        Raises
+        ------
+        ModelError
+            Poses of another width than the robot's pose, etas of another length, no sample.
+        """
+        from cablerobot.errors import ModelError
+
+        poses = np.ascontiguousarray(ref.poses, dtype=np.float64)
+        etas = np.ascontiguousarray(ref.etas, dtype=np.float64)
+        if poses.ndim != 2 or poses.shape[1] != self.pose_size or poses.shape[0] < 1:
+            want = f"(K, {self.pose_size}) with K >= 1"
+            raise ModelError(f"reference poses: expected {want}, got {poses.shape}")
+        if etas.shape != (poses.shape[0],):
+            raise ModelError(f"reference etas: expected ({poses.shape[0]},), got {etas.shape}")
+        if not (math.isfinite(float(ref.t0)) and float(ref.dt) > 0.0 and math.isfinite(float(ref.dt))):
+            raise ModelError(f"reference: t0 must be finite and dt > 0 finite, got {ref.t0!r}, {ref.dt!r}")
         self._ref = ref
-        self._poses = np.ascontiguousarray(ref.poses, dtype=float)
+        self._poses = poses
         self._pose_c = self.from_buffer("double[]", self._poses, require_writable=False)
         self._ps = int(self._poses.shape[1])
-        self._etas = np.ascontiguousarray(ref.etas, dtype=float)
+        self._etas = etas
         cy = self.cy
         cy.ref_poses = self._pose_c
         cy.ref_etas = self.from_buffer("double[]", self._etas, require_writable=False)
@@ -319,15 +361,18 @@ class CStep:
 
     def _inputs(self, x: Any) -> Any:
         """``x`` as a cffi ``double[]`` of ``m`` entries (a copy where it is not one already), or None."""
-        a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
+        try:
+            a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            return None
         if a.shape != (self.m,):
             return None
         if not a.flags.c_contiguous:
             a = np.ascontiguousarray(a)
         return self.from_buffer("double[]", a)
 
-    def run(self, ctl: Any, t: float, phi: Any, f: Any) -> np.ndarray | None:
-        """One cycle in C: the command (``ctl.omega``), or None after handing the state over.
+    def run(self, ctl: Any, t: float, phi: Any, f: Any) -> np.ndarray:
+        """One cycle in C: the command (``ctl.omega``: the law's, or the safe response).
 
         The reference sample is taken in C as ``SampledReference.target`` does (nearest sample,
         clamped to the ends; ``cr_apc_cycle_ref``); the controller's ``target_pose`` and ``eta``
@@ -336,7 +381,10 @@ class CStep:
         Raises
         ------
         PoseError
-            The target pose is invalid for the kinematic model (as the Python path).
+            The target pose is invalid for the kinematic model (as the Python path; the safe
+            response was commanded).
+        ModelError
+            Readings of the wrong size or not numbers (nothing ran).
         """
         fb = self.from_buffer
         try:  # the common case: contiguous float64 arrays of m entries (from_buffer refuses others)
@@ -352,13 +400,15 @@ class CStep:
                 self._pinned = (phi, p, f, q)
         except (TypeError, ValueError, BufferError):
             p, q = self._inputs(phi), self._inputs(f)
-            if p is None or q is None:  # wrong sizes (nothing ran in C): the Python path names the problem
-                self.hand_over(ctl)
-                ctl._cstep = None
-                return None
-        if ctl.reference is not self._ref:
-            self._bind(ctl.reference)
+            if p is None or q is None:  # wrong sizes: nothing ran in C, the state is untouched
+                from cablerobot.errors import ModelError
+
+                what, x = ("encoder_angles", phi) if p is None else ("measured_forces", f)
+                raise ModelError(
+                    f"{what}: expected {self.m} values (one per cable), got shape {np.shape(x)}"
+                ) from None
         r = self.cycle(self.cy, t, p, q, self.s_omega)  # target pose and eta sampled in C
+        ctl.holding = r < 0 or bool(r & _HOLD)
         if r == 0:  # committed, nothing to log, feasible
             if self.apc:
                 ctl.feasible = True
@@ -370,6 +420,8 @@ class CStep:
             self._failed(ctl, t, r, p, q)
         if r & _LOG:
             self._log(ctl, t, p, q)
+        if r & _HOLD:  # the safe response: the law did not run (no preload bookkeeping, as Python)
+            return self.omega
         if self.apc and not r & _STD_MODE:  # in STD mode: no preload bookkeeping (as Python)
             info = self.info
             viol = info.violation if info.preload != _SINGULAR else math.inf

@@ -25,6 +25,20 @@ violation) are clipped into the limits, the cycle is flagged
 replaced by the last plausible one so that no NaN reaches the drives, and the
 speed commands are limited to the motors' speed limits.
 
+Safety contract (issue 18; ``core_c/cr_core.h`` states the same for C): for every input, every
+command is finite and within ``+-motor_speed_max``. A cycle whose inputs cannot be trusted
+commands the SAFE RESPONSE instead of the law (``holding`` is True after it; the hold is zero
+speed, or with ``SupervisorOptions.hold_deceleration`` a bounded deceleration from the last
+command): a cycle time that is not finite or runs backwards (``clock_fault``), encoders not yet
+validated (first cycle, after :meth:`StdController.reset`, after a glitch that outlasted its
+timeout with an implausible reading: every reading must be finite, in range and near the target
+angle; ``encoder_untrusted`` names each cable), and an invalid target pose (the hold is
+commanded, then :class:`~cablerobot.errors.PoseError` is raised). The law's state does not advance
+while holding.
+
+Thread safety: a controller (and its supervisor) is one robot's state: not safe to share between
+threads; build one per thread (the robot and the reference are read-only and may be shared).
+
 Faults (issue 6): a :class:`~cablerobot.control.supervision.Supervisor` checks
 the encoders and force sensors every cycle and records its reactions in
 ``controller.events`` (see that module): excluded sensors leave APC's force
@@ -150,16 +164,13 @@ class StdController:
         self._cstep: _CStep | None = None
         if not (np.isfinite(kv) and kv >= 0.0):
             raise ModelError(f"kv must be finite and >= 0, got {kv!r}")
-        if reference.poses.shape[1] != robot.pose_size:
-            raise ModelError(
-                f"reference poses have {reference.poses.shape[1]} entries, "
-                f"robot {robot.name!r} needs {robot.pose_size}"
-            )
         self.robot = robot
-        self.reference = reference
+        self.reference = reference  # checked by the setter
         self.kv = float(kv)
         self.velocity_feedforward = bool(velocity_feedforward)
         self.dt = float(reference.dt if dt is None else dt)
+        if not (math.isfinite(self.dt) and self.dt > 0.0):
+            raise ModelError(f"dt (the control period) must be a finite time > 0 s, got {dt!r}")
         m, n = robot.m, robot.n
         self.m, self.n = m, n
         self._fast = FastRobot.from_robot(robot)
@@ -178,8 +189,8 @@ class StdController:
         self.feasible = True
         self._speed_max = np.ascontiguousarray(robot.motor_speed_max, dtype=float)
         self._omega_prev = np.zeros(m)
-        self._phi_prev = np.zeros(m)
-        self._have_phi = False
+        self._target_angles = np.zeros(m)
+        self.holding = False
         if supervision is None:
             supervision = SupervisorOptions.for_robot(robot)
         self.supervisor = Supervisor(m, self.dt, self._speed_max, supervision, detect_loss=self.name == "apc")
@@ -195,23 +206,54 @@ class StdController:
             self._use_core(core)
 
     def _use_core(self, core: str) -> None:
-        """Set up the compiled cycle for ``core="auto"`` / ``"c"`` (at the end of the constructor)."""
+        """Set up the compiled cycle for ``core="auto"`` / ``"c"`` (at the end of the constructor).
+
+        ``"auto"`` runs the Python path, with one ``UserWarning`` naming the reason
+        (:func:`cablerobot._ccore.serves`), where the core is not built or the robot has more
+        cables than it takes (``m > CR_MAX_CABLES``); ``"c"`` raises a ``ModelError`` there.
+        """
         if core == "python":
             return
         from cablerobot import _ccore
 
-        if not _ccore.available():
-            name = type(self).__name__
-            if core == "c":
+        name = type(self).__name__
+        if core == "c":
+            if not _ccore.available():
                 raise ModelError(
                     f"{name}(core='c'): the compiled C core is not available ({_ccore.reason()}); "
                     "use core='auto' or core='python'"
                 )
-            _ccore.warn_fallback(name, stacklevel=4)
+            cap = _ccore.max_cables()
+            if self.m > cap:
+                raise ModelError(
+                    f"{name}(core='c'): robot {self.robot.name!r} has m = {self.m} cables, more than the "
+                    f"compiled C core takes (m <= CR_MAX_CABLES = {cap}); use core='auto' or core='python'"
+                )
+        elif not _ccore.serves(name, self.m, self.robot.name, stacklevel=4):
             return
         from cablerobot.control._cstep import CStep
 
         self._cstep = CStep(self)
+
+    @property
+    def reference(self) -> SampledReference:
+        """Target poses and eta per cycle; a new one is checked (kind, pose width) when assigned."""
+        return self._reference
+
+    @reference.setter
+    def reference(self, value: SampledReference) -> None:
+        if not isinstance(value, SampledReference):
+            raise ModelError(f"reference must be a SampledReference, got {type(value).__name__}")
+        width = value.poses.shape[1]
+        if width != self.robot.pose_size:
+            raise ModelError(
+                f"reference poses have {width} entries, robot {self.robot.name!r} "
+                f"({self.robot.motion_pattern}) needs {self.robot.pose_size}"
+            )
+        self._reference = value
+        cs = self._cstep
+        if cs is not None:
+            cs.bind(value)
 
     @property
     def target_pose(self) -> np.ndarray:
@@ -244,8 +286,7 @@ class StdController:
     @property
     def core_active(self) -> bool:
         """True while the cycles run in the compiled core (``core="auto"`` with the core built, or
-        ``"c"``); False on the Python path (``core="python"``, no core, or after a handover for
-        inputs of the wrong size)."""
+        ``"c"``); False on the Python path (``core="python"``, or no core)."""
         return self._cstep is not None
 
     @property
@@ -254,8 +295,10 @@ class StdController:
         return self.supervisor.events
 
     def reset(self) -> None:
-        """Forget the history (feed-forward and integrator states)."""
+        """Forget the history (feed-forward and integrator states); the encoders are validated again
+        before the next command (as on the first cycle)."""
         self._have_prev = False
+        self.supervisor.revalidate()
         if self._cstep is not None:
             self._cstep.reset()
 
@@ -266,22 +309,52 @@ class StdController:
         v.setflags(write=False)
         return v
 
-    def _sanitise(self, t: float, phi: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        phi_in = phi if type(phi) is np.ndarray and phi.dtype == np.float64 else np.asarray(phi, float)
-        f_in = f if type(f) is np.ndarray and f.dtype == np.float64 else np.asarray(f, float)
-        sup = self.supervisor
-        phi = sup.encoders(t, phi_in, self._omega_prev)
-        if self._have_phi:
-            sup.drives(t, phi, self._phi_prev, self._omega_prev)
-        self._have_phi = True
-        self._phi_prev[:] = phi
-        f = sup.forces(t, f_in, getattr(self, "f_min", None))
-        return phi, f
+    def _readings(self, x: object, what: str) -> np.ndarray:
+        """``x`` as a float64 (m,) array, or a ModelError naming ``what`` and the shape."""
+        a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
+        if a.shape != (self.m,):
+            raise ModelError(f"{what}: expected {self.m} values (one per cable), got shape {a.shape}")
+        return a
 
-    def _position_part(self, t: float, phi: np.ndarray, f: np.ndarray) -> None:
+    def _sanitise(
+        self, t: float, phi: np.ndarray, f: np.ndarray, target: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        phi_in = self._readings(phi, "encoder_angles")
+        f_in = self._readings(f, "measured_forces")
+        f_min = getattr(self, "f_min", None)
+        return self.supervisor.measure(t, phi_in, self._omega_prev, f_in, f_min, target)
+
+    def _hold(self) -> np.ndarray:
+        """Command the safe response (:meth:`Supervisor.hold`) and remember it as the last command."""
+        self.holding = True
+        om = self.supervisor.hold(self._omega_prev, self.omega)
+        self._omega_prev[:] = om
+        return om
+
+    def _begin(self, t: float, phi: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """Clock, reference sample, measurement checks; None when the cycle holds (safe response)."""
+        sup = self.supervisor
+        self.holding = False
+        if not sup.clock(t):
+            self._hold()
+            return None
         pose, eta = self.reference.target(t)
         self.target_pose = pose
         self.eta = eta
+        target = None
+        if sup.needs_target:  # the encoders are compared with the target angles of this cycle's pose
+            self._kinematics_at(pose)
+            target = self._target_angles
+            np.subtract(self._lengths, self._l0, out=target)
+            target *= self._scale
+        phi, f = self._sanitise(t, phi, f, target)
+        if sup.holding:
+            self._hold()
+            return None
+        return phi, f
+
+    def _kinematics_at(self, pose: np.ndarray) -> None:
+        """Lengths and ``A^T`` at ``pose`` into the controller's buffers; a PoseError holds first."""
         if self._spatial:  # the vectorised pulley IK (numpy); its thresholds as pulley_geometry
             bad = self._ik(pose, self._a, self._b, self._RA, self._rp, self._lengths, self._AT) >= 0
         else:
@@ -290,9 +363,14 @@ class StdController:
             try:
                 fast_kinematics(self._fast, pose, "numpy", out=(self._lengths, self._AT))
             except PoseError as exc:
+                self._hold()
                 raise PoseError(f"controller: target pose invalid: {exc}") from None
             if bad:
+                self._hold()
                 raise PoseError(f"controller: target pose invalid: geometry undefined at pose {pose}")
+
+    def _position_part(self, t: float, phi: np.ndarray, f: np.ndarray) -> None:
+        self._kinematics_at(self.target_pose)
         np.subtract(self._lengths, self._l0, out=self.phi_d)
         self.phi_d *= self._scale
         np.subtract(self.phi_d, phi, out=self.omega)
@@ -324,15 +402,26 @@ class StdController:
         Returns
         -------
         (m,) ndarray, rad/s
-            Motor speed commands (an internal buffer, overwritten by the next step).
+            Motor speed commands (an internal buffer, overwritten by the next step): finite and
+            within the speed limits for every input; the safe response where ``holding``.
+
+        Raises
+        ------
+        PoseError
+            The target pose is invalid for the kinematic model (the safe response was commanded:
+            ``omega`` holds it).
+        ModelError
+            Readings of the wrong size.
         """
         cs = self._cstep
         if cs is not None:
             om = cs.run(self, t, encoder_angles, measured_forces)
             if om is not None:
                 return om
-        phi, f = self._sanitise(t, encoder_angles, measured_forces)
-        self._position_part(t, phi, f)
+        got = self._begin(t, encoder_angles, measured_forces)
+        if got is None:
+            return self.omega
+        self._position_part(t, *got)
         return self._finish(t)
 
 
@@ -604,11 +693,14 @@ class ApcController(StdController):
             om = cs.run(self, t, encoder_angles, measured_forces)
             if om is not None:
                 return om
-        phi, f = self._sanitise(t, encoder_angles, measured_forces)
-        self._position_part(t, phi, f)
+        got = self._begin(t, encoder_angles, measured_forces)
+        if got is None:
+            return self.omega
+        phi, f = got
         sup = self.supervisor
-        if sup.changed:
+        if sup.changed:  # before the law (as cr_apc_cycle): a pose error below leaves the reaction done
             self._react(t)
+        self._position_part(t, phi, f)
         if self.std_mode:  # plain position control of every winch (a falsely flagged cable keeps its drive)
             sup.loss_armed = False
             return self._finish(t)

@@ -28,6 +28,20 @@ check fires):
   ``wrench_time_constant``) by more than ``wrench_threshold``: an external load
   (jam) or a fault the other checks missed. Logged (with its end).
 
+The safety floor (issue 18; also with ``enabled=False``): the controller commands the SAFE RESPONSE
+(:meth:`Supervisor.hold`: zero speed, or a deceleration of at most ``hold_deceleration`` from the last
+command) instead of its control law in a cycle whose inputs it cannot trust:
+
+- the clock: a cycle time that is not finite or earlier than the last cycle's (``clock_fault``; the
+  same time again is a legitimate dwell);
+- the encoders before they have been validated: on the first cycle, after the controller's
+  ``reset`` and after an encoder glitch that outlasts ``encoder_timeout`` with a reading that
+  fails the check, EVERY reading must be plausible on its own (finite, inside
+  ``[encoder_low, encoder_high]``, within ``encoder_trust_tolerance`` of the target motor angle
+  of the reference at that cycle) before any command is issued; until then every drive holds
+  (``encoder_untrusted`` names each cable that fails, once per hold; ``encoder_trusted`` when
+  control resumes).
+
 Every reaction is a :class:`ControlEvent` ``(t, kind, cable, reason)``.
 """
 
@@ -60,7 +74,17 @@ EVENT_KINDS: dict[str, str] = {
     "infeasible": "no force distribution inside the limits: best effort clamped into the limits",
     "feasible": "feasible force distributions again",
     "command_guard": "non-finite speed command replaced by 0",
+    "clock_fault": "cycle time not finite or earlier than the last cycle's: safe response (hold)",
+    "encoder_untrusted": "encoder reading not plausible on its own (non-finite, out of range, off the "
+    "target): every drive holds (safe response)",
+    "encoder_trusted": "every encoder reads plausibly again: control resumes",
 }
+
+#: m of cable by which an encoder may disagree with the reference's target before it is trusted
+#: (:meth:`SupervisorOptions.for_robot` turns it into ``encoder_trust_tolerance`` in rad)
+TRUST_LENGTH = 0.05
+#: cable length range (in frame diagonals) inside which an encoder reading is plausible (for_robot)
+ENCODER_RANGE_DIAGONALS = 3.0
 
 
 @dataclass(frozen=True)
@@ -107,6 +131,16 @@ class SupervisorOptions:
     drive_force_margin : float
     wrench_time_constant : float, s
     wrench_threshold : float, N
+    encoder_low, encoder_high : float, rad
+        Plausible range of an encoder reading (default unbounded; :meth:`for_robot`: the motor
+        angles of cable lengths from 0 to ``ENCODER_RANGE_DIAGONALS`` frame diagonals).
+    encoder_trust_tolerance : float, rad
+        How far an encoder reading without a trusted history (first cycle, after a reset, after a
+        glitch that outlasted ``encoder_timeout``) may lie from the target motor angle before
+        control starts (``inf``: not compared; :meth:`for_robot`: ``TRUST_LENGTH`` = 5 cm of cable).
+    hold_deceleration : float, rad/s^2
+        The safe response: each drive's command moves towards 0 by at most
+        ``hold_deceleration * dt`` per cycle (``inf``, the default: zero speed at once).
     """
 
     enabled: bool = True
@@ -124,6 +158,10 @@ class SupervisorOptions:
     drive_force_margin: float = 0.9
     wrench_time_constant: float = 0.3
     wrench_threshold: float = 120.0
+    encoder_low: float = -math.inf
+    encoder_high: float = math.inf
+    encoder_trust_tolerance: float = 5.0
+    hold_deceleration: float = math.inf
 
     @classmethod
     def for_robot(cls, robot: Any, *, planned_f_min: Any = None, **changes: Any) -> SupervisorOptions:
@@ -135,15 +173,20 @@ class SupervisorOptions:
         plans with (``planned_f_min``, APC's ``f_min``; default the robot's): a cable
         that legitimately carries little must not count as lost, and one planned at
         50 N that reads 3 N is lost even on a robot whose file says ``f_min = 0``.
-        The bundled robot (f_max 700 N, f_min 50 N) gets the plain defaults.
-        ``changes`` override.
+        The encoder checks come from the drives: ``encoder_trust_tolerance`` is
+        ``TRUST_LENGTH`` (5 cm) of cable on the drive with the smallest ``i_G / R_D``
+        (so at most 5 cm on every cable), ``[encoder_low, encoder_high]`` spans the motor
+        angles of cable lengths from 0 to ``ENCODER_RANGE_DIAGONALS`` diagonals of the
+        frame anchors' box. The bundled robot (f_max 700 N, f_min 50 N, 100 rad/m) gets the
+        plain defaults for everything else. ``changes`` override.
 
         Examples
         --------
         >>> from cablerobot import load_robot
         >>> r = load_robot("copacabana")
-        >>> SupervisorOptions.for_robot(r) == SupervisorOptions()
-        True
+        >>> o = SupervisorOptions.for_robot(r)
+        >>> o.force_high, o.loss_force, o.encoder_trust_tolerance
+        (2000.0, 15.0, 5.0)
         >>> big = SupervisorOptions.for_robot(r.replace(f_max=r.f_max * 10, f_min=r.f_min / 10))
         >>> big.force_high, big.max_force_step, big.loss_force
         (20000.0, 300.0, 1.5)
@@ -151,12 +194,19 @@ class SupervisorOptions:
         d = cls()
         sc = max(1.0, float(np.max(robot.f_max)) / 700.0)
         floor = float(np.min(robot.f_min if planned_f_min is None else planned_f_min))
+        scale = np.asarray(robot.gear_ratios, dtype=float) / np.asarray(robot.drum_radii, dtype=float)
+        l0 = np.asarray(robot.length_offsets, dtype=float)
+        a = np.asarray(robot.frame_anchors, dtype=float)
+        reach = ENCODER_RANGE_DIAGONALS * max(1.0, float(np.linalg.norm(a.max(axis=0) - a.min(axis=0))))
         vals = {
             "force_low": d.force_low * sc,
             "force_high": d.force_high * sc,
             "max_force_step": d.max_force_step * sc,
             "wrench_threshold": d.wrench_threshold * sc,
             "loss_force": min(d.loss_force, max(0.0, 0.3 * floor)),
+            "encoder_low": float(np.min(-l0 * scale)),
+            "encoder_high": float(np.max((reach - l0) * scale)),
+            "encoder_trust_tolerance": TRUST_LENGTH * float(np.min(scale)),
         }
         vals.update(changes)
         return replace(d, **vals)
@@ -184,6 +234,15 @@ class SupervisorOptions:
             raise ModelError("SupervisorOptions.freeze_cycles must be >= 2")
         if not 0.0 < self.drive_force_margin <= 1.0:
             raise ModelError("SupervisorOptions.drive_force_margin must lie in (0, 1]")
+        if not self.encoder_low < self.encoder_high:
+            raise ModelError(
+                f"SupervisorOptions: encoder_low ({self.encoder_low!r} rad) must be below encoder_high "
+                f"({self.encoder_high!r} rad)"
+            )
+        for name in ("encoder_trust_tolerance", "hold_deceleration"):
+            v = getattr(self, name)
+            if not v > 0.0:  # +inf allowed (not compared / zero speed at once); NaN refused
+                raise ModelError(f"SupervisorOptions.{name} must be > 0 (inf allowed), got {v!r}")
 
 
 class Supervisor:
@@ -212,6 +271,14 @@ class Supervisor:
         False while an encoder reading is replaced by its prediction.
     drive_saturated : (m,) bool ndarray
     wrench_anomaly : bool
+    holding : bool
+        True while the encoders are not validated (before the first plausible set of readings,
+        after :meth:`revalidate`, after a refused re-reference): the controller commands the
+        safe response (:meth:`hold`) instead of its law.
+    clock_bad : bool
+        True if the last cycle's time was not trusted (:meth:`clock`).
+
+    Thread safety: one supervisor per controller; not safe to share between threads.
 
     Examples
     --------
@@ -281,24 +348,161 @@ class Supervisor:
         self._w_ref = np.zeros(3)
         self._have_w = False
         self.n_excluded = 0
+        self._phi_prev = np.zeros(m)  # checked angles of the previous cycle (drive check)
+        self._have_phi_prev = False
+        self.holding = True  # no validated encoder reading yet
+        self._distrusted = np.zeros(m, dtype=bool)  # named in an encoder_untrusted event of this hold
+        self.clock_bad = False
+        self._t_last = -math.inf
 
     def log(self, t: float, kind: str, cable: int, reason: str) -> None:
         """Record an event."""
         self.events.append(ControlEvent(float(t), kind, int(cable), reason))
 
+    # ---- the safety floor: clock, validation of the encoders, the safe response --------
+    def clock(self, t: float) -> bool:
+        """True if the cycle time ``t`` (s) can be trusted: finite and not before the last cycle's.
+
+        An untrusted time logs ``clock_fault`` once per stretch of them; the controller then
+        commands :meth:`hold` and runs nothing else in that cycle.
+        """
+        if math.isfinite(t) and t >= self._t_last:
+            self._t_last = t
+            self.clock_bad = False
+            return True
+        if not self.clock_bad:
+            self.clock_bad = True
+            self.log(t, "clock_fault", -1, self.clock_why(t, self._t_last))
+        return False
+
+    @staticmethod
+    def clock_why(t: float, t_last: float) -> str:
+        """The reason text of a ``clock_fault`` event (``t_last``: the last trusted cycle's time)."""
+        why = "not finite" if not math.isfinite(t) else f"before the last cycle's {t_last:.6g} s"
+        return f"cycle time {float(t)!r} s is {why}; holding (safe response)"
+
+    @property
+    def needs_target(self) -> bool:
+        """True if the next :meth:`measure` compares readings with the target motor angles."""
+        return self.holding or self._n_glitch > 0
+
+    def revalidate(self) -> None:
+        """Validate every encoder again before the next command (as on the first cycle)."""
+        self.holding = True
+        self._have_phi_prev = False
+
+    def hold(self, omega_prev: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """The safe response: ``omega_prev`` moved towards 0 by at most ``hold_deceleration dt``.
+
+        Parameters
+        ----------
+        omega_prev : (m,) ndarray, rad/s
+            The last command (finite, within the speed limits).
+        out : (m,) ndarray, rad/s
+            Written (may be ``omega_prev`` itself).
+        """
+        a = self.options.hold_deceleration * self.dt
+        np.subtract(omega_prev, np.clip(omega_prev, -a, a), out=out)
+        return out
+
+    def _plausible(self, phi: np.ndarray, target: np.ndarray | None) -> np.ndarray:
+        """Per-cable flags (32: non-finite or out of range, 64: off the target) of readings judged on
+        their own (a new array; only while holding or after an encoder timeout)."""
+        o = self.options
+        with np.errstate(invalid="ignore"):
+            fl = np.where(np.isfinite(phi) & (phi >= o.encoder_low) & (phi <= o.encoder_high), 0, 32)
+            if target is not None:
+                fl[(fl == 0) & ~(np.abs(phi - target) <= o.encoder_trust_tolerance)] = 64
+        return fl
+
+    def untrusted_why(self, v: float, target: float, flag: int) -> str:
+        """The reason text of an ``encoder_untrusted`` event (flag 32 range, 64 target)."""
+        o = self.options
+        if flag & 64:
+            what = (
+                f"reading {v:.4f} rad is {v - target:+.4f} rad off the target angle {target:.4f} rad "
+                f"(> {o.encoder_trust_tolerance:.4g} rad)"
+            )
+        elif math.isfinite(v):
+            what = f"reading {v:.4f} rad outside [{o.encoder_low:.6g}, {o.encoder_high:.6g}] rad"
+        else:
+            what = "non-finite reading"
+        return what + "; every drive holds until each encoder reads plausibly"
+
+    def _validate(self, t: float, phi: np.ndarray, target: np.ndarray | None) -> np.ndarray:
+        """Holding: judge every reading on its own; all plausible ends the hold."""
+        out = self._phi_out
+        fl = self._plausible(phi, target)
+        if not fl.any():
+            self.holding = False
+            out[:] = phi
+            self._phi_raw_prev[:] = phi
+            self.encoder_ok[:] = True
+            self._n_glitch = 0
+            for i in np.flatnonzero(self._distrusted):
+                self.log(t, "encoder_trusted", int(i), "every encoder reads plausibly; control resumes")
+            self._distrusted[:] = False
+            return out
+        for i in np.flatnonzero((fl != 0) & ~self._distrusted):
+            i = int(i)
+            self._distrusted[i] = True
+            tg = float(target[i]) if target is not None else math.nan
+            self.log(t, "encoder_untrusted", i, self.untrusted_why(float(phi[i]), tg, int(fl[i])))
+        np.copyto(out, phi, where=fl == 0)
+        return out
+
     # ---- encoders ----------------------------------------------------------
-    def encoders(self, t: float, phi: np.ndarray, omega_prev: np.ndarray) -> np.ndarray:
+    def measure(
+        self,
+        t: float,
+        phi: np.ndarray,
+        omega_prev: np.ndarray,
+        f: np.ndarray,
+        f_min: np.ndarray | None = None,
+        target: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The checks of one cycle (as ``cr_sup_measure``): encoders, drives, forces.
+
+        Parameters
+        ----------
+        t : float, s
+        phi : (m,) ndarray, rad
+            Raw encoder angles.
+        omega_prev : (m,) ndarray, rad/s
+            The previous cycle's command (after the guard or the hold).
+        f : (m,) ndarray, N
+            Raw force readings.
+        f_min : (m,) ndarray, N, optional
+            The controller's lower limits (for the cable-loss text).
+        target : (m,) ndarray, rad, optional
+            Target motor angles of this cycle's reference; needed while :attr:`needs_target`.
+
+        Returns
+        -------
+        phi, f : (m,) ndarray
+            Checked angles and forces (internal buffers). While :attr:`holding` after the call,
+            the controller must command :meth:`hold`.
+        """
+        phi = self.encoders(t, phi, omega_prev, target)
+        if self._have_phi_prev:
+            self.drives(t, phi, self._phi_prev, omega_prev)
+        self._have_phi_prev = not self.holding
+        self._phi_prev[:] = phi
+        return phi, self.forces(t, f, f_min)
+
+    def encoders(
+        self, t: float, phi: np.ndarray, omega_prev: np.ndarray, target: np.ndarray | None = None
+    ) -> np.ndarray:
         """Checked encoder angles (m,) (an internal buffer) for the raw reading ``phi``.
 
-        ``omega_prev`` is the previous cycle's (limited) speed command.
+        ``omega_prev`` is the previous cycle's (limited) speed command; ``target`` the target
+        motor angles (needed while :attr:`needs_target`).
         """
-        out = self._phi_out
-        if not self._have_phi:
-            self._have_phi = True
-            finite = np.isfinite(phi)
-            out[:] = np.where(finite, phi, 0.0)
-            self._phi_raw_prev[:] = out
+        if self.holding:
+            out = self._validate(t, phi, target)
+            self._have_phi_prev = False
             return out
+        out = self._phi_out
         o = self.options
         if self._reref:
             self._reref.clear()
@@ -313,6 +517,7 @@ class Supervisor:
         pred = self._phi_pred
         np.multiply(omega_prev, self.dt, out=pred)
         pred += out
+        refused: list[int] = []
         for i in range(self.m):
             v = phi[i]
             if not self.encoder_ok[i]:
@@ -321,16 +526,21 @@ class Supervisor:
                     why = f"reading within {o.encoder_tolerance} rad of the prediction"
                     self.log(t, "encoder_recovered", i, why)
                     out[i] = v
-                elif math.isfinite(v) and t - self._glitch_since[i] >= o.encoder_timeout:
+                elif t - self._glitch_since[i] >= o.encoder_timeout:
                     self.encoder_ok[i] = True
-                    self.log(
-                        t,
-                        "encoder_rereferenced",
-                        i,
-                        f"{v - pred[i]:+.3f} rad off the prediction for {o.encoder_timeout} s; accepted",
-                    )
-                    out[i] = v
-                    self._reref.append(i)
+                    tg = None if target is None else target[i : i + 1]
+                    if self._plausible(phi[i : i + 1], tg)[0] == 0:  # plausible on its own: accepted
+                        self.log(
+                            t,
+                            "encoder_rereferenced",
+                            i,
+                            f"{v - pred[i]:+.3f} rad off the prediction for {o.encoder_timeout} s; accepted",
+                        )
+                        out[i] = v
+                        self._reref.append(i)
+                    else:  # no plausible reading after the timeout: validate every encoder again
+                        refused.append(i)
+                        out[i] = pred[i]
                 else:
                     out[i] = pred[i]
             elif self._eflags[i]:
@@ -342,6 +552,13 @@ class Supervisor:
             else:
                 out[i] = v
         self._n_glitch = int(np.count_nonzero(~self.encoder_ok))
+        if refused:
+            self.holding = True
+            fl = self._plausible(phi, target)
+            for i in refused:
+                self._distrusted[i] = True
+                tg = float(target[i]) if target is not None else math.nan
+                self.log(t, "encoder_untrusted", i, self.untrusted_why(float(phi[i]), tg, int(fl[i])))
         return out
 
     def drives(self, t: float, phi: np.ndarray, phi_prev: np.ndarray, omega_prev: np.ndarray) -> None:

@@ -217,6 +217,10 @@ typedef struct cr_sup_options {
     double drive_force_margin;
     double wrench_time_constant;
     double wrench_threshold;
+    double encoder_low;
+    double encoder_high;
+    double encoder_trust_tolerance;
+    double hold_deceleration;
 } cr_sup_options;
 
 typedef struct cr_supervisor {
@@ -232,7 +236,9 @@ typedef struct cr_supervisor {
     int wrench_anomaly;
     int n_excluded;
     int n_glitch;
-    int have_f, have_phi, have_phi_prev, have_w, quiet;
+    int have_f, have_phi_prev, have_w, quiet;
+    int holding, clock_bad, have_target;
+    double t_last;
     double turbulent_until;
     double w_ref[3];
     double *speed_max;
@@ -245,11 +251,13 @@ typedef struct cr_supervisor {
     double *phi_prev;
     double *glitch_since;
     double *speed_err;
+    double *phi_target;
     long *same;
     long *low;
     int *fflags;
     int *eflags;
     int *sensor_ok, *cable_ok, *encoder_ok, *drive_saturated, *suspect;
+    int *distrusted;
     ...;
 } cr_supervisor;
 
@@ -259,6 +267,10 @@ size_t cr_sup_size(int m);
 cr_status cr_sup_init(cr_supervisor *s, void *mem, size_t mem_size, int m, double dt,
                       const double speed_max[], const cr_sup_options *o, int detect_loss);
 void cr_sup_reset(cr_supervisor *s);
+int cr_sup_clock(cr_supervisor *s, double t);
+cr_status cr_sup_set_target(cr_supervisor *s, const double phi_target[]);
+void cr_sup_revalidate(cr_supervisor *s);
+void cr_sup_hold(const cr_supervisor *s, const double omega_prev[], double omega_out[]);
 int cr_sup_measure(cr_supervisor *s, double t, const double phi_raw[], const double omega_prev[],
                    const double f_raw[], double phi_out[], double f_out[], int flags[]);
 int cr_sup_wrench(cr_supervisor *s, double t, const double w[], int nw);
@@ -278,6 +290,7 @@ const char *cr_react_text(int event);
 #define CR_CYCLE_LOG ...
 #define CR_CYCLE_FLAGGED ...
 #define CR_CYCLE_STD_MODE ...
+#define CR_CYCLE_HOLD ...
 #define CR_CYCLE_STATUS ...
 #define CR_CYCLE_STATUS_LOG ...
 #define CR_CYCLE_ERROR ...

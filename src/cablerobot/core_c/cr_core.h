@@ -472,6 +472,10 @@ cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, con
 #define CR_SUP_F_JUMP 4      /* force reading jumped more than max_force_step (not physical) */
 #define CR_SUP_F_FROZEN 8    /* the same reading freeze_cycles times in a row */
 #define CR_SUP_E_JUMP 16     /* encoder reading non-finite or moved more than possible */
+#define CR_SUP_E_RANGE 32    /* encoder reading judged on its own: non-finite or outside
+                                [encoder_low, encoder_high] */
+#define CR_SUP_E_TARGET 64   /* encoder reading judged on its own: farther than
+                                encoder_trust_tolerance from the target angle */
 /* findings (returned masks; also set in flags[i] for the cable concerned) */
 #define CR_SUP_EV_SENSOR_FAULT 256         /* "sensor_fault": sensor excluded (latched) */
 #define CR_SUP_EV_CABLE_LOSS 512           /* "cable_loss": cable lost (latched, detect_loss) */
@@ -481,6 +485,12 @@ cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, con
 #define CR_SUP_EV_DRIVE_SATURATION 8192    /* "drive_saturation": drive does not follow (latched) */
 #define CR_SUP_EV_WRENCH_ANOMALY 16384     /* "wrench_anomaly" (no cable) */
 #define CR_SUP_EV_WRENCH_NORMAL 32768      /* "wrench_normal" (no cable) */
+#define CR_SUP_EV_CLOCK_FAULT 65536        /* "clock_fault": t not finite or before the last cycle's
+                                              (no cable; once per stretch of such cycles) */
+#define CR_SUP_EV_ENCODER_UNTRUSTED 131072 /* "encoder_untrusted": reading not plausible on its own
+                                              while holding (once per cable and hold) */
+#define CR_SUP_EV_ENCODER_TRUSTED 262144   /* "encoder_trusted": every encoder plausible, the hold
+                                              ends (for each cable named untrusted in it) */
 #define CR_SUP_MAX_LOSS_CYCLES 1000000000L /* cap of round(loss_time / dt) */
 #define CR_SUP_MAGIC 0x43524333            /* "CRC3" */
 
@@ -501,6 +511,12 @@ typedef struct cr_sup_options {
     double drive_force_margin;   /* 1, in (0, 1] [0.9] (used by the reaction, not the checks) */
     double wrench_time_constant; /* s [0.3] */
     double wrench_threshold;     /* N [120] */
+    double encoder_low;          /* rad, plausible encoder range [-inf] */
+    double encoder_high;         /* rad [+inf] */
+    double encoder_trust_tolerance; /* rad, > 0 (+inf: not compared), how far a reading being
+                                       validated may lie from the target angle [5] */
+    double hold_deceleration;    /* rad/s^2, > 0: the safe response decelerates each command by at
+                                    most hold_deceleration dt per cycle (+inf: zero speed) [+inf] */
 } cr_sup_options;
 
 /* Supervisor state. Fields read-only for the host except loss_armed and changed. */
@@ -517,7 +533,13 @@ typedef struct cr_supervisor {
     int wrench_anomaly;       /* 0/1 */
     int n_excluded;           /* sensors excluded so far */
     int n_glitch;             /* encoders currently replaced by their prediction */
-    int have_f, have_phi, have_phi_prev, have_w, quiet;
+    int have_f, have_phi_prev, have_w, quiet;
+    int holding;              /* 1 while the encoders are not validated: the cycle commands the safe
+                                 response (1 after init, reset, cr_sup_revalidate, a refused
+                                 re-reference; 0 once every reading is plausible on its own) */
+    int clock_bad;            /* 1 if the last cr_sup_clock refused its t */
+    int have_target;          /* phi_target set for the next cr_sup_measure (cr_sup_set_target) */
+    double t_last;            /* s, time of the last trusted cycle (-inf before the first) */
     double turbulent_until;   /* s, jumps count as physical until then */
     double w_ref[3];          /* N, low-pass of the observed force part */
     double *speed_max;        /* (m,), rad/s */
@@ -530,11 +552,13 @@ typedef struct cr_supervisor {
     double *phi_prev;         /* (m,), rad, checked angles of the previous cycle (drive check) */
     double *glitch_since;     /* (m,), s */
     double *speed_err;        /* (m,), rad/s, low-pass of command - encoder speed */
+    double *phi_target;       /* (m,), rad, target angles of the cycle (cr_sup_set_target) */
     long *same;               /* (m,), identical readings in a row (saturates) */
     long *low;                /* (m,), cycles of a low reading */
     int *fflags;              /* (m,), CR_SUP_F_* of the last force check */
     int *eflags;              /* (m,), 1 if the last encoder check flagged the reading */
     int *sensor_ok, *cable_ok, *encoder_ok, *drive_saturated, *suspect; /* (m,), 0/1 */
+    int *distrusted;          /* (m,), 0/1: named in an encoder_untrusted finding of this hold */
 } cr_supervisor;
 
 /* SupervisorOptions() defaults. */
@@ -552,8 +576,30 @@ size_t cr_sup_size(int m);
 cr_status cr_sup_init(cr_supervisor *s, void *mem, size_t mem_size, int m, double dt, const double speed_max[],
                       const cr_sup_options *o, int detect_loss);
 
-/* Forget every state (as a new Supervisor): latches cleared, loss_armed = 1. */
+/* Forget every state (as a new Supervisor): latches cleared, loss_armed = 1, holding = 1. */
 void cr_sup_reset(cr_supervisor *s);
+
+/* THE SAFETY FLOOR (also with enabled = 0; as Supervisor.clock / revalidate / hold in Python).
+ * cr_sup_clock: call first in a cycle. t is trusted if finite and >= the last trusted t (the same t
+ *   again is a dwell); else s->clock_bad = 1 and the cycle must command the safe response and run
+ *   nothing else. Returns CR_SUP_EV_CLOCK_FAULT for the first refused t of a stretch, else 0; -1 for
+ *   bad arguments.
+ * cr_sup_set_target: the target motor angles (m,) rad of this cycle's reference, for the next
+ *   cr_sup_measure; needed while s->holding or s->n_glitch > 0 (without it a reading being
+ *   validated is judged by finiteness and range only).
+ * cr_sup_measure while s->holding: every reading is judged on its own (finite, in
+ *   [encoder_low, encoder_high], within encoder_trust_tolerance of its target); all plausible:
+ *   holding = 0 (CR_SUP_EV_ENCODER_TRUSTED for the cables named before), the readings are used
+ *   from this cycle on; else the hold goes on (CR_SUP_EV_ENCODER_UNTRUSTED, flags CR_SUP_E_RANGE /
+ *   CR_SUP_E_TARGET, for each cable failing for the first time in this hold). A glitching encoder
+ *   whose timeout ends with a reading that fails the same check starts a hold.
+ * cr_sup_revalidate: validate every encoder again before the next command (controller reset).
+ * cr_sup_hold: the safe response: omega_out[i] = omega_prev[i] moved towards 0 by at most
+ *   hold_deceleration dt (omega_out may alias omega_prev). */
+int cr_sup_clock(cr_supervisor *s, double t);
+cr_status cr_sup_set_target(cr_supervisor *s, const double phi_target[]);
+void cr_sup_revalidate(cr_supervisor *s);
+void cr_sup_hold(const cr_supervisor *s, const double omega_prev[], double omega_out[]);
 
 /* Step 1 of a cycle (see above). flags (m,) may be NULL. Returns the findings or -1.
  * phi_out and f_out must not overlap the inputs (the loss check reads f_raw after f_out is written). */
@@ -632,6 +678,18 @@ const char *cr_react_text(int event);
 /* =========================================================================================
  * CYCLE (cr_cycle.c): ONE call per control cycle.
  *
+ * SAFETY CONTRACT: for every input (non-finite, out of range, stale, jumping, the first cycle,
+ * after a reset), a call that gets initialised structs and non-NULL buffers writes omega_out with
+ * finite commands within +-speed_max. Where the inputs cannot be trusted, omega_out is the SAFE
+ * RESPONSE (cr_sup_hold: zero speed, or a bounded deceleration from the last command with
+ * hold_deceleration < inf) and the laws' state does not advance:
+ *   - t not finite or before the last trusted cycle's (CR_SUP_EV_CLOCK_FAULT; nothing else runs);
+ *   - encoders not validated (s->holding: first cycle, cr_sup_revalidate, a refused re-reference):
+ *     the supervisor's checks run, the law does not, until every reading is plausible on its own
+ *     (CR_SUP_EV_ENCODER_UNTRUSTED / _TRUSTED name the cables);
+ *   - an invalid target pose or eta (CR_CYCLE_STATUS, info.status / info.cable name it).
+ * Such a cycle's return value has CR_CYCLE_HOLD (committed) or is CR_CYCLE_STATUS(_LOG).
+ *
  * cr_apc_cycle = cr_sup_measure (omega_prev = the controller's last command) -> (s->changed)
  * cr_apc_react, s->changed = 0 (cy->react: its events) -> cr_apc_step on the checked readings ->
  * cr_sup_wrench (w_obs; cy->wrench_d = the distance it compared, for the host's log text) ->
@@ -643,21 +701,25 @@ const char *cr_react_text(int event);
  * findings of measure and wrench are in cy->findings (the per-cable bits in cy->flags); the host
  * logs them and cy->react's events in this order: encoder (per cable: glitch, recovered,
  * re-referenced with cy->enc_offset), drive saturation, sensor fault, cable loss, wrench, then the
- * reactions (force limit reduced, replan, fallback).
+ * reactions (force limit reduced, replan, fallback); the safety floor's findings (clock,
+ * untrusted / trusted encoders) come first.
  * Returns a value >= 0 when the cycle is committed (omega_out written, cy->info and the state
  * updated): 0 when there is nothing to do for the host, else a mask of CR_CYCLE_LOG (findings or
  * reactions to log), CR_CYCLE_FLAGGED (APC: the preload was flagged infeasible, info.feasible =
- * 0) and CR_CYCLE_STD_MODE (APC runs as STD: no preload this cycle). A negative value when it
- * is not: CR_CYCLE_STATUS (the step returned a CR_POSE_* status or CR_INVALID_ARGUMENT,
- * cy->info.status / info.cable name it: the supervisor has checked this cycle's readings, APC
- * reacted, the laws' state and omega_out are untouched; the Python reference raises PoseError
- * there), CR_CYCLE_STATUS_LOG (the same, with findings or reactions to log), CR_CYCLE_ERROR (a
- * supervisor or reaction call failed: -1 of cr_sup_measure / cr_sup_wrench, never expected
- * with initialised structs), or -1 for bad arguments (nothing done).
+ * 0), CR_CYCLE_STD_MODE (APC runs as STD: no preload this cycle) and CR_CYCLE_HOLD (the safe
+ * response was commanded: clock fault or encoders not validated; the law did not run, cy->info
+ * is stale). A negative value when the law refused the cycle: CR_CYCLE_STATUS (a CR_POSE_*
+ * status or CR_INVALID_ARGUMENT of the target pose / eta, cy->info.status / info.cable name it:
+ * the supervisor has checked this cycle's readings, APC reacted, the laws' state is untouched and
+ * omega_out is the SAFE RESPONSE; the Python reference raises PoseError there),
+ * CR_CYCLE_STATUS_LOG (the same, with findings or reactions to log), CR_CYCLE_ERROR (a
+ * supervisor or reaction call failed: never expected with initialised structs; omega_out is the
+ * safe response), or -1 for bad arguments (NULL pointers, uninitialised structs: nothing done).
  * ========================================================================================= */
 #define CR_CYCLE_LOG 1
 #define CR_CYCLE_FLAGGED 2
 #define CR_CYCLE_STD_MODE 4
+#define CR_CYCLE_HOLD 8
 #define CR_CYCLE_STATUS (-2)
 #define CR_CYCLE_STATUS_LOG (-3)
 #define CR_CYCLE_ERROR (-4)
@@ -691,7 +753,8 @@ int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_
 
 /* The same with the target pose and eta sampled from the reference in cy (the sample nearest t,
  * index round((t - ref_t0) / ref_dt) half to even, clamped to [0, ref_count - 1], as the Python
- * SampledReference.target; cy->ref_k tells which). -1 without a reference or for a non-finite t. */
+ * SampledReference.target; cy->ref_k tells which; a non-finite t keeps the last sample, and the
+ * cycle's clock check holds). -1 without a reference. */
 int cr_apc_cycle_ref(cr_cycle *cy, double t, const double phi_raw[], const double f_raw[], double omega_out[]);
 int cr_std_cycle_ref(cr_cycle *cy, double t, const double phi_raw[], const double f_raw[], double omega_out[]);
 

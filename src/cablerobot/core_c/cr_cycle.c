@@ -1,6 +1,7 @@
-/* cr_cycle.c - one call per control cycle: supervisor checks, reactions (APC), control law, wrench
- * check (see the CYCLE section of cr_core.h). Every cycle is committed: findings are reported in
- * cy->findings / cy->flags (with what the host's log text needs), never handed back. */
+/* cr_cycle.c - one call per control cycle: the safety floor (clock, validated encoders), supervisor
+ * checks, reactions (APC), control law, wrench check (see the CYCLE section of cr_core.h). Findings
+ * are reported in cy->findings / cy->flags (with what the host's log text needs), never handed back;
+ * every call with valid structs writes omega_out (the law, or the safe response). */
 #include <math.h>
 
 #include "cr_core.h"
@@ -47,6 +48,40 @@ static int measure(cr_cycle *cy, double t, const double phi_raw[], const double 
     return found;
 }
 
+/* The safe response into omega_out, remembered as the law's last command (the next prediction). */
+static void hold(cr_std *c, const cr_supervisor *s, double omega_out[])
+{
+    int i;
+    cr_sup_hold(s, c->omega, omega_out);
+    for (i = 0; i < c->m; ++i) {
+        c->omega[i] = omega_out[i];
+    }
+}
+
+/* The target motor angles of y_tar for the supervisor, while it needs them (holding, or an encoder
+ * replaced by its prediction whose timeout may end in this call). A pose error: info names it. */
+static cr_status set_target(cr_cycle *cy, cr_std *c, const double y_tar[])
+{
+    cr_supervisor *s = cy->sup;
+    double tg[CR_MAX_CABLES];
+    cr_info inf;
+    cr_status st;
+    int i;
+    if (!s->holding && s->n_glitch == 0) {
+        return CR_OK;
+    }
+    st = cr_ik(&c->ws, y_tar, NULL, NULL, &inf);
+    if (st != CR_OK) {
+        cy->info.status = st;
+        cy->info.cable = inf.cable;
+        return st;
+    }
+    for (i = 0; i < c->m; ++i) {
+        tg[i] = (c->ws.lengths[i] - c->l0[i]) * c->scale[i];
+    }
+    return cr_sup_set_target(s, tg);
+}
+
 /* The distance the wrench check compares (for the host's log text), from w_ref before the call. */
 static double wrench_distance(const cr_supervisor *s, const double *w, int n)
 {
@@ -73,19 +108,36 @@ int cr_apc_cycle(cr_cycle *cy, double t, const double y_tar[], double eta, const
     c = cy->apc;
     s = cy->sup;
     cycle_clear(cy, c->k);
+    found = cr_sup_clock(s, t);
+    if (found < 0 || s->clock_bad) { /* an untrusted clock: the safe response, nothing else runs */
+        hold(&c->std, s, omega_out);
+        cy->findings = found > 0 ? found : 0;
+        return (cy->findings != 0 ? CR_CYCLE_LOG : 0) | CR_CYCLE_HOLD;
+    }
+    if (set_target(cy, &c->std, y_tar) != CR_OK) {
+        hold(&c->std, s, omega_out);
+        return CR_CYCLE_STATUS;
+    }
     found = measure(cy, t, phi_raw, c->std.omega, f_raw);
     if (found < 0) {
+        hold(&c->std, s, omega_out);
         return CR_CYCLE_ERROR;
     }
     cy->findings = found;
+    if (s->holding) { /* encoders not validated: the safe response, the law does not run */
+        hold(&c->std, s, omega_out);
+        return (found != 0 ? CR_CYCLE_LOG : 0) | CR_CYCLE_HOLD;
+    }
     if (s->changed) {
         if (cr_apc_react(c, s, t, &cy->react) != CR_OK) {
+            hold(&c->std, s, omega_out);
             return CR_CYCLE_ERROR;
         }
         s->changed = 0;
     }
     st = cr_apc_step(c, t, y_tar, eta, cy->phi, cy->f, omega_out, &cy->info);
-    if (st > CR_SINGULAR) { /* pose error or bad argument: omega_out and the laws' state untouched */
+    if (st > CR_SINGULAR) { /* pose error or bad argument: the laws' state untouched, the safe response */
+        hold(&c->std, s, omega_out);
         return cy->findings != 0 || cy->react.events != 0 ? CR_CYCLE_STATUS_LOG : CR_CYCLE_STATUS;
     }
     cy->wrench_d = wrench_distance(s, c->std.w_obs, c->std.n);
@@ -113,14 +165,30 @@ int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_
     c = cy->std;
     s = cy->sup;
     cycle_clear(cy, c->m);
+    found = cr_sup_clock(s, t);
+    if (found < 0 || s->clock_bad) { /* an untrusted clock: the safe response, nothing else runs */
+        hold(c, s, omega_out);
+        cy->findings = found > 0 ? found : 0;
+        return (cy->findings != 0 ? CR_CYCLE_LOG : 0) | CR_CYCLE_HOLD;
+    }
+    if (set_target(cy, c, y_tar) != CR_OK) {
+        hold(c, s, omega_out);
+        return CR_CYCLE_STATUS;
+    }
     found = measure(cy, t, phi_raw, c->omega, f_raw);
     if (found < 0) {
+        hold(c, s, omega_out);
         return CR_CYCLE_ERROR;
     }
     cy->findings = found;
+    if (s->holding) { /* encoders not validated: the safe response, the law does not run */
+        hold(c, s, omega_out);
+        return (found != 0 ? CR_CYCLE_LOG : 0) | CR_CYCLE_HOLD;
+    }
     /* STD has nothing to react with (as StdController): s->changed stays as the reference leaves it */
     st = cr_std_step(c, t, y_tar, cy->phi, cy->f, omega_out, &cy->info);
-    if (st != CR_OK) {
+    if (st != CR_OK) { /* pose error or bad argument: the laws' state untouched, the safe response */
+        hold(c, s, omega_out);
         return found != 0 ? CR_CYCLE_STATUS_LOG : CR_CYCLE_STATUS;
     }
     cy->wrench_d = wrench_distance(s, c->w_obs, c->n);
@@ -136,8 +204,15 @@ int cr_std_cycle(cr_cycle *cy, double t, const double y_tar[], const double phi_
 static int ref_sample(cr_cycle *cy, double t)
 {
     double x;
-    if (cy == NULL || cy->ref_poses == NULL || cy->ref_count < 1 || !(cy->ref_dt > 0.0) || !isfinite(t)) {
+    if (cy == NULL || cy->ref_poses == NULL || cy->ref_count < 1 || !(cy->ref_dt > 0.0) ||
+        !isfinite(cy->ref_t0)) {
         return -1;
+    }
+    if (!isfinite(t)) { /* the last sample (the cycle's clock check holds this cycle) */
+        if (cy->ref_k < 0 || cy->ref_k >= cy->ref_count) {
+            cy->ref_k = 0;
+        }
+        return cy->ref_k;
     }
     x = nearbyint((t - cy->ref_t0) / cy->ref_dt);
     if (!(x > 0.0)) {

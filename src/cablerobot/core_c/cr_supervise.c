@@ -36,6 +36,10 @@ void cr_sup_options_default(cr_sup_options *o)
     o->drive_force_margin = 0.9;
     o->wrench_time_constant = 0.3;
     o->wrench_threshold = 120.0;
+    o->encoder_low = -HUGE_VAL;
+    o->encoder_high = HUGE_VAL;
+    o->encoder_trust_tolerance = 5.0;
+    o->hold_deceleration = HUGE_VAL;
 }
 
 void cr_sup_options_for_robot(cr_sup_options *o, double f_max_max, double planned_f_min_min)
@@ -77,15 +81,19 @@ static int options_ok(const cr_sup_options *o)
     if (o->freeze_cycles < 2) {
         return 0;
     }
+    if (!(o->encoder_low < o->encoder_high) || !(o->encoder_trust_tolerance > 0.0) ||
+        !(o->hold_deceleration > 0.0)) { /* NaN fails; +inf allowed */
+        return 0;
+    }
     return o->drive_force_margin > 0.0 && o->drive_force_margin <= 1.0;
 }
 
 /* doubles: speed_max f_prev f_before f_good f_loss_prev phi_raw_prev phi_out phi_prev glitch_since
- * speed_err; longs: same low; ints: fflags eflags sensor_ok cable_ok encoder_ok drive_saturated
- * suspect */
-#define SUP_N_DOUBLE 10
+ * speed_err phi_target; longs: same low; ints: fflags eflags sensor_ok cable_ok encoder_ok
+ * drive_saturated suspect distrusted */
+#define SUP_N_DOUBLE 11
 #define SUP_N_LONG 2
-#define SUP_N_INT 7
+#define SUP_N_INT 8
 
 size_t cr_sup_size(int m)
 {
@@ -123,7 +131,11 @@ void cr_sup_reset(cr_supervisor *s)
     s->wrench_anomaly = 0;
     s->n_excluded = 0;
     s->n_glitch = 0;
-    s->have_f = s->have_phi = s->have_phi_prev = s->have_w = 0;
+    s->have_f = s->have_phi_prev = s->have_w = 0;
+    s->holding = 1;
+    s->clock_bad = 0;
+    s->have_target = 0;
+    s->t_last = -HUGE_VAL;
     s->quiet = 1;
     s->turbulent_until = -INFINITY;
     s->w_ref[0] = s->w_ref[1] = s->w_ref[2] = 0.0;
@@ -137,6 +149,8 @@ void cr_sup_reset(cr_supervisor *s)
         s->phi_prev[i] = 0.0;
         s->glitch_since[i] = 0.0;
         s->speed_err[i] = 0.0;
+        s->phi_target[i] = 0.0;
+        s->distrusted[i] = 0;
         s->same[i] = 0;
         s->low[i] = 0;
         s->fflags[i] = 0;
@@ -188,6 +202,7 @@ cr_status cr_sup_init(cr_supervisor *s, void *mem, size_t mem_size, int m, doubl
     s->phi_prev = d + 7 * m;
     s->glitch_since = d + 8 * m;
     s->speed_err = d + 9 * m;
+    s->phi_target = d + 10 * m;
     l = (long *)(void *)(d + SUP_N_DOUBLE * m); /* sizeof(long) <= sizeof(double) alignment */
     s->same = l;
     s->low = l + m;
@@ -199,6 +214,7 @@ cr_status cr_sup_init(cr_supervisor *s, void *mem, size_t mem_size, int m, doubl
     s->encoder_ok = k + 4 * m;
     s->drive_saturated = k + 5 * m;
     s->suspect = k + 6 * m;
+    s->distrusted = k + 7 * m;
     for (i = 0; i < m; ++i) {
         s->speed_max[i] = speed_max[i];
     }
@@ -215,19 +231,122 @@ cr_status cr_sup_init(cr_supervisor *s, void *mem, size_t mem_size, int m, doubl
     return CR_OK;
 }
 
+/* ---- the safety floor (Supervisor.clock, _plausible, _validate, revalidate, hold) ---------- */
+int cr_sup_clock(cr_supervisor *s, double t)
+{
+    if (s == NULL || s->initialised != CR_SUP_MAGIC) {
+        return -1;
+    }
+    if (isfinite(t) && t >= s->t_last) {
+        s->t_last = t;
+        s->clock_bad = 0;
+        return 0;
+    }
+    if (s->clock_bad) {
+        return 0; /* logged at the start of this stretch */
+    }
+    s->clock_bad = 1;
+    return CR_SUP_EV_CLOCK_FAULT;
+}
+
+cr_status cr_sup_set_target(cr_supervisor *s, const double phi_target[])
+{
+    int i;
+    if (s == NULL || s->initialised != CR_SUP_MAGIC || phi_target == NULL) {
+        return CR_INVALID_ARGUMENT;
+    }
+    for (i = 0; i < s->m; ++i) {
+        s->phi_target[i] = phi_target[i];
+    }
+    s->have_target = 1;
+    return CR_OK;
+}
+
+void cr_sup_revalidate(cr_supervisor *s)
+{
+    if (s == NULL || s->initialised != CR_SUP_MAGIC) {
+        return;
+    }
+    s->holding = 1;
+    s->have_phi_prev = 0;
+}
+
+void cr_sup_hold(const cr_supervisor *s, const double omega_prev[], double omega_out[])
+{
+    int i;
+    double a;
+    if (s == NULL || s->initialised != CR_SUP_MAGIC || omega_prev == NULL || omega_out == NULL) {
+        return;
+    }
+    a = s->o.hold_deceleration * s->dt;
+    for (i = 0; i < s->m; ++i) {
+        double w = omega_prev[i];
+        double d = w > a ? a : (w < -a ? -a : w);
+        omega_out[i] = isfinite(w) ? w - d : 0.0;
+    }
+}
+
+/* A reading judged on its own: 0 plausible, CR_SUP_E_RANGE (non-finite or out of range) or
+ * CR_SUP_E_TARGET (off the target angle; only with a target). */
+static int plausible(const cr_supervisor *s, int i, double v)
+{
+    const cr_sup_options *o = &s->o;
+    if (!(isfinite(v) && v >= o->encoder_low && v <= o->encoder_high)) {
+        return CR_SUP_E_RANGE;
+    }
+    if (s->have_target && !(fabs(v - s->phi_target[i]) <= o->encoder_trust_tolerance)) {
+        return CR_SUP_E_TARGET;
+    }
+    return 0;
+}
+
+/* Holding: every reading judged on its own; all plausible ends the hold. */
+static int validate(cr_supervisor *s, const double phi[], int flags[])
+{
+    int i, bad = 0, found = 0;
+    for (i = 0; i < s->m; ++i) {
+        int fl = plausible(s, i, phi[i]);
+        flags[i] |= fl;
+        bad += fl != 0;
+    }
+    if (bad == 0) {
+        s->holding = 0;
+        s->n_glitch = 0;
+        for (i = 0; i < s->m; ++i) {
+            s->phi_out[i] = phi[i];
+            s->phi_raw_prev[i] = phi[i];
+            s->encoder_ok[i] = 1;
+            if (s->distrusted[i]) {
+                s->distrusted[i] = 0;
+                flags[i] |= CR_SUP_EV_ENCODER_TRUSTED;
+                found |= CR_SUP_EV_ENCODER_TRUSTED;
+            }
+        }
+        return found;
+    }
+    for (i = 0; i < s->m; ++i) {
+        if (flags[i] & (CR_SUP_E_RANGE | CR_SUP_E_TARGET)) {
+            if (!s->distrusted[i]) {
+                s->distrusted[i] = 1;
+                flags[i] |= CR_SUP_EV_ENCODER_UNTRUSTED;
+                found |= CR_SUP_EV_ENCODER_UNTRUSTED;
+            }
+        } else {
+            s->phi_out[i] = phi[i];
+        }
+    }
+    return found;
+}
+
 /* ---- encoders (Supervisor.encoders, check_encoders) ------------------------------------- */
 static int sup_encoders(cr_supervisor *s, double t, const double phi[], const double omega_prev[], int flags[])
 {
     const cr_sup_options *o = &s->o;
     double *out = s->phi_out;
-    int i, n = 0, found = 0, glitch = 0;
-    if (!s->have_phi) {
-        s->have_phi = 1;
-        for (i = 0; i < s->m; ++i) {
-            out[i] = isfinite(phi[i]) ? phi[i] : 0.0;
-            s->phi_raw_prev[i] = out[i];
-        }
-        return 0;
+    int i, n = 0, found = 0, glitch = 0, refused = 0;
+    if (s->holding) {
+        s->have_phi_prev = 0;
+        return validate(s, phi, flags);
     }
     if (!o->enabled) {
         for (i = 0; i < s->m; ++i) {
@@ -263,11 +382,20 @@ static int sup_encoders(cr_supervisor *s, double t, const double phi[], const do
                 flags[i] |= CR_SUP_EV_ENCODER_RECOVERED;
                 found |= CR_SUP_EV_ENCODER_RECOVERED;
                 out[i] = v;
-            } else if (isfinite(v) && t - s->glitch_since[i] >= o->encoder_timeout) {
+            } else if (t - s->glitch_since[i] >= o->encoder_timeout) {
+                int fl = plausible(s, i, v);
                 s->encoder_ok[i] = 1;
-                flags[i] |= CR_SUP_EV_ENCODER_REREFERENCED;
-                found |= CR_SUP_EV_ENCODER_REREFERENCED;
-                out[i] = v;
+                if (fl == 0) { /* plausible on its own: accepted */
+                    flags[i] |= CR_SUP_EV_ENCODER_REREFERENCED;
+                    found |= CR_SUP_EV_ENCODER_REREFERENCED;
+                    out[i] = v;
+                } else { /* no plausible reading after the timeout: validate every encoder again */
+                    flags[i] |= fl | CR_SUP_EV_ENCODER_UNTRUSTED;
+                    found |= CR_SUP_EV_ENCODER_UNTRUSTED;
+                    s->distrusted[i] = 1;
+                    refused = 1;
+                    out[i] = pred;
+                }
             } else {
                 out[i] = pred;
             }
@@ -283,6 +411,9 @@ static int sup_encoders(cr_supervisor *s, double t, const double phi[], const do
         glitch += s->encoder_ok[i] ? 0 : 1;
     }
     s->n_glitch = glitch;
+    if (refused) {
+        s->holding = 1;
+    }
     return found;
 }
 
@@ -511,10 +642,11 @@ int cr_sup_measure(cr_supervisor *s, double t, const double phi_raw[], const dou
         fl[i] = 0;
     }
     found |= sup_encoders(s, t, phi_raw, omega_prev, fl);
+    s->have_target = 0;
     if (s->have_phi_prev) {
         found |= sup_drives(s, s->phi_out, s->phi_prev, omega_prev, fl);
     }
-    s->have_phi_prev = 1;
+    s->have_phi_prev = !s->holding;
     for (i = 0; i < s->m; ++i) {
         s->phi_prev[i] = s->phi_out[i];
         phi_out[i] = s->phi_out[i];
@@ -578,6 +710,16 @@ const char *cr_finding_text(int bit)
         return "force reading frozen for freeze_cycles cycles";
     case CR_SUP_E_JUMP:
         return "encoder reading non-finite or moved farther than the motor can in one cycle";
+    case CR_SUP_E_RANGE:
+        return "encoder reading non-finite or outside [encoder_low, encoder_high]";
+    case CR_SUP_E_TARGET:
+        return "encoder reading farther than encoder_trust_tolerance from the target angle";
+    case CR_SUP_EV_CLOCK_FAULT:
+        return "cycle time not finite or before the last cycle's; safe response (hold)";
+    case CR_SUP_EV_ENCODER_UNTRUSTED:
+        return "encoder reading not plausible on its own; every drive holds (safe response)";
+    case CR_SUP_EV_ENCODER_TRUSTED:
+        return "every encoder reads plausibly; control resumes";
     case CR_SUP_EV_SENSOR_FAULT:
         return "force sensor excluded (non-finite, range, jump, frozen); cable leaves the force loop";
     case CR_SUP_EV_CABLE_LOSS:

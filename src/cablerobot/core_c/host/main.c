@@ -18,10 +18,12 @@
  *   t, omega_1 .. omega_m [rad/s], status (cr_status of the step: 0..3 the preload status,
  *   11..13 a pose error, 20 a bad argument), feasible (0/1, APC: the preload was feasible; STD: 1),
  *   cycle (the return value of the cycle call: >= 0 a mask of CR_CYCLE_LOG 1, CR_CYCLE_FLAGGED 2,
- *   CR_CYCLE_STD_MODE 4; < 0 not committed), findings (CR_SUP_EV_* mask of the supervisor),
- *   reactions (CR_REACT_EV_* mask of APC's reactions).
- *   A cycle that is not committed (pose error) leaves omega unchanged: the row repeats the previous
- *   command (a real host would hold it, ramp down or stop; see INTEGRATION.md).
+ *   CR_CYCLE_STD_MODE 4, CR_CYCLE_HOLD 8; < 0 the law refused the cycle), findings (CR_SUP_EV_*
+ *   mask of the supervisor), reactions (CR_REACT_EV_* mask of APC's reactions).
+ *   Whatever the row holds, omega is finite and within the speed limits: a cycle the core cannot
+ *   trust (a clock that is not finite or runs backwards, encoders not yet validated - the first
+ *   cycle checks every reading on its own -, an invalid target pose) commands the SAFE RESPONSE
+ *   (zero speed, or the configured bounded deceleration; see INTEGRATION.md).
  * EVENTS.csv (optional; without it the events go to stderr, one line each): header, then one row
  *   per finding or reaction, in the order the Python controller logs them:
  *   t, event (the Python ControlEvent kind), cable (1..m, 0 = none), detail (English text).
@@ -122,12 +124,17 @@ static void cable_events(FILE *ev, double t, int bit, const char *name)
 }
 
 /* Log what the cycle found and did, in the order the Python controller logs it (CStep._log):
-   encoders per cable, drive saturation, sensor faults, cable losses, the wrench, then APC's
-   reactions. The host's part: the core only sets the bits. */
+   the clock, encoders per cable (glitches, then untrusted / trusted), drive saturation, sensor
+   faults, cable losses, the wrench, then APC's reactions. The host's part: the core only sets the
+   bits. */
 static void log_events(FILE *ev, double t)
 {
     char extra[128];
     int i;
+    if (cy.findings & CR_SUP_EV_CLOCK_FAULT) {
+        snprintf(extra, sizeof extra, " (last trusted cycle at %.6f s)", sup.t_last);
+        put_event(ev, t, "clock_fault", -1, cr_finding_text(CR_SUP_EV_CLOCK_FAULT), extra);
+    }
     if (cy.findings & (CR_SUP_EV_ENCODER_GLITCH | CR_SUP_EV_ENCODER_RECOVERED | CR_SUP_EV_ENCODER_REREFERENCED)) {
         for (i = 0; i < CRP_M; ++i) { /* one encoder event per cable */
             int b = cy.flags[i];
@@ -141,6 +148,17 @@ static void log_events(FILE *ev, double t)
             }
         }
     }
+    if (cy.findings & CR_SUP_EV_ENCODER_UNTRUSTED) {
+        for (i = 0; i < CRP_M; ++i) {
+            int b = cy.flags[i];
+            if (b & CR_SUP_EV_ENCODER_UNTRUSTED) {
+                snprintf(extra, sizeof extra, " (%s)",
+                         cr_finding_text((b & CR_SUP_E_TARGET) ? CR_SUP_E_TARGET : CR_SUP_E_RANGE));
+                put_event(ev, t, "encoder_untrusted", i, cr_finding_text(CR_SUP_EV_ENCODER_UNTRUSTED), extra);
+            }
+        }
+    }
+    cable_events(ev, t, CR_SUP_EV_ENCODER_TRUSTED, "encoder_trusted");
     cable_events(ev, t, CR_SUP_EV_DRIVE_SATURATION, "drive_saturation");
     cable_events(ev, t, CR_SUP_EV_SENSOR_FAULT, "sensor_fault");
     cable_events(ev, t, CR_SUP_EV_CABLE_LOSS, "cable_loss");
@@ -292,12 +310,12 @@ int main(int argc, char **argv)
         if ((r >= 0 && (r & CR_CYCLE_LOG)) || r == CR_CYCLE_STATUS_LOG) {
             log_events(ev, t); /* findings / reactions: the host's log, outside the core */
         }
-        if (r < 0) { /* not committed: omega and the laws' state unchanged */
+        if (r < 0) { /* the law refused the cycle: its state unchanged, omega is the safe response */
             if (r != CR_CYCLE_ERROR && r != -1 && cy.info.cable >= 0) {
-                fprintf(stderr, "cr_host: t = %.6f s: %s at cable %d; holding the previous command\n", t,
+                fprintf(stderr, "cr_host: t = %.6f s: %s at cable %d; safe response (hold)\n", t,
                         cr_status_text(st), cy.info.cable + 1);
             } else {
-                fprintf(stderr, "cr_host: t = %.6f s: %s (cycle %d); holding the previous command\n", t,
+                fprintf(stderr, "cr_host: t = %.6f s: %s (cycle %d); safe response (hold)\n", t,
                         cr_status_text(st), r);
             }
         }
