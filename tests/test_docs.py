@@ -52,3 +52,7 @@ def test_docs_build_without_warnings(tmp_path):
     statics = (out / "statics.html").read_text(encoding="utf-8")
     assert 'id="cablerobot.statics.preload.preload_forces"' in statics
     assert 'id="cablerobot.statics.planner.PreloadPlanner.solve"' in statics
+    deploy = (out / "deploy.html").read_text(encoding="utf-8")
+    for anchor in ("cablerobot.deploy.export.export_c", "cablerobot.deploy.parameters.controller_parameters",
+                   "cablerobot.deploy.header.params_header"):  # fmt: skip
+        assert f'id="{anchor}"' in deploy, anchor

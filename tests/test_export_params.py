@@ -24,10 +24,10 @@ import cablerobot as cr
 from cablerobot.cli.main import main
 from cablerobot.control.supervision import SupervisorOptions
 from cablerobot.control.tuning import suggest_gains
+from cablerobot.deploy import controller_parameters, export_c
 from cablerobot.errors import ModelError, ScenarioError
 from cablerobot.simulation import load_scenario
 from cablerobot.simulation.scenario import scenario_from_dict
-from cablerobot.studies.export_c import controller_parameters, export_c
 from cablerobot.studies.path_study import default_path
 
 ROOT = Path(__file__).resolve().parents[1]

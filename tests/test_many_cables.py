@@ -107,8 +107,15 @@ def test_preload_planner_equals_preload_forces(robot40, fresh_warnings):
             assert np.all(res.forces >= robot40.f_min - 1e-6) and np.all(res.forces <= robot40.f_max + 1e-6)
     assert ref.feasible.any()
     # the entry checks of the compiled path hold on the numpy path as well
-    with pytest.raises(cr.PoseError, match="`pose` has values beyond"):
+    one = r"`pose` has values beyond .* at pose \[0\.e\+000 0\.e\+000 1\.e\+300"
+    with pytest.raises(cr.PoseError, match=one) as exc:
         planner.solve(np.array([0.0, 0.0, 1e300, 0.0, 0.0, 0.0]), w[0], 0.5)
+    assert "batch index" not in str(exc.value)  # one pose: no empty index "()"
+    batch = poses[:3].copy()
+    batch[2, 1] = np.nan
+    in_batch = r"`poses` has non-finite values at pose \[.*nan.*\] at batch index \(2,\)$"
+    with pytest.raises(cr.PoseError, match=in_batch):
+        cr.cable_lengths(robot40, batch)
     bad = w[0].copy()
     bad[1] = 1e302
     with pytest.raises(ValueError, match="`w_c` has non-finite values or values beyond"):
@@ -180,3 +187,51 @@ def test_handling_cli_runs_on_40_cables(robot40, tmp_path, capsys, fresh_warning
     std = summary["controllers"]["std"]
     assert len(std["forces"]["share_below_f_min"]) == M
     assert 0.0 < std["forces"]["min_N"] < std["forces"]["max_N"] < robot40.f_max.max()
+    # the encoder-FK pose is the forward kinematics of the encoders (numpy for m > CR_MAX_CABLES),
+    # not memory the C core never wrote: its error is the true error's within the encoder resolution
+    fk_err, true_err = std["pose_error_fk"], std["pose_error_true"]
+    assert fk_err["position_max_m"] < 1e-3 and fk_err["rotation_max_rad"] < 1e-2, fk_err
+    assert abs(fk_err["position_max_m"] - true_err["position_max_m"]) < 1e-5
+
+
+def test_encoder_pose_of_40_cables_is_their_forward_kinematics(robot40, fresh_warnings):
+    from cablerobot.simulation import run_handling
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        log = run_handling(robot40, "handling_short", controller="std", duration=0.02)
+    enc, true = log.encoder_pose, log.true_pose
+    assert enc.shape == true.shape and np.all(np.isfinite(enc))
+    assert np.abs(enc[:, :3] - true[:, :3]).max() < 1e-5  # m: encoder resolution, not ~6e2 m of garbage
+    assert np.abs(enc[:, 3:] - true[:, 3:]).max() < 1e-4  # rad
+    # independent: the public forward kinematics of the logged (quantised) motor angles
+    for k in range(enc.shape[0]):
+        ref = cr.forward_kinematics_from_motor_angles(robot40, log.motor_angles[k], guess=true[k])
+        assert ref.success
+        np.testing.assert_allclose(enc[k], ref.pose, rtol=0, atol=1e-9)
+
+
+@needs_core
+def test_encoder_fk_refuses_a_failed_c_call(robot40):
+    from cablerobot.simulation.runner import _EncoderFK
+
+    robot = cr.load_robot("copacabana")
+    fk = _EncoderFK(robot, POSE)
+    assert fk._c is not None and _EncoderFK(robot40, POSE)._c is None  # m > 32: numpy FK
+    lengths = cr.cable_lengths(robot, POSE)
+    np.testing.assert_allclose(fk.solve(lengths), POSE, atol=1e-9)
+    _, ptr, work = fk._c
+    fk._c = (lambda *args: -2, ptr, work)  # CR_SIM_BAD_ARGUMENT: out not written
+    with pytest.raises(ModelError, match=r"cr_sim_fk returned -2, m = 8 cables"):
+        fk.solve(lengths)
+
+
+def test_export_refuses_more_cables_than_the_core(robot40, tmp_path, monkeypatch):
+    from cablerobot import deploy
+
+    cap = 32 if not _ccore.available() else _ccore.max_cables()
+    with pytest.raises(ModelError, match=rf"'copacabana40' has 40 cables; the C core handles at most {cap} "):
+        deploy.export_c(robot40, tmp_path / "out")
+    assert not (tmp_path / "out").exists()  # refused before writing anything
+    monkeypatch.setattr(_ccore, "max_cables", lambda: 0)  # no compiled core: the cap of the shipped cr_core.h
+    assert deploy.core_max_cables() == 32

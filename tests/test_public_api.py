@@ -115,3 +115,22 @@ def test_one_pose_planners_are_exported():
     assert list(p) == ["robot", "f_min", "f_max", "model"] and p["model"] == "pulley"
     assert list(_params(cablerobot.PreloadPlanner.solve))[1:4] == ["pose", "w_c", "eta"]
     assert list(_params(cablerobot.KinematicsPlanner)) == ["robot", "model"]
+
+
+def test_the_export_lives_in_deploy():
+    """``cablerobot export-c``'s library: ``cablerobot.deploy`` (issue 18 item 7), no module left at the
+    old path ``cablerobot.studies.export_c`` (pre-1.0: no shim)."""
+    import importlib.util
+
+    import cablerobot.deploy as deploy
+
+    names = {"ControllerParameters", "ExportResult", "controller_parameters", "export_c", "source_text"}
+    assert names <= set(deploy.__all__)
+    for name in deploy.__all__:
+        assert hasattr(deploy, name), name
+    assert list(_params(deploy.export_c)) == ["robot", "out_dir", "controller", "scenario"]
+    assert list(_params(deploy.controller_parameters)) == ["robot", "scenario", "controller"]
+    assert importlib.util.find_spec("cablerobot.studies.export_c") is None
+    # the host templates are package data beside the code that reads them
+    host = deploy.export.host_templates()
+    assert all((host / name).is_file() for name in deploy.export.HOST_FILES)

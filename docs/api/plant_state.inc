@@ -18,14 +18,14 @@ entry per cable, row ``i`` being cable ``i + 1``.
    * - :attr:`Plant.motor_speeds <cablerobot.simulation.plant.Plant.motor_speeds>`
      - ``(m,)`` rad/s
      - motor speeds; a view of the state
-   * - ``Plant.f_winch``
+   * - :attr:`Plant.f_winch <cablerobot.simulation.plant.Plant.f_winch>`
      - ``(m,)`` N
      - cable forces at the winch, what the force sensors measure (guidance friction included; the
        logs' ``forces_measured`` adds sensor bias and noise)
-   * - ``Plant.f_plat``
+   * - :attr:`Plant.f_plat <cablerobot.simulation.plant.Plant.f_plat>`
      - ``(m,)`` N
      - true cable forces at the platform (the logs' ``forces_true``); zero for a slack or cut cable
-   * - ``Plant.tau``
+   * - :attr:`Plant.tau <cablerobot.simulation.plant.Plant.tau>`
      - ``(m,)`` N m
      - motor torques of the drives' velocity loops (the logs' ``motor_torques``)
    * - :meth:`Plant.pose() <cablerobot.simulation.plant.Plant.pose>`
@@ -42,5 +42,7 @@ entry per cable, row ``i`` being cable ``i + 1``.
      - ``(m,)`` rad/s in
      - the command: motor speeds held for ``dt`` while the plant integrates (RK4 sub-steps)
 
-``f_winch``, ``f_plat``, ``tau`` are plain attributes updated by every ``advance``, ``set_rest``,
-``attach_payload`` and ``detach_payload``; read them after the call (copy them to keep a value).
+``f_winch``, ``f_plat``, ``tau`` are read-only properties over the plant's own buffers, which every
+``advance``, ``set_rest``, ``attach_payload`` and ``detach_payload`` updates in place: read them after the
+call, and copy them to keep a value (the next call overwrites the array); assigning to them raises
+``AttributeError``.

@@ -313,10 +313,11 @@ def _extra_fields(kind: str, clearance: float | None) -> dict[str, tuple[Any, bo
 
 def _valid_mask(robot: Robot, poses: np.ndarray) -> np.ndarray:
     """True where the pulley kinematics is defined: one C batch call (``cr_batch_ik``) with the
-    compiled core, else the numpy geometry (per-pose check only when the batch fails)."""
+    compiled core if it takes the robot (``m <= CR_MAX_CABLES``), else the numpy geometry (per-pose
+    check only when the batch fails)."""
     from cablerobot import _ccore
 
-    if _ccore.available() and robot.m <= 32:
+    if robot.m <= _ccore.max_cables():
         from cablerobot.kinematics.fast import FastRobot, fast_kinematics_batch
 
         *_, code = fast_kinematics_batch(FastRobot.from_robot(robot), poses, "c", errors="mark")

@@ -3,11 +3,11 @@
 Writes the core's sources, a header with the robot's parameters, the controller's gains and the
 supervisor's thresholds, a host example (CSV of raw samples in; motor speed commands, status,
 findings and reactions out; one ``cr_apc_cycle`` / ``cr_std_cycle`` per row), a Makefile, a
-CMakeLists.txt and an integration guide (see :mod:`cablerobot.studies.export_c`).
+CMakeLists.txt and an integration guide (see :mod:`cablerobot.deploy`).
 
 The force limits are the robot's own, ``kp`` / ``ki`` derived from its drive data
 (:func:`cablerobot.control.tuning.suggest_gains`), the other gains documented defaults or rules on
-the robot's data (the table in :mod:`cablerobot.studies.export_c`); ``--scenario S`` takes the values
+the robot's data (the table in :mod:`cablerobot.deploy.parameters`); ``--scenario S`` takes the values
 S's ``[controller]`` section sets, and S must be written for this robot (its ``robot`` field; exit 2
 otherwise, also for scenario limits outside the robot's rating). The summary printed names each
 limit and gain written and where it came from (robot, tuning, default or the scenario).
@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 from cablerobot.cli._common import add_out_arguments, add_robot_argument, load_cli_robot
 
 if TYPE_CHECKING:
-    from cablerobot.studies.export_c import ControllerParameters
+    from cablerobot.deploy.parameters import ControllerParameters
 
 __all__ = ["register", "run", "summary_lines"]
 
@@ -78,7 +78,7 @@ def summary_lines(p: ControllerParameters) -> list[str]:
     """
     import numpy as np
 
-    from cablerobot.studies.export_c import source_text
+    from cablerobot.deploy.parameters import source_text
 
     out = []
     for name, unit in _SUMMARY:
@@ -94,8 +94,8 @@ def summary_lines(p: ControllerParameters) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cablerobot.deploy.export import export_c
     from cablerobot.simulation import bundled_scenarios, load_scenario
-    from cablerobot.studies.export_c import export_c
 
     scenario = None
     if args.scenario is not None:

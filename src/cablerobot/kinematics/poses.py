@@ -122,15 +122,22 @@ def check_poses(robot: Robot, poses: np.ndarray, name: str = "poses") -> np.ndar
             f"pose {POSE_TEXT.get(robot.motion_pattern, '')}), got {arr.shape}"
         )
     if not np.all(np.isfinite(arr)):
-        bad = np.argwhere(~np.all(np.isfinite(arr), axis=-1))[0]
-        raise PoseError(f"`{name}` has non-finite values at batch index {tuple(bad)}: {arr[tuple(bad)]}")
+        raise PoseError(f"`{name}` has non-finite values{_where(arr, ~np.all(np.isfinite(arr), axis=-1))}")
     if np.any(np.abs(arr) > MAX_MAGNITUDE):
-        bad = np.argwhere(~np.all(np.abs(arr) <= MAX_MAGNITUDE, axis=-1))[0]
         raise PoseError(
-            f"`{name}` has values beyond +-{MAX_MAGNITUDE:g} (m or rad) at batch index {tuple(bad)}: "
-            f"{arr[tuple(bad)]}"
+            f"`{name}` has values beyond +-{MAX_MAGNITUDE:g} (m or rad)"
+            f"{_where(arr, ~np.all(np.abs(arr) <= MAX_MAGNITUDE, axis=-1))}"
         )
     return arr
+
+
+def _where(arr: np.ndarray, bad: np.ndarray) -> str:
+    """`` at pose [...]`` of the first bad pose, with `` at batch index (i, ...)`` in a batch.
+
+    ``bad`` is the mask over the batch axes (0-d for a single pose).
+    """
+    idx = tuple(int(i) for i in np.argwhere(bad)[0])
+    return f" at pose {arr[idx]}" + (f" at batch index {idx}" if idx else "")
 
 
 def full_poses(robot: Robot, poses: np.ndarray) -> np.ndarray:

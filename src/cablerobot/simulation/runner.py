@@ -338,9 +338,11 @@ class _Faults:
 class _EncoderFK:
     """Forward kinematics of the logged encoder angles (controller's model), warm-started.
 
-    ``cr_sim_fk`` of the compiled core when it is available, else the numpy reference
+    ``cr_sim_fk`` of the compiled core when it is available and takes the robot (``m <=
+    CR_MAX_CABLES``, :func:`cablerobot._ccore.max_cables`), else the numpy reference
     :func:`cablerobot.control._kernels.fk_gauss_newton` (same iteration, 8 Gauss-Newton steps,
-    step tolerance 1e-10).
+    step tolerance 1e-10). A C call that fails raises :class:`~cablerobot.errors.ModelError`
+    (nothing is logged from memory the core did not write).
     """
 
     ITERATIONS = 8
@@ -357,7 +359,7 @@ class _EncoderFK:
         self.lengths = np.empty(model.m)
         mod = _ccore.load()
         self._c = None
-        if mod is not None:
+        if mod is not None and model.m <= _ccore.max_cables():
             ffi, lib = mod.ffi, mod.lib
             self.work = np.zeros(int(lib.cr_sim_fk_work_size(model.m)) // 8 + 1)
             self.resid = ffi.new("double *")
@@ -376,7 +378,13 @@ class _EncoderFK:
         else:
             fn, p, work = self._c
             self.lengths[:] = lengths
-            fn(self.m, p[0], p[1], p[2], p[3], p[4], p[5], self.ITERATIONS, self.TOL, p[6], self.resid, work)
+            st = fn(self.m, p[0], p[1], p[2], p[3], p[4], p[5], self.ITERATIONS, self.TOL, p[6], self.resid,
+                    work)  # fmt: skip
+            if st != 0:
+                raise ModelError(
+                    f"C core: forward kinematics of the encoder angles failed (cr_sim_fk returned {st}, "
+                    f"m = {self.m} cables)"
+                )
         self.pose[:] = self.out
         return self.out
 
@@ -488,7 +496,12 @@ def _compiled_loop(
             log_left = log_every
             L_t[j] = t
             L_target[j] = ctl.target_pose
-            c_log_sample(c_plant, c_log)  # true pose, encoder FK, forces, angles, command, torques
+            # true pose, encoder FK, forces, angles, command, torques
+            if c_log_sample(c_plant, c_log) != 0:
+                raise ModelError(
+                    f"C core: logging row {j} failed (cr_sim_log_sample: the encoder forward kinematics or "
+                    f"the log's buffers, m = {m} cables)"
+                )
             L_ftar[j] = ctl.forces_target
             L_eta[j] = ctl.eta
             L_w[j] = ctl.observed_wrench

@@ -11,8 +11,8 @@ rounding, the same statuses and iteration counts).
 Every function takes contiguous float64 arrays with a leading batch axis ``B`` and allocates its
 outputs. The C workspace (scratch memory sized for ``m`` cables and ``n = m - rho`` degrees of
 freedom) is kept per thread, so concurrent calls from several threads (Dask) do not share one.
-:func:`supports` tells whether the core takes a problem size (``n`` in 2, 3, 6 and ``m <= 32``);
-callers use the Python reference otherwise.
+:func:`supports` tells whether the core takes a problem size (``n`` in 2, 3, 6 and ``m <=
+CR_MAX_CABLES``, :func:`cablerobot._ccore.max_cables`); callers use the Python reference otherwise.
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ _LOCAL = threading.local()
 def supports(m: int, n: int, max_iter: int | None = None) -> bool:
     """True if the compiled core is loaded and takes ``m`` cables, ``n`` DOF (and ``max_iter`` steps)."""
     core = _ccore.load()
-    if core is None or n not in _PATTERN_OF_N or not n <= m <= core.lib.CR_MAX_CABLES:
+    if core is None or n not in _PATTERN_OF_N or not n <= m <= _ccore.max_cables():
         return False
     return max_iter is None or 1 <= max_iter <= core.lib.CR_MAX_DUAL_ITER
 
