@@ -601,7 +601,7 @@ def test_exported_files_are_the_bound_core_and_memory_bound_holds():
     import runpy
 
     from cablerobot import _ccore
-    from cablerobot.studies import export_c as ex
+    from cablerobot import deploy as ex
 
     core = Path(cr.__file__).parent / "core_c"
     build = runpy.run_path(str(core / "build_cffi.py"), run_name="not_main")
@@ -617,6 +617,9 @@ def test_exported_files_are_the_bound_core_and_memory_bound_holds():
             doubles = eval(ex.MEMORY_BOUND_DOUBLES.replace("CRP_M", str(m)))  # our own constant expression
             assert 8 * doubles >= mod.lib.cr_apc_size(m, n), (m, n)
             assert 8 * doubles >= mod.lib.cr_std_size(m, n), (m, n)
+    lib = mod.lib
+    words = lib.CR_SUP_DOUBLES_PER_CABLE + lib.CR_SUP_LONGS_PER_CABLE + lib.CR_SUP_INTS_PER_CABLE
     for m in range(1, 33):  # the supervisor's bound, also for a target with 8-byte long and int
-        doubles = eval(ex.SUP_MEMORY_BOUND_DOUBLES.replace("CRP_M", str(m)))
-        assert 8 * doubles >= mod.lib.cr_sup_size(m) and 8 * doubles >= m * (10 * 8 + 2 * 8 + 7 * 8) + 8, m
+        doubles = eval(ex.SUP_MEMORY_BOUND_DOUBLES.replace("CR_SUP_WORDS_PER_CABLE", str(words))
+                       .replace("CRP_M", str(m)))  # fmt: skip
+        assert 8 * doubles >= lib.cr_sup_size(m) and 8 * doubles >= m * words * 8 + 8, m

@@ -25,14 +25,16 @@ they read the same as on the Python path without copies.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from cablerobot import _ccore
+from cablerobot.control.supervision import _angle
 
-if TYPE_CHECKING:  # pragma: no cover
-    from cablerobot.control.controllers import StdController
+#: a ``StdController`` or ``ApcController``, typed loosely: ``controllers`` imports this module, so this
+#: module does not import it back (no import cycle, tests/test_layers.py)
+_Controller = Any
 
 __all__ = ["CStep"]
 
@@ -65,7 +67,7 @@ class CStep:
         The controller, freshly constructed (its state is the initial one).
     """
 
-    def __init__(self, ctl: StdController) -> None:
+    def __init__(self, ctl: _Controller) -> None:
         mod = _ccore.load()
         assert mod is not None
         ffi, lib = mod.ffi, mod.lib
@@ -168,7 +170,7 @@ class CStep:
             ctl.pid.integral = _view(ffi, self.c.integral, m)  # type: ignore[attr-defined]
             ctl.pid._ef = _view(ffi, self.c.ef, m)  # type: ignore[attr-defined]
 
-    def hand_over(self, ctl: StdController) -> None:
+    def hand_over(self, ctl: _Controller) -> None:
         """Copy the C state (between two cycles) into the Python objects.
 
         The controller's arrays stay views onto the C buffers (the C objects live as long as the
@@ -250,7 +252,7 @@ class CStep:
                     what = (
                         "non-finite"
                         if not math.isfinite(v)
-                        else f"jump {v - cy.phi[i]:+.3f} rad in one cycle"
+                        else f"jump {_angle(v - cy.phi[i], '+', 3)} rad in one cycle"
                     )
                     why = f"{what} (> {sup.max_step:.3f} rad possible); using prediction"
                     py.log(t, "encoder_glitch", i, why)
@@ -400,13 +402,9 @@ class CStep:
                 self._pinned = (phi, p, f, q)
         except (TypeError, ValueError, BufferError):
             p, q = self._inputs(phi), self._inputs(f)
-            if p is None or q is None:  # wrong sizes: nothing ran in C, the state is untouched
-                from cablerobot.errors import ModelError
-
-                what, x = ("encoder_angles", phi) if p is None else ("measured_forces", f)
-                raise ModelError(
-                    f"{what}: expected {self.m} values (one per cable), got shape {np.shape(x)}"
-                ) from None
+            if p is None or q is None:  # wrong sizes or not numbers: nothing ran in C, the state is untouched
+                ctl._readings(phi, "encoder_angles")  # raises the Python path's ModelError
+                ctl._readings(f, "measured_forces")
         r = self.cycle(self.cy, t, p, q, self.s_omega)  # target pose and eta sampled in C
         ctl.holding = r < 0 or bool(r & _HOLD)
         if r == 0:  # committed, nothing to log, feasible

@@ -311,7 +311,10 @@ class StdController:
 
     def _readings(self, x: object, what: str) -> np.ndarray:
         """``x`` as a float64 (m,) array, or a ModelError naming ``what`` and the shape."""
-        a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
+        try:
+            a = x if type(x) is np.ndarray and x.dtype == np.float64 else np.asarray(x, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ModelError(f"{what}: expected {self.m} numbers (one per cable): {exc}") from None
         if a.shape != (self.m,):
             raise ModelError(f"{what}: expected {self.m} values (one per cable), got shape {a.shape}")
         return a
@@ -698,9 +701,14 @@ class ApcController(StdController):
             return self.omega
         phi, f = got
         sup = self.supervisor
-        if sup.changed:  # before the law (as cr_apc_cycle): a pose error below leaves the reaction done
+        try:
+            self._position_part(t, phi, f)
+        except PoseError:  # cr_apc_cycle reacts before its law: the reaction is done in that cycle too
+            if sup.changed:
+                self._react(t)
+            raise
+        if sup.changed:  # logged after the wrench check, as the C cycle's log
             self._react(t)
-        self._position_part(t, phi, f)
         if self.std_mode:  # plain position control of every winch (a falsely flagged cable keeps its drive)
             sup.loss_armed = False
             return self._finish(t)

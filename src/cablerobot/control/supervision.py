@@ -245,6 +245,12 @@ class SupervisorOptions:
                 raise ModelError(f"SupervisorOptions.{name} must be > 0 (inf allowed), got {v!r}")
 
 
+def _angle(x: float, sign: str = "", digits: int = 4) -> str:
+    """An angle in rad for an event text: fixed point, or 6 significant digits beyond 1e6 rad (a
+    reading of 1e300 must not print 300 digits)."""
+    return f"{x:{sign}.{digits}f}" if abs(x) < 1e6 else f"{x:{sign}.6g}"
+
+
 class Supervisor:
     """Measurement checks and fault state of one controller (see the module docstring).
 
@@ -420,11 +426,11 @@ class Supervisor:
         o = self.options
         if flag & 64:
             what = (
-                f"reading {v:.4f} rad is {v - target:+.4f} rad off the target angle {target:.4f} rad "
-                f"(> {o.encoder_trust_tolerance:.4g} rad)"
+                f"reading {_angle(v)} rad is {_angle(v - target, '+')} rad off the target angle "
+                f"{_angle(target)} rad (> {o.encoder_trust_tolerance:.4g} rad)"
             )
         elif math.isfinite(v):
-            what = f"reading {v:.4f} rad outside [{o.encoder_low:.6g}, {o.encoder_high:.6g}] rad"
+            what = f"reading {_angle(v)} rad outside [{o.encoder_low:.6g}, {o.encoder_high:.6g}] rad"
         else:
             what = "non-finite reading"
         return what + "; every drive holds until each encoder reads plausibly"
@@ -546,7 +552,8 @@ class Supervisor:
             elif self._eflags[i]:
                 self.encoder_ok[i] = False
                 self._glitch_since[i] = t
-                what = "non-finite" if not math.isfinite(v) else f"jump {v - pred[i]:+.3f} rad in one cycle"
+                jump = f"jump {_angle(v - pred[i], '+', 3)} rad in one cycle"
+                what = "non-finite" if not math.isfinite(v) else jump
                 self.log(t, "encoder_glitch", i, f"{what} (> {max_step:.3f} rad possible); using prediction")
                 out[i] = pred[i]
             else:

@@ -492,6 +492,12 @@ cr_status cr_apc_step(cr_apc *c, double t, const double y_tar[], double eta, con
 #define CR_SUP_EV_ENCODER_TRUSTED 262144   /* "encoder_trusted": every encoder plausible, the hold
                                               ends (for each cable named untrusted in it) */
 #define CR_SUP_MAX_LOSS_CYCLES 1000000000L /* cap of round(loss_time / dt) */
+/* per-cable buffers of a supervisor (cr_sup_size): doubles, longs, ints; a host that sizes its
+ * memory for any target uses CR_SUP_WORDS_PER_CABLE * m + 1 doubles (a long and an int <= 8 bytes) */
+#define CR_SUP_DOUBLES_PER_CABLE 11
+#define CR_SUP_LONGS_PER_CABLE 2
+#define CR_SUP_INTS_PER_CABLE 8
+#define CR_SUP_WORDS_PER_CABLE (CR_SUP_DOUBLES_PER_CABLE + CR_SUP_LONGS_PER_CABLE + CR_SUP_INTS_PER_CABLE)
 #define CR_SUP_MAGIC 0x43524333            /* "CRC3" */
 
 /* Thresholds, SI units; the fields and defaults of SupervisorOptions. */
@@ -689,6 +695,10 @@ const char *cr_react_text(int event);
  *     (CR_SUP_EV_ENCODER_UNTRUSTED / _TRUSTED name the cables);
  *   - an invalid target pose or eta (CR_CYCLE_STATUS, info.status / info.cable name it).
  * Such a cycle's return value has CR_CYCLE_HOLD (committed) or is CR_CYCLE_STATUS(_LOG).
+ *
+ * THREADS: a cycle struct, its controller and its supervisor are one robot's state: call them from
+ * one thread at a time (no locks inside). Separate sets (one per robot or per thread) share nothing
+ * and may run in parallel; the robot data passed to init is copied.
  *
  * cr_apc_cycle = cr_sup_measure (omega_prev = the controller's last command) -> (s->changed)
  * cr_apc_react, s->changed = 0 (cy->react: its events) -> cr_apc_step on the checked readings ->

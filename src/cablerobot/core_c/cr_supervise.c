@@ -91,9 +91,9 @@ static int options_ok(const cr_sup_options *o)
 /* doubles: speed_max f_prev f_before f_good f_loss_prev phi_raw_prev phi_out phi_prev glitch_since
  * speed_err phi_target; longs: same low; ints: fflags eflags sensor_ok cable_ok encoder_ok
  * drive_saturated suspect distrusted */
-#define SUP_N_DOUBLE 11
-#define SUP_N_LONG 2
-#define SUP_N_INT 8
+#define SUP_N_DOUBLE CR_SUP_DOUBLES_PER_CABLE
+#define SUP_N_LONG CR_SUP_LONGS_PER_CABLE
+#define SUP_N_INT CR_SUP_INTS_PER_CABLE
 
 size_t cr_sup_size(int m)
 {
