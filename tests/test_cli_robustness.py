@@ -140,8 +140,10 @@ def test_robot_choice_rules(box8_scenario, tmp_path):
     # the same file given both ways is no conflict
     same = str(box8_scenario.parent.parent / "robots" / "box8.toml")
     assert robot_for_scenario(same, named) == named.robot
+    # the fixture's "box8" is a renamed copacabana: by content the same robot, no conflict
+    assert robot_for_scenario("copacabana", named) == named.robot
     with pytest.raises(ValueError, match="conflicts"):
-        robot_for_scenario("copacabana", named)
+        robot_for_scenario("planar4", named)
     # a scenario without a robot: the positional, else copacabana
     bare = tmp_path / "bare.toml"
     bare.write_text('format = "cablerobot-handling/1"\n')

@@ -173,3 +173,85 @@ def test_centre_of_gravity_far_off_the_platform(copa):
     copa["platform"]["center_of_gravity"] = [0.0, 3.0, 0.2]  # far beyond the platform
     msgs = [m for m in _messages(copa) if "center_of_gravity" in m]
     assert len(msgs) == 1 and "[0, 3, 0.2] m lies" in msgs[0]
+
+
+# --------------------------------------------------------------------------- design warnings (model level)
+
+
+@pytest.mark.parametrize("name", ["copacabana", "planar4", "pointmass4"])
+def test_bundled_robots_have_no_design_warning(name):
+    from cablerobot.model.plausibility import design_warnings
+
+    assert design_warnings(load_robot(name)) == []
+
+
+def test_drives_of_different_strength_are_named_each():
+    from cablerobot.model.plausibility import design_warnings, drive_force_limits
+
+    robot = load_robot("copacabana")
+    tau = robot.motor_torque_max.copy()
+    tau[[0, 6]] = [2.0, 4.0]  # cables 1 and 7: 200 N and 400 N with gear 5 on a 5 cm drum
+    weak = robot.replace(motor_torque_max=tau)
+    reach = drive_force_limits(weak)
+    expect = tau[[0, 6]] * robot.gear_ratios[[0, 6]] / robot.drum_radii[[0, 6]]
+    np.testing.assert_allclose(reach[[0, 6]], expect)
+    (msg,) = design_warnings(weak)
+    assert msg.startswith("<bundled copacabana>: motor_torque_max: 2 cables:")
+    assert f"cable 1 {reach[0]:.4g} N < 700 N" in msg and f"cable 7 {reach[6]:.4g} N < 700 N" in msg
+    # exactly f_max is enough
+    exact = robot.replace(motor_torque_max=robot.f_max * robot.drum_radii / robot.gear_ratios)
+    assert design_warnings(exact) == []
+
+
+def test_inertias_no_rigid_body_has():
+    from cablerobot.model.plausibility import design_warnings
+
+    robot = load_robot("copacabana")
+    (msg,) = design_warnings(robot.replace(platform_inertia=np.diag([0.2, 0.3, 1.0])))
+    assert "platform.inertia: principal moments [0.2, 0.3, 1] kg m^2 violate the triangle inequality" in msg
+    assert "0.5 < 1 kg m^2" in msg
+    (msg,) = design_warnings(robot.replace(platform_inertia=np.diag([1.0, 1.0, -0.5])))
+    assert "not symmetric positive definite" in msg and "-0.5" in msg
+    skew = np.eye(3)
+    skew[0, 1] = 0.3
+    (msg,) = design_warnings(robot.replace(platform_inertia=skew))
+    assert "not symmetric positive definite (not symmetric)" in msg
+    # a thin plate (I1 + I2 = I3 up to rounding) is a rigid body
+    assert design_warnings(robot.replace(platform_inertia=np.diag([0.4, 0.6, 1.0005]))) == []
+
+
+def test_a_planar_platform_checks_izz_only():
+    from cablerobot.model.plausibility import design_warnings
+
+    planar = load_robot("planar4")
+    r = float(np.max(np.linalg.norm(planar.platform_anchors, axis=1)))
+    bound = 1e-3 * planar.platform_mass * r**2
+    tiny = np.diag([0.0001, 0.0001, 0.5 * bound])  # Ixx, Iyy do not act in the plane
+    (msg,) = design_warnings(planar.replace(platform_inertia=tiny))
+    assert "platform.inertia: Izz" in msg and f"{0.5 * bound:.4g} kg m^2" in msg
+    assert design_warnings(planar.replace(platform_inertia=np.diag([1e-9, 1e-9, 2 * bound]))) == []
+    # a point mass has no inertia to check
+    pm = load_robot("pointmass4")
+    assert design_warnings(pm.replace(platform_inertia=np.diag([1e-12, 1e-12, 1e-12]))) == []
+
+
+def test_centre_of_gravity_outside_the_anchors_hull():
+    from cablerobot.model.plausibility import cog_hull_distance, design_warnings
+
+    robot = load_robot("copacabana")  # anchors at z = +-0.5 m, platform size 1.18 m: tolerance 0.118 m
+    inside = robot.replace(platform_cog=[0.0, 0.0, 0.55])  # just above the top anchors: tolerated
+    assert design_warnings(inside) == []
+    above = robot.replace(platform_cog=[0.0, 0.0, 0.8])
+    d = cog_hull_distance(above)
+    assert 0.29 < d < 0.31
+    (msg,) = design_warnings(above)
+    assert msg.startswith("<bundled copacabana>: platform.center_of_gravity: [0, 0, 0.8] m lies")
+    assert "outside the convex hull of the platform anchors" in msg
+    # far off: robot_warnings names it, design_warnings does not repeat it
+    far = robot.replace(platform_cog=[0.0, 5.0, 0.0])
+    assert [m for m in robot_warnings(far) if "center_of_gravity" in m]
+    assert design_warnings(far) == []
+    # a flat platform: the hull is a polygon; a centre of gravity on it is inside
+    flat = robot.platform_anchors.copy()
+    flat[:, 2] = 0.0
+    assert cog_hull_distance(robot.replace(platform_anchors=flat)) < 1e-9

@@ -28,6 +28,7 @@ __all__ = [
     "progress",
     "remove_empty_dirs",
     "robot_for_scenario",
+    "run_design_checks",
 ]
 
 T = TypeVar("T")
@@ -66,12 +67,20 @@ def add_robot_argument(
 
 
 def load_cli_robot(
-    name_or_path: str | None, *, motion_pattern: str | None = None, cable_set: str | None = None
+    name_or_path: str | None,
+    *,
+    motion_pattern: str | None = None,
+    cable_set: str | None = None,
+    design_checks: bool = True,
+    require_full_rank: bool = False,
 ) -> Robot:
-    """:func:`cablerobot.load_robot` for the CLI (``None``: ``copacabana``).
+    """:func:`cablerobot.load_robot` for the CLI (``None``: ``copacabana``), then the design checks.
 
     Warnings (e.g. WireX defaults) become one line each on stderr,
-    ``cablerobot: warning: ...``, instead of Python's warning format.
+    ``cablerobot: warning: ...``, instead of Python's warning format. Then the design
+    checks (:func:`cablerobot.analysis.design_checks.check_design`: the rank of ``A^T`` over
+    a sample of the frame box, drives that cannot pull ``f_max``, an implausible inertia or
+    centre of gravity) print one warning line per finding, in the same format.
 
     Parameters
     ----------
@@ -79,13 +88,22 @@ def load_cli_robot(
         Bundled name or robot file.
     motion_pattern, cable_set : str, optional
         Passed on to :func:`cablerobot.load_robot`.
+    design_checks : bool
+        Run the design checks (default True).
+    require_full_rank : bool
+        A structure matrix that is rank deficient at every sampled pose is an error, not a
+        warning (``workspace``, ``view``: nothing could be computed or drawn).
 
     Returns
     -------
     Robot
-    """
-    import sys
 
+    Raises
+    ------
+    ModelError
+        With ``require_full_rank``: ``A^T`` has rank below ``n`` at every sampled pose (the one
+        line names the wrench the cables can never produce).
+    """
     from cablerobot.model.io import load_robot
 
     name = DEFAULT_ROBOT if name_or_path is None else name_or_path
@@ -93,17 +111,70 @@ def load_cli_robot(
         warnings.simplefilter("always")
         robot = load_robot(name, motion_pattern=motion_pattern, cable_set=cable_set)
     for w in caught:
-        print(f"cablerobot: warning: {' '.join(str(w.message).split())}", file=sys.stderr)
+        _warning_line(str(w.message))
+    if design_checks:
+        run_design_checks(robot, require_full_rank=require_full_rank)
     return robot
 
 
+def _warning_line(message: str) -> None:
+    import sys
+
+    print(f"cablerobot: warning: {' '.join(message.split())}", file=sys.stderr)
+
+
+def run_design_checks(robot: Robot, *, require_full_rank: bool = False) -> list[str]:
+    """The design checks of :func:`load_cli_robot` for a robot already loaded: one warning line each.
+
+    For commands that build or load their robot otherwise. Findings are printed on stderr as
+    ``cablerobot: warning: ...``, the rank finding first.
+
+    Parameters
+    ----------
+    robot : Robot
+    require_full_rank : bool
+        Raise the rank finding instead of printing it (after printing the others).
+
+    Returns
+    -------
+    list of str
+        The findings printed.
+
+    Raises
+    ------
+    ModelError
+        With ``require_full_rank``, if ``A^T`` is rank deficient at every sampled pose.
+    """
+    from cablerobot.analysis.design_checks import check_design
+    from cablerobot.errors import ModelError
+
+    report = check_design(robot)
+    if require_full_rank and report.rank_message:
+        for msg in report.warnings:
+            _warning_line(msg)
+        raise ModelError(report.rank_message)
+    for msg in report.messages:
+        _warning_line(msg)
+    return report.messages
+
+
 def _same_robot(a: str, b: str) -> bool:
+    """Whether the robot specs ``a`` and ``b`` (bundled names or files) name the same robot: the same
+    text or file, else the same content (:func:`cablerobot.model.identity.same_robot`; a copy of the
+    file elsewhere, the saved file of a bundled robot)."""
     if a == b:
         return True
     try:
-        return Path(a).exists() and Path(b).exists() and Path(a).resolve() == Path(b).resolve()
+        if Path(a).exists() and Path(b).exists() and Path(a).resolve() == Path(b).resolve():
+            return True
     except OSError:
-        return False
+        pass
+    from cablerobot.model.identity import same_robot
+    from cablerobot.model.io import load_robot
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # load_cli_robot warns when the robot is loaded for the run
+        return same_robot(load_robot(a), load_robot(b))
 
 
 def robot_for_scenario(robot_arg: str | None, scenario: Any) -> str:
@@ -111,9 +182,11 @@ def robot_for_scenario(robot_arg: str | None, scenario: Any) -> str:
 
     A scenario file that names a ``robot`` decides (a relative path there is
     relative to the scenario file, see :func:`cablerobot.load_scenario`); a
-    positional ROBOT that names another robot is an error. A bundled scenario's
-    ``robot`` is only a default: the positional ROBOT replaces it. Neither:
-    ``copacabana``.
+    positional ROBOT that names another robot is an error. Another robot means
+    another content (:func:`cablerobot.model.identity.same_robot`): a copy of the
+    scenario's robot file at another path, or a bundled name and its saved file, is
+    the same robot. A bundled scenario's ``robot`` is only a default: the positional
+    ROBOT replaces it. Neither: ``copacabana``.
 
     Parameters
     ----------
@@ -129,7 +202,9 @@ def robot_for_scenario(robot_arg: str | None, scenario: Any) -> str:
     Raises
     ------
     ValueError
-        If the positional ROBOT and the scenario file's ``robot`` differ.
+        If the positional ROBOT and the scenario file's ``robot`` are different robots.
+    ModelError
+        If one of them cannot be loaded (the loader's message).
     """
     source = str(getattr(scenario, "source", "") or "")
     named = "robot" in scenario.model_fields_set and not source.startswith("<bundled")
@@ -138,9 +213,22 @@ def robot_for_scenario(robot_arg: str | None, scenario: Any) -> str:
     if robot_arg is not None and not _same_robot(robot_arg, scenario.robot):
         raise ValueError(
             f"robot {robot_arg!r} given on the command line conflicts with robot = {scenario.robot!r} in "
-            f"scenario {source}; give only one of them"
+            f"scenario {source} (another robot: {_differences(robot_arg, scenario.robot)}); give only one "
+            "of them"
         )
     return scenario.robot
+
+
+def _differences(a: str, b: str) -> str:
+    from cablerobot.model.identity import robot_differences
+    from cablerobot.model.io import load_robot
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        diff = robot_differences(load_robot(a), load_robot(b))
+    if len(diff) == 1 and " vs " in diff[0]:  # motion pattern or number of cables
+        return diff[0]
+    return "other " + ", ".join(diff[:3]) + (f" and {len(diff) - 3} more" if len(diff) > 3 else "")
 
 
 def add_clearance_argument(parser: argparse.ArgumentParser, note: str = "") -> None:

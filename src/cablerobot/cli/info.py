@@ -1,6 +1,10 @@
 """``cablerobot info [ROBOT] [--out DIR]``: a summary of a robot model.
 
-The summary goes to stdout. With ``--out`` the command also writes ``DIR/info.md`` (a picture
+The summary goes to stdout; the design checks (:func:`cablerobot.analysis.design_checks.check_design`:
+the rank of ``A^T`` over a sample of the frame box, drives that cannot pull ``f_max``, an implausible
+inertia or centre of gravity) print one warning line each on stderr, as for every command that loads
+a robot (:func:`cablerobot.cli._common.load_cli_robot`), and ``info`` goes on. With ``--out`` the
+command also writes ``DIR/info.md`` (a picture
 of the robot on top, then the summary), ``DIR/info.txt`` (the summary) and ``DIR/robot.png``
 (:func:`cablerobot.viz.png.robot_picture`: the robot at the middle of its default path with the
 exact preload at eta = 0.5; needs matplotlib, the ``plot`` extra).
@@ -46,8 +50,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="summary of a robot model (sizes, anchors, pulleys, limits, mass)",
         description="Print a summary of a robot: motion pattern, m, n, redundancy, frame box, per-cable "
         "frame and platform anchors (cables numbered from 1), pulleys, force limits, platform mass and "
-        "inertia, cable and winch parameters. --out DIR also writes info.md with a picture of the robot "
-        "(robot.png, matplotlib) on top, and info.txt.",
+        "inertia, cable and winch parameters; the design checks (A^T rank deficient at every sampled "
+        "pose, drives that cannot pull f_max, an implausible inertia or centre of gravity) print one "
+        "warning line each. --out DIR also writes info.md with a picture of the robot (robot.png, "
+        "matplotlib) on top, and info.txt.",
     )
     add_robot_argument(p)
     p.add_argument("--out", default=None, metavar="DIR",

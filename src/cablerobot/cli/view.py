@@ -5,12 +5,14 @@ pulleys with their swivel axes, the winch-side cable, cables coloured by force o
 between f_min and f_max (slack dashed grey, over the limit red), the platform hull and axes, world
 axes, floor, and the pose and wrench in a caption. ``--log`` animates one or two handling runs
 (``handling_std.npz``, ``handling_apc.npz`` of ``cablerobot handling``) with a time slider and a
-play button; ``--workspace`` adds a workspace result (``workspace.npz`` of ``cablerobot
-workspace``, its output folder or its run folder ``DIR/run``) as points coloured by margin, one
-set per eta. ``--png`` writes the scene as a static
-picture too (matplotlib, no browser). The robot's obstacles and platform mesh are drawn; at the
-shown pose the interference is checked (``--clearance M``, default 0) and offending cables are
-marked, the pair named in the caption (not in the frames of ``--log``).
+play button; a log made with another robot (by content fingerprint, :func:`check_log_robot`) is
+refused, one without a fingerprint warned about; ``--workspace`` adds a workspace result
+(``workspace.npz`` of ``cablerobot workspace``, its output folder or its run folder ``DIR/run``) as
+points coloured by margin, one set per eta. ``--png`` writes the scene as a static picture too
+(matplotlib, no browser). The robot's obstacles and platform mesh are drawn; at the shown pose the
+interference is checked (``--clearance M``, default 0) and offending cables are marked, the pair
+named in the caption (not in the frames of ``--log``). A robot whose ``A^T`` is rank deficient at
+every sampled pose stops the command with that one line (exit 2).
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from typing import Any
 
 from cablerobot.cli._common import add_clearance_argument, add_robot_argument, check_clearance
 
-__all__ = ["check_out_file", "register", "run"]
+__all__ = ["check_log_robot", "check_out_file", "register", "run"]
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -82,7 +84,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default=None,
         metavar="RUN.npz",
         help="one or two handling runs (handling_std.npz, handling_apc.npz of cablerobot handling) "
-        "to animate; ROBOT must be the robot they were made with",
+        "to animate; ROBOT must be the robot they were made with (checked by content: a log of "
+        "another robot is refused)",
     )
     p.add_argument("--frames", type=int, default=None, help="most animation frames of --log (default 200)")
     p.add_argument(
@@ -161,6 +164,53 @@ def _write_all(jobs: list[tuple[Path, Any]]) -> list[Path]:
     return [path for path, _ in jobs]
 
 
+def check_log_robot(robot: Any, paths: list[str]) -> None:
+    """Refuse handling logs made with another robot than ``robot`` (by content fingerprint).
+
+    A log records the robot's name and fingerprint
+    (:func:`cablerobot.studies.handling_io.trace_robot`); a log whose fingerprint is not
+    ``robot``'s (:func:`cablerobot.model.identity.robot_fingerprint`: the same robot from another
+    file, path or name has the same one) is an error. Logs without a fingerprint (written before
+    it was recorded) give one warning for all of them and are drawn as given.
+
+    Parameters
+    ----------
+    robot : Robot
+    paths : list of str
+        The ``--log`` files (already read once, see :func:`cablerobot.viz.animate.load_run`).
+
+    Raises
+    ------
+    ScenarioError
+        One line naming the log, the log's robot and ``robot`` (name, file and fingerprint).
+    """
+    from cablerobot.errors import ScenarioError
+    from cablerobot.model.identity import robot_fingerprint, short_fingerprint
+    from cablerobot.studies.handling_io import trace_robot
+
+    mine = robot_fingerprint(robot)
+    unchecked = []
+    for p in paths:
+        rec = trace_robot(p)
+        if rec is None:
+            unchecked.append(p)
+        elif rec.fingerprint != mine:
+            where = f"{robot.source}, " if robot.source else ""
+            raise ScenarioError(
+                f"--log {p}: the run was made with robot {rec.name!r} (fingerprint "
+                f"{short_fingerprint(rec.fingerprint)}), not with robot {robot.name!r} ({where}fingerprint "
+                f"{short_fingerprint(mine)}): another robot; give the robot the run was made with"
+            )
+    if unchecked:
+        warnings.warn(
+            f"--log {', '.join(unchecked)}: the log records no robot (written before cablerobot recorded "
+            f"the robot's fingerprint), so it cannot be checked against robot {robot.name!r}; drawn on it "
+            "as given",
+            UserWarning,
+            stacklevel=2,
+        )
+
+
 def _run_labels(paths: list[str], traces: list[Any]) -> list[str]:
     labels = [str(t.controller).upper() for t in traces]
     if len(set(labels)) < len(labels):
@@ -196,7 +246,9 @@ def run(args: argparse.Namespace) -> int:
     from cablerobot.viz.plotly_scene import scene_figure, write_html
     from cablerobot.viz.workspace import eta_buttons, load_workspace, workspace_traces
 
-    robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
+    # a structure matrix rank deficient at every pose: one error line, not an empty result or a traceback
+    robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set,
+                           require_full_rank=True)
     pose = None if args.pose is None else np.array(parse_pose(args.pose, args.degrees, robot))
     ws = load_workspace(args.workspace, robot) if args.workspace is not None else None
     extra = workspace_traces(ws) if ws is not None else []
@@ -211,6 +263,7 @@ def run(args: argparse.Namespace) -> int:
                 stacklevel=2,
             )
         traces = [load_run(p) for p in args.log]
+        check_log_robot(robot, args.log)
         for p, tr in zip(args.log, traces, strict=True):
             check_run(robot, tr, f"--log {p}")
         runs = list(zip(_run_labels(args.log, traces), traces, strict=True))

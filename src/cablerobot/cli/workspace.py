@@ -509,7 +509,9 @@ def run(args: argparse.Namespace) -> int:
     run_dir = Path(args.out) / RUN_SUBDIR
     if resume:
         check_resume_dir(args.out, Path(RUN_SUBDIR) / "manifest.json")
-    robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
+    # a structure matrix rank deficient at every pose: one error line, not an empty result or a traceback
+    robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set,
+                           require_full_rank=True)
     grid = WorkspaceGrid.from_bounds(robot, _bounds(args.grid, robot),
                                      _orientations(args.orientations, robot, args.degrees))
     kind_kw = _kind_options(args, robot)

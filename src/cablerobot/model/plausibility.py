@@ -1,7 +1,11 @@
 """Plausibility of robots and poses: the frame box, and checks that warn (never fail) on suspect input.
 
 A value can be valid and still suspect: anchors in millimetres, limits in kN, a
-pose far outside the frame. The functions here return what they find; callers
+pose far outside the frame (:func:`robot_warnings`, at load time); or a valid design
+that cannot work as given: drives too weak for the cables' force limit, a platform
+inertia no rigid body has, a centre of gravity off the platform (:func:`design_warnings`,
+run with the structure-matrix rank check of :mod:`cablerobot.analysis.design_checks`
+before the commands that need them). The functions here return what they find; callers
 turn findings into one :class:`UserWarning` line each.
 """
 
@@ -12,14 +16,20 @@ import numpy as np
 from cablerobot.model.robot import Robot
 
 __all__ = [
+    "COG_HULL_TOL",
     "COG_RANGE_FACTOR",
     "FRAME_BOX_MARGIN",
+    "INERTIA_MIN_RATIO",
+    "INERTIA_TRIANGLE_TOL",
     "LENGTH_RANGE",
     "MAX_FORCE",
     "MAX_GRAVITY",
     "MAX_MASS",
     "PLANAR_AXIS_TOL",
     "SUSPENDED_RATIO",
+    "cog_hull_distance",
+    "design_warnings",
+    "drive_force_limits",
     "frame_box",
     "pose_box",
     "poses_outside_frame_box",
@@ -297,4 +307,214 @@ def robot_warnings(robot: Robot) -> list[str]:
         out.append(
             f"{src}: gravity: |g| = {_g(g)} m/s^2, over {_g(MAX_GRAVITY)} m/s^2: mm/s^2 instead of m/s^2?"
         )
+    return out
+
+
+# --------------------------------------------------------------------------- design checks
+
+#: a principal inertia below this fraction of ``m r^2`` (r: the platform anchors' radius) is suspect
+INERTIA_MIN_RATIO = 1e-3
+#: relative slack of the triangle inequality ``I1 + I2 >= I3`` of the principal inertias (rounded data)
+INERTIA_TRIANGLE_TOL = 1e-3
+#: a centre of gravity farther outside the platform anchors' convex hull than this times the platform's
+#: size (bounding-box diagonal of the platform anchors; at least 1 cm) is suspect (3R3T)
+COG_HULL_TOL = 0.1
+
+
+def drive_force_limits(robot: Robot) -> np.ndarray:
+    """The largest cable force each drive can pull: ``motor_torque_max * gear_ratio / drum_radius``.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    (m,) ndarray, N
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> drive_force_limits(load_robot("planar4")).tolist()
+    [250.0, 250.0, 250.0, 250.0]
+    """
+    tau = np.asarray(robot.motor_torque_max, dtype=float)
+    return tau * np.asarray(robot.gear_ratios, dtype=float) / np.asarray(robot.drum_radii, dtype=float)
+
+
+def cog_hull_distance(robot: Robot) -> float:
+    """Distance (m) of the centre of gravity from the convex hull of the platform anchors (0 inside).
+
+    Works for flat or collinear anchor sets too (the distance to the polygon or segment they span):
+    a non-negative least-squares fit of convex weights (``scipy.optimize.nnls``).
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    float, m
+        0 also when the fit does not converge (no finding).
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> robot = load_robot("copacabana")
+    >>> round(cog_hull_distance(robot), 9)
+    0.0
+    >>> round(cog_hull_distance(robot.replace(platform_cog=[0.0, 0.0, 2.0])), 3)
+    1.502
+    """
+    from scipy.optimize import nnls
+
+    b = np.asarray(robot.platform_anchors, dtype=float)
+    p = np.asarray(robot.platform_cog, dtype=float)
+    if b.size == 0:
+        return float(np.linalg.norm(p))
+    c = b.mean(axis=0)
+    scale = max(float(np.max(np.abs(b - c))), float(np.max(np.abs(p - c))), 1e-12)
+    bs, ps = (b - c) / scale, (p - c) / scale
+    w = 1e4  # weight of the row sum(lambda) = 1: its residual is below 1e-8 of the fit's
+    try:
+        lam, _ = nnls(np.vstack([bs.T, np.full(len(b), w)]), np.append(ps, w))
+    except RuntimeError:  # pragma: no cover - nnls did not converge: no conclusion
+        return 0.0
+    return float(np.linalg.norm(bs.T @ lam - ps)) * scale
+
+
+def _drive_warning(robot: Robot, src: str) -> str | None:
+    reach = drive_force_limits(robot)
+    fmax = np.asarray(robot.f_max, dtype=float)
+    weak = ~(reach >= fmax * (1.0 - 1e-9))  # also NaN (a zero drum radius is refused on load)
+    if not np.any(weak):
+        return None
+    rows = np.flatnonzero(weak)
+    pairs = {(_g(float(reach[i])), _g(float(fmax[i]))) for i in rows}
+    if len(pairs) == 1:
+        got, want = next(iter(pairs))
+        what = (f"{_cables(robot, weak)}: the drive pulls at most {got} N (motor_torque_max * gear_ratio / "
+                f"drum_radius), below f_max = {want} N")
+    else:
+        each = [f"{robot.cable_label(int(i))} {_g(float(reach[i]))} N < {_g(float(fmax[i]))} N"
+                for i in rows[:4]]
+        more = f" and {len(rows) - 4} more" if len(rows) > 4 else ""
+        what = (f"{len(rows)} cables: the drive pulls at most (motor_torque_max * gear_ratio / drum_radius) "
+                f"less than f_max: {', '.join(each)}{more}")
+    return (f"{src}: motor_torque_max: {what}: the motors cannot hold the rated cable force; a larger motor "
+            "torque or gear ratio, a smaller drum, or a lower f_max?")
+
+
+def _inertia_warnings(robot: Robot, src: str) -> list[str]:
+    if robot.motion_pattern in ("3T", "2T"):
+        return []  # a point mass: no rotation, the inertia is unused
+    out: list[str] = []
+    inertia = np.asarray(robot.platform_inertia, dtype=float)
+    mass = float(robot.platform_mass)
+    b = np.asarray(robot.platform_anchors, dtype=float)
+    planar = robot.motion_pattern == "1R2T"
+    dims = 2 if planar else 3
+    rad = float(np.max(np.linalg.norm((b - b.mean(axis=0))[:, :dims], axis=1))) if b.size else 0.0
+    if not np.all(np.isfinite(inertia)):
+        return [f"{src}: platform.inertia: not finite ({_g_vec(inertia.ravel())} kg m^2)"]
+    if planar:
+        moments = np.array([inertia[2, 2]])
+        names = "Izz"
+        if not moments[0] > 0.0:
+            return [f"{src}: platform.inertia: Izz = {_g(float(moments[0]))} kg m^2, not positive: no rigid "
+                    "body has it (the planar platform turns about z)"]
+    else:
+        scale = float(np.max(np.abs(inertia)))
+        sym = bool(np.all(np.abs(inertia - inertia.T) <= 1e-9 * scale))
+        moments = np.linalg.eigvalsh(0.5 * (inertia + inertia.T))
+        names = "principal moments"
+        if not sym or not moments[0] > 0.0:
+            why = "not symmetric" if not sym else f"principal moments {_g_vec(moments)} kg m^2"
+            return [f"{src}: platform.inertia: not symmetric positive definite ({why}): no rigid body has "
+                    "this inertia tensor"]
+        lo2, mid, hi3 = (float(x) for x in moments)
+        if lo2 + mid < hi3 * (1.0 - INERTIA_TRIANGLE_TOL):
+            out.append(
+                f"{src}: platform.inertia: principal moments {_g_vec(moments)} kg m^2 violate the triangle "
+                f"inequality I1 + I2 >= I3 of every rigid body ({_g(lo2 + mid)} < {_g(hi3)} kg m^2): one "
+                "moment about another axis, in another unit, or a placeholder?"
+            )
+    bound = INERTIA_MIN_RATIO * mass * rad**2
+    if bound > 0.0 and float(moments.min()) < bound:
+        which = "Izz" if planar else "smallest principal moment"
+        out.append(
+            f"{src}: platform.inertia: {which} {_g(float(moments.min()))} kg m^2 is below "
+            f"{INERTIA_MIN_RATIO:g} of m r^2 = {_g(mass * rad**2)} kg m^2 (mass {_g(mass)} kg, platform "
+            f"anchors' radius {_g(rad)} m): a solid of that mass and size has far more; {names} in another "
+            "unit (g m^2?) or a placeholder?"
+        )
+    return out
+
+
+def _cog_warning(robot: Robot, src: str) -> str | None:
+    if robot.motion_pattern != "3R3T":
+        return None
+    b = np.asarray(robot.platform_anchors, dtype=float)
+    cog = np.asarray(robot.platform_cog, dtype=float)
+    plat = float(np.linalg.norm(np.ptp(b, axis=0))) if b.size else 0.0
+    off = float(np.linalg.norm(cog - b.mean(axis=0))) if b.size else float(np.linalg.norm(cog))
+    if off > max(COG_RANGE_FACTOR * plat, LENGTH_RANGE[0]):
+        return None  # robot_warnings names this far-off centre of gravity already
+    tol = max(COG_HULL_TOL * plat, LENGTH_RANGE[0])
+    dist = cog_hull_distance(robot)
+    if dist <= tol:
+        return None
+    return (f"{src}: platform.center_of_gravity: {_g_vec(cog)} m lies {_g(dist)} m outside the convex hull "
+            f"of the platform anchors (tolerance {_g(tol)} m): a centre of gravity off the platform, in "
+            "another frame, or a placeholder?")
+
+
+def design_warnings(robot: Robot) -> list[str]:
+    """Valid values that make a design that cannot work as given: one message (one line) per finding.
+
+    The model-level part of the design checks (the structure matrix's rank is checked by
+    :func:`cablerobot.analysis.design_checks.check_design`, which also runs these):
+
+    - drives that cannot pull ``f_max``: ``motor_torque_max * gear_ratio / drum_radius < f_max``
+      (:func:`drive_force_limits`), naming the cables, the force they reach and ``f_max``;
+    - an inertia no rigid body has: not symmetric positive definite, or principal moments that
+      violate the triangle inequality ``I1 + I2 >= I3`` (by more than :data:`INERTIA_TRIANGLE_TOL`);
+      spatial robots; planar (``1R2T``): ``Izz > 0``;
+    - an implausibly small inertia: the smallest principal moment (planar: ``Izz``) below
+      :data:`INERTIA_MIN_RATIO` times ``m r^2``, ``r`` the platform anchors' largest distance from
+      their centre (planar: in the x-y plane): far below what a solid of that mass and size has;
+    - a centre of gravity outside the platform anchors' convex hull (:func:`cog_hull_distance`) by
+      more than :data:`COG_HULL_TOL` times the platform's size, at least 1 cm (``3R3T``; one far
+      beyond the platform is named by :func:`robot_warnings` already).
+
+    Point-mass robots (``3T``, ``2T``) get the drive check only.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    list of str
+        Messages ``"<source>: <field>: ..."``; empty for a plausible design.
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> robot = load_robot("copacabana")
+    >>> design_warnings(robot)
+    []
+    >>> weak = robot.replace(motor_torque_max=robot.motor_torque_max * 0.25)
+    >>> design_warnings(weak)[0].split(": ")[1:3]
+    ['motor_torque_max', 'every cable']
+    """
+    src = robot.source or robot.name or "<robot>"
+    out: list[str] = []
+    drive = _drive_warning(robot, src)
+    if drive is not None:
+        out.append(drive)
+    out.extend(_inertia_warnings(robot, src))
+    cog = _cog_warning(robot, src)
+    if cog is not None:
+        out.append(cog)
     return out

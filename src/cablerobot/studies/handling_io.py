@@ -7,16 +7,22 @@ back.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from cablerobot.studies.handling import HandlingTrace
 
+if TYPE_CHECKING:
+    from cablerobot.model.robot import Robot
+
 __all__ = [
+    "TraceRobot",
     "load_trace_npz",
     "save_trace_npz",
+    "trace_robot",
     "trace_table",
 ]
 
@@ -26,7 +32,8 @@ def trace_table(trace: HandlingTrace, every: int = 1) -> tuple[list[str], list[l
 
     Columns: ``t``, ``<pose>_tar``, ``<pose>_fk``, ``<pose>_true``, ``f{i}_true``,
     ``f{i}_meas``, ``f{i}_tar`` (APC only), ``eta``, ``w0..w{n-1}``, ``feasible`` (APC only),
-    cables numbered from 1 as in the paper.
+    ``phi_1..phi_m`` (the encoder angles the controller got, rad; traces with them), cables
+    numbered from 1 as in the paper.
     """
     names = trace.pose_names
     m = trace.m
@@ -50,15 +57,34 @@ def trace_table(trace: HandlingTrace, every: int = 1) -> tuple[list[str], list[l
         header.append("feasible")
         for row, f in zip(rows, np.asarray(trace.feasible, bool)[:: int(every)], strict=True):
             row.append(bool(f))
+    if trace.motor_angles is not None:
+        header += [f"phi_{i + 1}" for i in range(m)]
+        for row, phi in zip(rows, np.asarray(trace.motor_angles, dtype=float)[:: int(every)], strict=True):
+            row.extend(phi.tolist())
     return header, rows
 
 
 _NPZ_ARRAYS = ("t", "pose_target", "pose_fk", "pose_true", "forces_true", "forces_measured", "forces_target",
-               "eta", "wrench_observed", "feasible", "step_times")
+               "eta", "wrench_observed", "feasible", "step_times", "motor_angles")
 
 
-def save_trace_npz(path: str | Path, trace: HandlingTrace) -> Path:
-    """Write the trace as a compressed ``.npz`` (arrays as in :class:`HandlingTrace`); returns the path."""
+def save_trace_npz(path: str | Path, trace: HandlingTrace, robot: Robot | None = None) -> Path:
+    """Write the trace as a compressed ``.npz`` (arrays as in :class:`HandlingTrace`); returns the path.
+
+    Parameters
+    ----------
+    path : str or Path
+    trace : HandlingTrace
+    robot : Robot, optional
+        The robot the run was made with: its name and content fingerprint
+        (:func:`cablerobot.model.identity.robot_fingerprint`) are recorded as ``robot_name`` and
+        ``robot_fingerprint`` (read back by :func:`trace_robot`). Without it the file records no
+        robot, as files written before the fingerprint.
+
+    Returns
+    -------
+    Path
+    """
     p = Path(path)
     arrays: dict[str, Any] = {k: np.asarray(getattr(trace, k)) for k in _NPZ_ARRAYS
                               if getattr(trace, k) is not None}
@@ -74,6 +100,11 @@ def save_trace_npz(path: str | Path, trace: HandlingTrace) -> Path:
     arrays["control_event_kind"] = np.array([e[1] for e in ce], dtype=str)
     arrays["control_event_cable"] = np.array([e[2] for e in ce], dtype=np.int64)
     arrays["control_event_reason"] = np.array([e[3] for e in ce], dtype=str)
+    if robot is not None:
+        from cablerobot.model.identity import robot_fingerprint
+
+        arrays["robot_name"] = np.array(str(robot.name))
+        arrays["robot_fingerprint"] = np.array(robot_fingerprint(robot))
     with p.open("wb") as fh:
         np.savez_compressed(fh, **arrays)
     return p
@@ -93,3 +124,38 @@ def load_trace_npz(path: str | Path) -> HandlingTrace:
                 for t, k, c, r in zip(z["control_event_t"], z["control_event_kind"], z["control_event_cable"],
                                       z["control_event_reason"], strict=True)
             ) if "control_event_t" in z.files else (), **kw)
+
+
+@dataclass(frozen=True)
+class TraceRobot:
+    """The robot a handling log records (:func:`trace_robot`).
+
+    Attributes
+    ----------
+    name : str
+        The robot's name when the log was written.
+    fingerprint : str
+        Its content fingerprint (:func:`cablerobot.model.identity.robot_fingerprint`, 64 hex digits).
+    """
+
+    name: str
+    fingerprint: str
+
+
+def trace_robot(path: str | Path) -> TraceRobot | None:
+    """The robot a log written by :func:`save_trace_npz` records: name and fingerprint.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    TraceRobot or None
+        None for a log without a robot (written before the fingerprint, or without ``robot``).
+    """
+    with np.load(Path(path), allow_pickle=False) as z:
+        if "robot_fingerprint" not in z.files:
+            return None
+        name = str(z["robot_name"]) if "robot_name" in z.files else ""
+        return TraceRobot(name=name, fingerprint=str(z["robot_fingerprint"]))
