@@ -14,6 +14,7 @@ from cablerobot.errors import (
     CableRobotError,
     InfeasibleError,
     ModelError,
+    PlantDivergedError,
     PoseError,
     ScenarioError,
 )
@@ -44,6 +45,7 @@ __all__ = [
     "ForwardKinematicsResult",
     "InfeasibleError",
     "ModelError",
+    "PlantDivergedError",
     "PoseError",
     "Robot",
     "ScenarioError",

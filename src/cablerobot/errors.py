@@ -11,6 +11,7 @@ __all__ = [
     "CableRobotError",
     "InfeasibleError",
     "ModelError",
+    "PlantDivergedError",
     "PoseError",
     "ScenarioError",
 ]
@@ -26,6 +27,17 @@ class ModelError(CableRobotError, ValueError):
 
 class PoseError(CableRobotError, ValueError):
     """A pose is invalid for the kinematic model (names the cable and the pose)."""
+
+
+class PlantDivergedError(PoseError):
+    """The simulated plant's state became non-finite (or ran off far enough to break the geometry)
+    because the RK4 sub-step is too long for the robot's fastest mode.
+
+    A :class:`PoseError` (what the plant raised for it before) so that callers catching that keep
+    working; catch this class first to tell a numerical failure from a platform that left its
+    workspace. The message is one line naming the time, the sub-step, the fastest mode and the
+    stable bound (:func:`cablerobot.simulation.stability.plant_stability`).
+    """
 
 
 class InfeasibleError(CableRobotError, RuntimeError):
