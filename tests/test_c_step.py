@@ -20,7 +20,7 @@ import pytest
 from tests.community_data import COMMUNITY as DATA
 
 from cablerobot import _ccore, cable_lengths, load_robot, motor_angles_from_lengths
-from cablerobot.control import ApcController, SampledReference, StdController, SupervisorOptions
+from cablerobot.control import ApcController, SampledReference, StdController, SupervisorOptions, controllers
 from cablerobot.errors import ModelError, PoseError
 from cablerobot.simulation import load_scenario, runner
 from cablerobot.studies.faults import DEFAULT_FAULTS
@@ -65,8 +65,8 @@ def _recording(cls, core: str, made: list):
 
 def _run(monkeypatch, sc, controller: str, core: str, duration: float | None):
     made: list = []
-    monkeypatch.setattr(runner, "StdController", _recording(StdController, core, made))
-    monkeypatch.setattr(runner, "ApcController", _recording(ApcController, core, made))
+    monkeypatch.setattr(controllers, "StdController", _recording(StdController, core, made))
+    monkeypatch.setattr(controllers, "ApcController", _recording(ApcController, core, made))
     log = runner.run_handling(None, sc, controller, duration=duration)
     ctl = max(made, key=lambda c: len(c.rec))  # the other one is the runner's warm-up probe
     assert ctl.rec, "no cycles recorded"
@@ -160,8 +160,8 @@ def test_handling_default_replayed_in_c(monkeypatch, controller):
     """
     sc = load_scenario("handling_default")
     made: list = []
-    monkeypatch.setattr(runner, "StdController", _recording(StdController, "python", made))
-    monkeypatch.setattr(runner, "ApcController", _recording(ApcController, "python", made))
+    monkeypatch.setattr(controllers, "StdController", _recording(StdController, "python", made))
+    monkeypatch.setattr(controllers, "ApcController", _recording(ApcController, "python", made))
     runner.run_handling(None, sc, controller, duration=None)
     py = max(made, key=lambda c: len(c.rec))
     monkeypatch.undo()

@@ -264,8 +264,10 @@ def test_options_and_derived_values(lib):
         lib.crs_options(1, fmax, fmin, got.ctypes.data_as(cs._D))
         want = cs.options_vector(SupervisorOptions.for_robot(_Drives(np.array([fmax * 0.5, fmax]),
                                                                         np.array([fmin, fmin + 1.0]))))
-        n_force = cs.OPTION_FIELDS.index("encoder_low")  # C's for_robot scales the force thresholds
-        np.testing.assert_array_equal(got[:n_force], want[:n_force], err_msg=f"{fmax}")
+        # C's for_robot scales the force thresholds; the drive and encoder checks come from the drives
+        drives = {"drive_speed_error", "encoder_low", "encoder_high", "encoder_trust_tolerance"}
+        keep = [k for k, name in enumerate(cs.OPTION_FIELDS) if name not in drives]
+        np.testing.assert_array_equal(got[keep], want[keep], err_msg=f"{fmax}")
     d = np.zeros(4)
     sp = np.array([50.0, 80.0, 20.0])
     for dt, lt in [

@@ -5,8 +5,9 @@ reactions, the law) on the raw readings. Reproduced cycle by cycle (commands wit
 the same feasible flags and the same findings and reactions as the Python event log):
 
 - logged closed-loop runs of ``run_handling`` (copacabana, handling_short, APC and STD; the
-  controller the runner builds, supervisor on, ``core="auto"``): the readings the controller got
-  and its commands are recorded every cycle and the readings replayed through the host;
+  exported controller, supervisor on, ``core="auto"``, recorded by ``deploy.samples.simulate_samples``):
+  the readings the controller got and its commands are recorded every cycle and the readings replayed
+  through the host;
 - a logged closed-loop fault run (the same with a frozen force sensor, an encoder glitch, an
   encoder that stays off and two snapped cables injected into the readings and the plant by the
   runner's ``[[faults]]``: every finding and reaction kind), also under AddressSanitizer + UBSan;
@@ -24,7 +25,6 @@ from __future__ import annotations
 
 import csv
 import functools
-import io
 import re
 import shutil
 import subprocess
@@ -36,14 +36,13 @@ from tests.community_data import COMMUNITY as DATA
 from tests.test_export_params import robot_rules
 
 import cablerobot as cr
-import cablerobot.simulation.runner as runner
 from cablerobot import _ccore
 from cablerobot.cli.main import main
 from cablerobot.control.controllers import ApcController, StdController
 from cablerobot.control.reference import SampledReference
 from cablerobot.control.supervision import SupervisorOptions
-from cablerobot.simulation import load_scenario, run_handling
-from cablerobot.simulation.runner import _force_gains
+from cablerobot.deploy.samples import samples_csv_text
+from cablerobot.simulation import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 CC = shutil.which("cc") or shutil.which("gcc")
@@ -169,17 +168,12 @@ def _python_controller(kind: str, robot: cr.Robot, ref: SampledReference):
     """The controller the export of ``robot`` stands for (supervisor on, its defaults): the one
     ``run_handling`` builds for handling_short on copacabana, else one with the parameters of the
     export's rules for the robot (computed by ``robot_rules``, not by the exporter)."""
-    if robot.name == "copacabana":
-        sc = load_scenario("handling_short")
-        c = sc.controller
-        if kind == "std":
-            return StdController(robot, ref, kv=c.kv, velocity_feedforward=c.velocity_feedforward)
-        kp, ki = _force_gains(robot, sc, sc.trajectory.home())
-        return ApcController(
-            robot, ref, kv=c.kv, kp=kp, ki=ki, kd=c.kd, output_limit=c.output_limit,
-            f_min=c.f_min, f_max=c.f_max, velocity_feedforward=c.velocity_feedforward,
-            force_margin=c.force_margin, integral_leak_time=c.integral_leak_time,
-        )  # fmt: skip
+    if robot.name == "copacabana":  # run_handling's own controller (its rules, tested apart)
+        from cablerobot.control.parameters import build_controller
+        from cablerobot.simulation.controller_setup import scenario_controller_parameters
+
+        p = scenario_controller_parameters(robot, load_scenario("handling_short"), kind, check=False)
+        return build_controller(robot, ref, p)
     r = robot_rules(robot)
     vff = bool(r["velocity_feedforward"])
     if kind == "std":
@@ -224,14 +218,7 @@ def _sup_value(text: str, name: str) -> float:
 
 def _csv_text(r: dict[str, np.ndarray]) -> str:
     """The host's input CSV of the readings ``r`` (header + one row per cycle, exact doubles)."""
-    m = r["phi"].shape[1]
-    ps = r["poses"].shape[1]
-    rows = np.column_stack([r["t"], r["poses"], r["eta"], r["phi"], r["f"]])
-    cols = ["t", *[f"y{k}" for k in range(ps)], "eta",
-            *[f"phi_{i + 1}" for i in range(m)], *[f"f_{i + 1}" for i in range(m)]]  # fmt: skip
-    buf = io.StringIO()
-    np.savetxt(buf, rows, fmt="%.17g", delimiter=",", header=",".join(cols), comments="")
-    return buf.getvalue()
+    return samples_csv_text(r["t"], r["poses"], r["eta"], r["phi"], r["f"])
 
 
 def _replay(exe: Path, r: dict[str, np.ndarray], tmp: Path, tag: str) -> dict:
@@ -286,24 +273,6 @@ def _assert_same(got: dict, want: dict, kind: str, r: dict[str, np.ndarray]) -> 
 # ---- a logged closed-loop run of the Python controller ------------------------------------------
 
 
-class _Recorder:
-    """Wraps the controller ``run_handling`` builds: every cycle's readings, target and command."""
-
-    def __init__(self, ctl) -> None:
-        self.__dict__["_ctl"] = ctl
-        self.__dict__["rows"] = []
-
-    def step(self, t, enc, fmeas):
-        ctl = self._ctl
-        omega = ctl.step(t, enc, fmeas)
-        self.rows.append((t, ctl.target_pose.copy(), ctl.eta, enc.copy(), fmeas.copy(), omega.copy(),
-                          ctl.feasible, bool(getattr(ctl, "std_mode", False))))  # fmt: skip
-        return omega
-
-    def __getattr__(self, name):
-        return getattr(self._ctl, name)
-
-
 #: the fault run's faults (cables numbered from 1, as in a scenario file)
 FAULTS = (
     {"kind": "sensor_dropout", "cable": 3, "t_start": 3.0, "mode": "freeze"},
@@ -316,42 +285,29 @@ FAULTS = (
 
 @functools.cache
 def logged_run(kind: str, faults: bool = False) -> dict:
-    """run_handling(copacabana, handling_short (+ FAULTS), kind) with every control cycle recorded.
+    """run_handling(copacabana, handling_short (+ FAULTS), kind) with every control cycle recorded, the
+    controller the export with ``--scenario handling_short`` writes (``deploy.samples.simulate_samples``,
+    what ``export-c`` writes samples.csv with).
 
     The faults act on the plant and on the readings as the runner injects them: the recorded
     readings are what the controller got (frozen force reading, encoder offsets, a snapped cable).
     """
+    from cablerobot.deploy.parameters import controller_parameters
+    from cablerobot.deploy.samples import simulate_samples
     from cablerobot.simulation.scenario import FaultSpec
 
     sc = load_scenario("handling_short")
     if faults:
         sc = sc.with_changes(faults=[FaultSpec(**f) for f in FAULTS])
-    made: list[_Recorder] = []
-    orig = runner._controller
-
-    def factory(*args):
-        rec = _Recorder(orig(*args))
-        made.append(rec)
-        return rec
-
-    runner._controller = factory
-    try:
-        log = run_handling("copacabana", sc, kind)
-    finally:
-        runner._controller = orig
-    rec = made[0]  # the run's controller (the second one only warms the caches up)
-    assert rec._ctl.core_active == _ccore.available()  # core="auto": the compiled cycle where built
-    cols = list(zip(*rec.rows, strict=True))
-    r = {
-        "t": np.array(cols[0]), "poses": np.array(cols[1]), "eta": np.array(cols[2]),
-        "phi": np.array(cols[3]), "f": np.array(cols[4]),
-    }  # fmt: skip
-    want = {
-        "omega": np.array(cols[5]), "feasible": np.array(cols[6]), "std_mode": np.array(cols[7]),
-        "events": _events(rec._ctl), "ctl": rec._ctl,
-    }  # fmt: skip
+    robot = robot_named("copacabana")
+    s = simulate_samples(robot, controller_parameters(robot, "handling_short", kind), sc, duration=None)
+    ctl = s.final_controller
+    assert ctl.core_active == _ccore.available()  # core="auto": the compiled cycle where built
+    r = {"t": s.t, "poses": s.target_pose, "eta": s.eta, "phi": s.motor_angles, "f": s.forces_measured}
+    want = {"omega": s.omega, "feasible": s.feasible, "std_mode": s.std_mode, "events": _events(ctl),
+            "ctl": ctl}  # fmt: skip
     assert r["t"].size == round(14.5 / DT) and want["events"] == [
-        (e.t, e.kind, e.cable) for e in log.events if e.kind in SUP_KINDS
+        (e.t, e.kind, e.cable) for e in s.log.events if e.kind in SUP_KINDS
     ]
     return {"readings": r, "want": want}
 

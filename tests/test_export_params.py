@@ -54,22 +54,25 @@ def robot_of(spec: str) -> cr.Robot:
 def robot_rules(robot: cr.Robot) -> dict[str, float | np.ndarray]:
     """The parameters the export's documented rules give without a scenario, computed here.
 
-    Limits: the robot's; kp, ki: suggest_gains with kv = 16.7 at the middle of the default path; output
-    limit: 0.1 x the smallest motor speed limit; force margin: 1.5 % of the smallest f_max - f_min; kd 0,
-    no feed-forward, integral leak 1 s, dt 1 ms.
+    Limits: the robot's, f_max capped at 0.9 x what a drive pulls (motor_torque_max gear_ratio / drum_radius);
+    kp, ki: suggest_gains with kv = 16.7 at the middle of the default path; output limit: 0.1 x the smallest
+    motor speed limit; force margin: 1.5 % of the smallest f_max - f_min; kd 0, no feed-forward, integral
+    leak 1 s, dt 1 ms.
     """
     p = default_path(robot)
     pose = (np.asarray(p.start, dtype=float) + np.asarray(p.end, dtype=float)) / 2
     s = suggest_gains(robot, pose, kv=16.7)
+    pull = np.asarray(robot.motor_torque_max) * np.asarray(robot.gear_ratios) / np.asarray(robot.drum_radii)
+    f_max = np.minimum(np.asarray(robot.f_max, dtype=float), 0.9 * pull)
     return {
         "f_min": np.asarray(robot.f_min, dtype=float),
-        "f_max": np.asarray(robot.f_max, dtype=float),
+        "f_max": f_max,
         "kv": 16.7,
         "kp": s.kp,
         "ki": s.ki,
         "kd": 0.0,
         "output_limit": 0.1 * float(np.min(robot.motor_speed_max)),
-        "force_margin": 0.015 * float(np.min(np.asarray(robot.f_max) - np.asarray(robot.f_min))),
+        "force_margin": 0.015 * float(np.min(f_max - np.asarray(robot.f_min))),
         "dt": 1e-3,
         "velocity_feedforward": 0.0,
         "integral_leak_time": 1.0,
@@ -126,7 +129,7 @@ def test_export_writes_the_robots_limits_and_derived_gains(spec, tmp_path):
     head = (tmp_path / "out" / "cr_robot_params.h").read_text()
     want = robot_rules(robot)
     np.testing.assert_array_equal(header_array(head, "f_min"), robot.f_min)
-    np.testing.assert_array_equal(header_array(head, "f_max"), robot.f_max)
+    np.testing.assert_array_equal(header_array(head, "f_max"), want["f_max"])
     for key in ("kv", "dt", "output_limit", "velocity_feedforward", "integral_leak_time"):
         assert header_value(head, key) == want[key], key
     assert f"#define CRP_CONTROLLER_APC {int(kind == 'apc')}" in head
@@ -147,7 +150,8 @@ def test_export_writes_the_robots_limits_and_derived_gains(spec, tmp_path):
     assert sup_value(head, "force_high") == d.force_high * scale
     assert sup_value(head, "loss_force") == min(d.loss_force, 0.3 * float(np.min(robot.f_min)))
     src = res.parameters.sources
-    assert src["f_min"] == src["f_max"] == "robot"
+    capped = bool(np.any(want["f_max"] < robot.f_max))  # a drive pulls less than f_max: f_max capped
+    assert src["f_min"] == "robot" and src["f_max"] == ("robot: drives" if capped else "robot")
     assert src["kp"] == src["ki"] == ("tuning" if kind == "apc" else "unused")
 
 

@@ -340,7 +340,6 @@ def test_scenario_without_force_gains_uses_the_robot_derived_ones():
         ({"kp": 0.001, "ki": 20.0}, "controller.ki"),  # badly damped
         ({"force_margin": 250.0}, "controller.force_margin"),
         ({"output_limit": 900.0}, "controller.output_limit"),
-        ({"f_max": 1000.0}, "controller.f_max"),
         ({"kv": 700.0}, "controller.kv"),
     ],
 )
@@ -351,6 +350,18 @@ def test_implausible_gains_warn_naming_the_parameter(changes, param):
         run_handling(BOX8, sc, "apc", duration=0.02)
     msgs = [str(w.message) for w in rec if param + " =" in str(w.message)]
     assert msgs and all("\n" not in m for m in msgs)
+
+
+def test_scenario_limits_beyond_the_robots_rating_are_refused():
+    """box8's cables are rated 800 N: a scenario's f_max of 1000 N is no warning but an error (a controller
+    never commands more than the robot can take), naming the cable and the rating."""
+    base = {"kv": 16.7, "kp": 0.02, "ki": 1.0, "force_margin": 10.0, "f_min": 50.0}
+    for key, value, word in (("f_max", 1000.0, "above"), ("f_min", 10.0, "below")):
+        sc = SHORT.with_changes(controller={**base, "f_max": 700.0, key: value})
+        for kind in ("std", "apc"):
+            with pytest.raises(ScenarioError, match=f"controller.{key} = {value:g} N is {word} the robot's "
+                                                   "rating of cable 1"):
+                run_handling(BOX8, sc, kind, duration=0.02)
 
 
 def test_drive_bandwidth_and_speed_checks():

@@ -11,11 +11,20 @@ the robot's data (the table in :mod:`cablerobot.deploy.parameters`); ``--scenari
 S's ``[controller]`` section sets, and S must be written for this robot (its ``robot`` field; exit 2
 otherwise, also for scenario limits outside the robot's rating). The summary printed names each
 limit and gain written and where it came from (robot, tuning, default or the scenario).
+
+It also writes ``samples.csv`` (the raw readings of every control cycle of a simulated closed-loop run
+of the exported controller on this robot: the host command of INTEGRATION.md runs as written) and
+``samples_expected.csv`` (that controller's commands), see :mod:`cablerobot.deploy.samples`; a robot
+without a handling task (planar, point-mass, or none can be derived) is exported without them, and
+the summary says why. ``--check`` then builds the folder, replays the samples through ``cr_host`` and
+compares its commands with Python's within 1e-9 (:mod:`cablerobot.deploy.check`): exit 0 and "check
+passed", or exit 2 with one line naming the first differing cycle and cable.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -42,7 +51,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "output_limit, force_margin and dt documented defaults or rules on the robot's data, the "
         "supervisor's thresholds the controller's defaults for the robot; --scenario takes the values "
         "of a scenario's [controller] section written for this robot. The summary names where each "
-        "value came from. Build it with: make -C DIR",
+        "value came from. It also writes samples.csv (the raw encoder angles and force readings, target pose "
+        "and eta of every control cycle of a simulated closed-loop run of this controller on the robot: "
+        "handling_short on copacabana, the generated handling task on another spatial robot; none for "
+        "planar and point-mass robots, the summary says why) and samples_expected.csv (the Python "
+        "controller's commands of those cycles). Build and replay it with: cd DIR && make && ./cr_host "
+        "samples.csv omega.csv events.csv; --check does that and compares the commands.",
     )
     add_robot_argument(p, optional=False)
     p.add_argument(
@@ -57,8 +71,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="NAME|FILE",
         help="scenario whose [controller] section (and control_period) gives the gains and limits it "
         "sets, the robot's rules the rest: a bundled name (handling_default, handling_short: written for "
-        "copacabana) or a TOML file; its robot must be ROBOT, its force limits inside the robot's "
-        "(default: no scenario, every value from the robot)",
+        "copacabana) or a TOML file; its robot must be ROBOT, its force limits inside the robot's; "
+        "samples.csv is simulated in it too (default: no scenario, every value from the robot)",
+    )
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help="after writing: build DIR (make, needs a C compiler), replay samples.csv through cr_host and "
+        "compare its commands with the Python controller's (samples_expected.csv) within 1e-9 relative; "
+        "prints the largest difference and 'check passed' (exit 0), or the first differing cycle and "
+        "cable (exit 2)",
     )
     add_out_arguments(p, "cr-export")
     p.set_defaults(func=run)
@@ -94,7 +116,7 @@ def summary_lines(p: ControllerParameters) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cablerobot.deploy.export import export_c
+    from cablerobot.deploy.export import export_c_with_samples
     from cablerobot.simulation import bundled_scenarios, load_scenario
 
     scenario = None
@@ -106,7 +128,11 @@ def run(args: argparse.Namespace) -> int:
             )
         scenario = load_scenario(name)
     robot = load_cli_robot(args.robot, motion_pattern=args.motion_pattern, cable_set=args.cable_set)
-    res = export_c(robot, args.out, controller=args.controller, scenario=scenario)
+    if args.check:
+        from cablerobot.deploy.check import host_compiler
+
+        host_compiler()  # no make / compiler: one line before anything is written
+    res = export_c_with_samples(robot, args.out, controller=args.controller, scenario=scenario)
     p = res.parameters
     print(
         f"cablerobot: exported the {p.controller.upper()} core for {robot.name!r} (m={robot.m}, n={robot.n}"
@@ -115,8 +141,24 @@ def run(args: argparse.Namespace) -> int:
     )
     for line in summary_lines(p):
         print(line)
+    if res.samples is not None:
+        print(f"{res.samples_note} (made in {res.samples_time:.2f} s)")
+    else:
+        print(res.samples_note)
+    replay = "samples.csv" if res.samples is not None else "YOUR_SAMPLES.csv"
     print(
-        f"build and replay: make -C {res.out_dir} && {res.out_dir}/cr_host samples.csv omega.csv events.csv "
+        f"build and replay: cd {res.out_dir} && make && ./cr_host {replay} omega.csv events.csv "
         f"(see {res.out_dir}/INTEGRATION.md)"
     )
+    if not args.check:
+        return 0
+    from cablerobot.deploy.check import ExportCheckError, check_export
+
+    if res.samples is None:
+        raise ExportCheckError(f"--check: nothing to replay ({res.samples_note}); the export is written")
+    chk = check_export(res.out_dir)
+    if not chk.passed:
+        print(f"cablerobot: error: {chk.line()}", file=sys.stderr)
+        return 2
+    print(f"check: built in {chk.build_time:.2f} s, replayed in {chk.run_time:.2f} s; {chk.line()}")
     return 0

@@ -191,6 +191,8 @@ class StdController:
         self._omega_prev = np.zeros(m)
         self._target_angles = np.zeros(m)
         self.holding = False
+        #: the ControllerParameters it was built from (control.parameters.build_controller), else None
+        self.parameters = None
         if supervision is None:
             supervision = SupervisorOptions.for_robot(robot)
         self.supervisor = Supervisor(m, self.dt, self._speed_max, supervision, detect_loss=self.name == "apc")

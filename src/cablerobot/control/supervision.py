@@ -83,6 +83,9 @@ EVENT_KINDS: dict[str, str] = {
 #: m of cable by which an encoder may disagree with the reference's target before it is trusted
 #: (:meth:`SupervisorOptions.for_robot` turns it into ``encoder_trust_tolerance`` in rad)
 TRUST_LENGTH = 0.05
+#: m/s of cable by which a drive may lag its command before it counts as saturated (for_robot: in rad/s
+#: of the motor with the drives' median i_G / R_D; 10 rad/s on copacabana's 100 rad/m)
+DRIVE_CABLE_SPEED_ERROR = 0.1
 #: cable length range (in frame diagonals) inside which an encoder reading is plausible (for_robot)
 ENCODER_RANGE_DIAGONALS = 3.0
 
@@ -173,7 +176,9 @@ class SupervisorOptions:
         plans with (``planned_f_min``, APC's ``f_min``; default the robot's): a cable
         that legitimately carries little must not count as lost, and one planned at
         50 N that reads 3 N is lost even on a robot whose file says ``f_min = 0``.
-        The encoder checks come from the drives: ``encoder_trust_tolerance`` is
+        ``drive_speed_error`` is ``DRIVE_CABLE_SPEED_ERROR`` (0.1 m/s of cable) on the drives' median
+        ``i_G / R_D``, at least the default 10 rad/s. The encoder checks come from the drives:
+        ``encoder_trust_tolerance`` is
         ``TRUST_LENGTH`` (5 cm) of cable on the drive with the smallest ``i_G / R_D``
         (so at most 5 cm on every cable), ``[encoder_low, encoder_high]`` spans the motor
         angles of cable lengths from 0 to ``ENCODER_RANGE_DIAGONALS`` diagonals of the
@@ -207,6 +212,7 @@ class SupervisorOptions:
             "encoder_low": float(np.min(-l0 * scale)),
             "encoder_high": float(np.max((reach - l0) * scale)),
             "encoder_trust_tolerance": TRUST_LENGTH * float(np.min(scale)),
+            "drive_speed_error": max(d.drive_speed_error, DRIVE_CABLE_SPEED_ERROR * float(np.median(scale))),
         }
         vals.update(changes)
         return replace(d, **vals)
