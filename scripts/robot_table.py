@@ -5,6 +5,12 @@ feasible share of the default workspace grid (``WorkspaceGrid.default``, no rota
 robot's limits) at eta = 0.5. The table in ``docs/robot-format.md`` ("Robots tested") is its output::
 
     .venv/bin/python scripts/robot_table.py [--data tests/data/community]
+
+``--handling`` prints the second table there instead ("The handling task on each robot"): per spatial
+robot, the handling task generated for it (``cablerobot handling ROBOT``) or the one line why none is,
+and for a generated one both controllers in closed loop: the share of control samples with a measured
+force more than 10 N outside the controller's limits, outside the jam (and 0.5 s after it), and APC's
+largest position error over STD's.
 """
 
 from __future__ import annotations
@@ -43,20 +49,67 @@ def _row(source: str, label: str) -> str:
             f"{100 * share:.1f} % of {grid.size} |")
 
 
+def _outside(log, jam: tuple[float, float], band: float = 10.0) -> float:
+    import numpy as np
+
+    keep = ~((log.t >= jam[0]) & (log.t <= jam[1] + 0.5))
+    f = log.forces_measured[keep]
+    return float(np.any((f < log.f_min - band) | (f > log.f_max + band), axis=1).mean())
+
+
+def _handling_row(source: str, label: str) -> str | None:
+    import numpy as np
+
+    from cablerobot.errors import ScenarioError
+    from cablerobot.simulation import run_handling
+    from cablerobot.simulation.robot_scenario import scenario_for_robot
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        robot = cr.load_robot(source)
+        if robot.motion_pattern != "3R3T":
+            return None
+        try:
+            sc, _ = scenario_for_robot(robot)
+        except ScenarioError as exc:
+            why = str(exc).split(": ", 1)[-1].split(";")[0].split(" (")[0]
+            return f"| {label} | none: {why} | | | | | |"
+        jam = (sc.jam_start(), sc.jam_start() + sc.object.jam_duration)
+        logs = {c: run_handling(robot, sc, c) for c in (("std", "apc") if robot.m > robot.n else ("std",))}
+    err = {c: float(np.max(np.linalg.norm(lg.true_pose[:, :3] - lg.target_pose[:, :3], axis=1)))
+           for c, lg in logs.items()}  # fmt: skip
+    std = f"{100 * _outside(logs['std'], jam):.1f} %"
+    apc = f"{100 * _outside(logs['apc'], jam):.1f} %" if "apc" in logs else "- (m = n)"
+    ratio = f"{err['apc'] / err['std']:.2f}" if "apc" in logs else "-"
+    return (f"| {label} | generated | {sc.object.mass:g} | {sc.total_duration():.1f} | {apc} | {std} | "
+            f"{ratio} |")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     community = Path(__file__).resolve().parents[1] / "tests" / "data" / "community"
     parser.add_argument("--data", default=str(community))
+    parser.add_argument("--handling", action="store_true", help="the handling table instead")
     args = parser.parse_args()
     data = Path(args.data)
     sources = [(name, f"bundled `{name}`") for name in cr.bundled_robots()]
     sources += [(str(p), f"`wirex/{p.name}`") for p in sorted((data / "wirex").glob("*.wcrfx"))]
     sources += [(str(p.parent), f"`caspr/{p.parent.name}/`")
                 for p in sorted((data / "caspr").glob("*/*_cables.xml"))]
+    t0 = time.perf_counter()
+    if args.handling:
+        print("| file | handling task | object kg | duration s | APC outside limits | STD outside limits | "
+              "APC / STD max position error |")
+        print("|---|---|---|---|---|---|---|")
+        for source, label in sources:
+            row = _handling_row(source, label)
+            if row is not None:
+                print(row, flush=True)
+        print(f"\n({len(sources)} robots, {time.perf_counter() - t0:.1f} s)")
+        return
     print("| file | m | n | motion pattern | warnings on import | feasible share of the default grid, "
           "eta 0.5 |")
     print("|---|---|---|---|---|---|")
-    t0 = time.perf_counter()
     for source, label in sources:
         print(_row(source, label), flush=True)
     print(f"\n({len(sources)} robots, {time.perf_counter() - t0:.1f} s)")

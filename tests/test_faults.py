@@ -161,7 +161,7 @@ def test_cli_faults_bad_scenario_writes_nothing(tmp_path, capsys):
     assert main(["faults", "--quick", "--no-progress", "--scenario", str(tmp_path / "nope.toml"),
                  "--out", str(out)]) == 2  # fmt: skip
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "cannot read scenario file" in err[0]
+    assert len(err) == 1 and "nope.toml: no such file" in err[0]
     assert not out.exists()
 
 

@@ -4,14 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from cablerobot.cli._common import (
-    add_out_arguments,
-    add_robot_argument,
-    load_cli_robot,
-    prepare_out_dir,
-    progress,
-    robot_for_scenario,
-)
+from cablerobot.cli._common import add_out_arguments, add_robot_argument, prepare_out_dir, progress
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -21,15 +14,19 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="inject each fault into the handling task (STD and APC) and tabulate detection and reaction",
         description=(
             "Runs every fault (sensor dropout NaN/frozen, sensor bias step, encoder glitch, drive torque "
-            "saturation, long strong jam, cable loss) on the compressed handling scenario handling_short "
-            "(14.5 s; --scenario for another) with STD and APC and writes faults.csv, faults.md and "
-            "summary.json."
+            "saturation, long strong jam, cable loss) on the handling task with STD and APC and writes "
+            "faults.csv, faults.md and summary.json. The task: copacabana's compressed handling_short "
+            "(14.5 s), any other robot's generated handling task (written to --out as scenario.toml), or "
+            "--scenario; the faults are timed by its phases (the first move, the unloading) and the lost "
+            "cable is the one whose loss leaves the most of the plan feasible."
         ),
     )
     add_robot_argument(p, scenario=True)
-    p.add_argument("--scenario", default="handling_short",
-                   help="base scenario: bundled name or TOML file (default handling_short); a scenario "
-                        "file's robot is the one simulated, and ROBOT may only repeat it")
+    p.add_argument("--scenario", default=None,
+                   help="base scenario: bundled name or TOML file (default: handling_short on copacabana, "
+                        "the generated handling task on another robot); a scenario file's robot is the one "
+                        "simulated, and ROBOT may only repeat it; its plan is checked first (--force runs a "
+                        "plan that fails the check)")
     p.add_argument("--quick", action="store_true", help="only the sensor dropout and the cable loss")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_out_arguments(p, "faults_out")
@@ -38,20 +35,25 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study and write its table."""
-    from cablerobot.simulation import load_scenario
-    from cablerobot.studies.faults import DEFAULT_FAULTS, run_fault_study, write_fault_report
+    from cablerobot.cli._scenario import check_handling_plan, handling_setup, write_scenario
+    from cablerobot.studies.faults import default_faults, run_fault_study, write_fault_report
 
-    scenario = load_scenario(args.scenario)  # validate robot and scenario before touching --out
-    robot = load_cli_robot(robot_for_scenario(args.robot, scenario), motion_pattern=args.motion_pattern,
-                           cable_set=args.cable_set)
-    out = prepare_out_dir(args.out, args.force)
-    faults = DEFAULT_FAULTS
+    setup = handling_setup(args, "handling_short")  # validated (and derived) before touching --out
+    scenario, robot = setup.scenario, setup.robot
+    faults = default_faults(scenario, robot)
     if args.quick:
-        faults = {k: v for k, v in DEFAULT_FAULTS.items() if k in ("sensor_dropout_nan", "cable_loss")}
+        faults = {k: v for k, v in faults.items() if k in ("sensor_dropout_nan", "cable_loss")}
+    controllers = ("std", "apc") if robot.m > robot.n else ("std",)
+    check_handling_plan(setup, controllers, args.force)
+    out = prepare_out_dir(args.out, args.force)
+    derived = write_scenario(setup, out)
     results = []
     for name in progress(list(faults), total=len(faults), desc="faults", enabled=not args.no_progress):
         results += run_fault_study(robot, scenario, {name: faults[name]})
-    paths = write_fault_report(results, out, scenario=str(args.scenario))
+    label = args.scenario if args.scenario is not None else (derived.name if derived else "handling_short")
+    paths = write_fault_report(results, out, scenario=str(label))
+    if derived is not None:
+        paths.insert(0, derived)
     md = next((p for p in paths if str(p).endswith(".md")), None)
     if md is not None:
         print(open(md, encoding="utf-8").read().rstrip())

@@ -29,9 +29,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     add_robot_argument(p, scenario=True)
     p.add_argument("--scenario", default=None, metavar="FILE",
-                   help="scenario TOML file or bundled name: handling_default (the default) or "
-                        "handling_short (the same task compressed to 14.5 s); a scenario file's robot "
-                        "(relative to the file) is the one simulated, and ROBOT may only repeat it")
+                   help="scenario TOML file or bundled name (handling_default, handling_short: written "
+                        "for copacabana); a scenario file's robot (relative to the file) is the one "
+                        "simulated, and ROBOT may only repeat it; a file that leaves the task out "
+                        "(trajectory, object, eta, duration) gets it derived for its robot. Default: "
+                        "copacabana runs handling_default (the paper's task), any other robot the handling "
+                        "task generated for it (written to --out as scenario.toml). The plan is checked "
+                        "before the run: a pose the cables cannot hold or a drive too slow stops it with one "
+                        "line (--force runs it anyway)")
     p.add_argument("--controller", choices=("std", "apc", "both"), default="both",
                    help="controller(s) to run (default: both)")
     p.add_argument("--seed", type=int, default=None,
@@ -49,9 +54,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the handling task; returns 0."""
     import sys
-    from pathlib import Path
 
-    from cablerobot.cli._common import load_cli_robot, prepare_out_dir, progress, robot_for_scenario
+    from cablerobot.cli._common import prepare_out_dir, progress
+    from cablerobot.cli._scenario import check_handling_plan, handling_setup, write_scenario
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be a positive number of seconds, got {args.duration:g}")
@@ -59,15 +64,14 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     if not (math.isfinite(args.csv_rate) and args.csv_rate >= 0):
         raise ValueError(f"--csv-rate must be >= 0 Hz, got {args.csv_rate:g}")
-    from cablerobot.simulation import bundled_scenarios, load_scenario
+    from cablerobot.studies.handling import check_controllers
 
-    known = bundled_scenarios()
-    if args.scenario is not None and args.scenario not in known and not Path(args.scenario).is_file():
-        raise FileNotFoundError(f"--scenario {args.scenario}: no such file nor a bundled scenario "
-                                f"({', '.join(known)})")
-    scenario = load_scenario(args.scenario)  # validate before touching --out
-    robot = load_cli_robot(robot_for_scenario(args.robot, scenario), motion_pattern=args.motion_pattern,
-                           cable_set=args.cable_set)
+    setup = handling_setup(args, "handling_default")  # validated (and derived) before touching --out
+    scenario, robot = setup.scenario, setup.robot
+    controllers = check_controllers(args.controller)
+    if robot.m <= robot.n:
+        controllers = tuple(c for c in controllers if c != "apc") or controllers
+    plan = check_handling_plan(setup, controllers, args.force)
     out = prepare_out_dir(args.out, args.force)
 
     from cablerobot.studies.handling import run_handling_study
@@ -81,12 +85,18 @@ def run(args: argparse.Namespace) -> int:
 
     print(f"cablerobot: simulating {args.controller} on {robot.name!r} (scenario {scenario.name!r}) ...",
           file=sys.stderr)
-    res = run_handling_study(robot, scenario, args.controller, seed=args.seed, duration=args.duration,
+    res = run_handling_study(robot, scenario, controllers, seed=args.seed, duration=args.duration,
                              progress=bar)
     summary = summarize_handling(res)
     written = []
+    derived = write_scenario(setup, out, controllers[-1])
+    if derived is not None:
+        written.append(derived)
+        summary["scenario_file"] = derived.name
+        summary["derived"] = setup.notes
+    summary["plan_check"] = plan
     for c, tr in res.traces.items():
-        written.append(save_trace_npz(out / f"handling_{c}.npz", tr))
+        written.append(save_trace_npz(out / f"handling_{c}.npz", tr, robot=robot))
         if args.csv_rate > 0:
             dt = float(tr.t[1] - tr.t[0])
             every = max(1, round(1.0 / (args.csv_rate * dt)))

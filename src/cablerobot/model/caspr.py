@@ -88,8 +88,10 @@ from cablerobot.model._xml import parse_xml
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
 from cablerobot.model.schema import (
     BUILTIN_DEFAULTS,
+    DRIVE_RESERVE,
     FORMAT,
     MAX_MAGNITUDE,
+    default_motor_torque,
     defaults_text,
     relocate_error,
     robot_from_dict,
@@ -462,6 +464,15 @@ class _Import:
         f_min, p_min = doc.scalar(props, prpath, "force_min")
         f_max, p_max = doc.scalar(props, prpath, "force_max")
         entry["f_min"], entry["f_max"] = f_min, f_max
+        tau = default_motor_torque(f_max, BUILTIN_DEFAULTS["drum_radius"], BUILTIN_DEFAULTS["gear_ratio"])
+        if tau > BUILTIN_DEFAULTS["motor_torque_max"]:  # the default drive would not pull force_max
+            entry["motor_torque_max"] = min(tau, MAX_MAGNITUDE)
+            self.origin[f"{fp}.motor_torque_max"] = self.where(f"{p_max} (a drive for force_max)")
+            self.note(
+                f"no drive data and force_max beyond what the default drive pulls: motor_torque_max = "
+                f"{DRIVE_RESERVE:g} x force_max drum_radius / gear_ratio",
+                label,
+            )
         self.origin[f"{fp}.f_min"], self.origin[f"{fp}.f_max"] = self.where(p_min), self.where(p_max)
         if kind == "cable_ideal":
             ea = min(max(BUILTIN_DEFAULTS["EA"], f_max / IDEAL_CABLE_STRAIN), MAX_MAGNITUDE)

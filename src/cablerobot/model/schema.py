@@ -192,6 +192,24 @@ DEFAULT_UNITS: dict[str, str] = {
 }
 
 
+#: the CASPR importer (CASPR models have no drive data) sizes the default drive to pull at least this
+#: times the cable's f_max (a controller keeps 0.9 of a drive's pull)
+DRIVE_RESERVE = 1.25
+
+
+def default_motor_torque(f_max: float, drum_radius: float, gear_ratio: float) -> float:
+    """The motor torque limit (N m) an importer uses without drive data: the documented default, or
+    the torque that pulls :data:`DRIVE_RESERVE` x ``f_max`` where the default would pull less.
+
+    Examples
+    --------
+    >>> default_motor_torque(700.0, 0.05, 5.0), default_motor_torque(5000.0, 0.05, 5.0)
+    (15.0, 62.5)
+    """
+    need = DRIVE_RESERVE * float(f_max) * float(drum_radius) / float(gear_ratio)
+    return float(max(BUILTIN_DEFAULTS["motor_torque_max"], need))
+
+
 def defaults_text(keys: Iterable[str]) -> str:
     """The documented defaults of the fields ``keys`` with their units, for the importers' warnings.
 

@@ -36,12 +36,19 @@ A long :meth:`Plant.advance` is refused above :data:`MAX_SUBSTEPS` RK4 sub-steps
 core's ``CR_SIM_MAX_SUBSTEPS``: 50 s of simulated time at the default 0.5 ms sub-step): call it
 repeatedly (e.g. once per control cycle) instead.
 
-Integration: classical RK4 with a fixed sub-step (default 0.5 ms, two per
-1 ms control cycle). With the bundled robot the stiffest modes (cables against
-platform and motor inertia) are below ~500 rad/s, so ``omega dt <= 0.25``, well
-inside RK4's stability region (limit ~2.8); energy drift is negligible and the
-closed loop agrees with 0.25 ms sub-steps to ~0.01 N and ~1e-7 m over the
-handling task (see the tests).
+Integration: classical RK4 with a fixed sub-step (default 0.5 ms, two per 1 ms control cycle;
+:attr:`PlantOptions.substep` takes 1 us to 1 ms). RK4 is stable only while ``h |lambda| <~ 2.6`` for
+every mode ``lambda`` of the linearised plant: :func:`cablerobot.simulation.stability.plant_stability`
+estimates the fastest mode of a robot (platform on its cables, cables against the motor inertia, the
+drives' velocity loop, the cable damping, a hanging payload) and the sub-step ``2.0 / |lambda|_max``
+that keeps it inside; the closed-loop runner derives the sub-step from it. On the bundled robot the
+fastest mode is the drives' velocity loop with the cable damping (~850 rad/s with the robot's
+100 N s/m, ~1650 1/s with the scenarios' 1000 N s/m; the platform's highest natural frequency ~570
+rad/s), so 0.5 ms gives ``h |lambda| <= 0.83``; energy drift is negligible and the closed loop
+agrees with 0.25 ms sub-steps to ~0.01 N and ~1e-7 m over the handling task (see the tests). A stiff
+or light platform needs far shorter sub-steps (cost: the plant's time grows as ``1 / h``; 1 us is
+500 times the default). A state that becomes non-finite raises :class:`PlantDivergedError`, one line
+naming the time, the sub-step and the stable bound.
 
 Faults (see :mod:`cablerobot.studies.faults`): :meth:`Plant.set_torque_limit`
 (a weakened drive) and :meth:`Plant.cut_cable` (a broken cable pulls nothing
@@ -56,14 +63,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from cablerobot import _ccore
-from cablerobot.errors import ModelError, PoseError
+from cablerobot.errors import ModelError, PlantDivergedError, PoseError
 from cablerobot.kinematics.inverse import cable_geometry, structure_matrix_from_geometry
 from cablerobot.kinematics.poses import rotation_matrix
 from cablerobot.model.robot import Robot
 from cablerobot.simulation._plant_kernel import N_SP, SP, workspace
 from cablerobot.simulation._plant_kernel import kernels as _plant_kernels
+from cablerobot.simulation.stability import MAX_SUBSTEP, MIN_SUBSTEP, plant_stability
 
-__all__ = ["MAX_SUBSTEPS", "Payload", "Plant", "PlantOptions", "static_distribution"]
+__all__ = ["MAX_SUBSTEPS", "Payload", "Plant", "PlantDivergedError", "PlantOptions", "static_distribution"]
 
 #: most RK4 sub-steps one :meth:`Plant.advance` call integrates (``CR_SIM_MAX_SUBSTEPS`` of the
 #: compiled core; 50 s of simulated time at the default 0.5 ms sub-step)
@@ -132,7 +140,11 @@ class PlantOptions:
     Attributes
     ----------
     substep : float, s
-        RK4 step (default 0.5 ms).
+        Longest RK4 step, in [1e-6, 1e-3] s (default 0.5 ms); each :meth:`Plant.advance` is split
+        into equal sub-steps no longer than this. It must be below the robot's stable bound
+        (:func:`cablerobot.simulation.stability.plant_stability`, ``substep_max``); the cost of a
+        simulation grows as ``1 / substep`` (1e-6 s: 1000 RK4 steps per millisecond, 500 times the
+        default).
     cable_damping : float or None, N s/m
         Overrides the robot's per-cable damping ``d_i`` (None keeps it).
     kp_velocity : float, N m s/rad
@@ -156,8 +168,10 @@ class PlantOptions:
     friction_speed: float = 0.01
 
     def __post_init__(self) -> None:
-        if not (0.0 < self.substep <= 1e-3):
-            raise ModelError(f"PlantOptions.substep must be in (0, 1e-3] s, got {self.substep!r}")
+        if not (MIN_SUBSTEP <= self.substep <= MAX_SUBSTEP):
+            raise ModelError(
+                f"PlantOptions.substep must be in [{MIN_SUBSTEP:g}, {MAX_SUBSTEP:g}] s, got {self.substep!r}"
+            )
         for name in ("kp_velocity", "ki_velocity", "friction", "friction_speed"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0.0):
@@ -184,7 +198,8 @@ def static_distribution(
 
     ``f = f_ref - A^{T+}(A^T f_ref - w_c)`` with ``f_ref = eta f_max + (1 - eta) f_min``
     (the minimum-norm correction of the reference forces; for eta = 0.5 the
-    closed-form method). This is an initial condition, not the controller's
+    closed-form method); where that leaves a cable slack, the exact preload at ``eta``
+    within the robot's limits. This is an initial condition, not the controller's
     preload optimisation.
 
     Parameters
@@ -211,6 +226,12 @@ def static_distribution(
         w_c = _gravity_wrench_c(robot, pose, robot.platform_mass, robot.platform_cog)
     f_ref = eta * robot.f_max + (1.0 - eta) * robot.f_min
     f = f_ref - np.linalg.pinv(AT) @ (AT @ f_ref - w_c)
+    if np.any(f <= 0.0):  # the correction leaves a cable slack: the exact preload, if one exists
+        from cablerobot.statics.preload import preload_forces
+
+        res = preload_forces(robot, None, w_c, eta, AT=AT)
+        if bool(res.feasible) and np.all(np.asarray(res.forces) > 0.0):
+            return np.asarray(res.forces, dtype=float)
     if np.any(f <= 0.0):
         i = int(np.argmin(f))
         raise ModelError(
@@ -330,6 +351,8 @@ class Plant:
         self._pk = _plant_kernels() if self._c is None else self._c.kernels
         self._advance = self._pk["rk4_advance"]
         self._last_duration, self._last_n_sub = -1.0, 1
+        self._time = 0.0  # s of simulated time since set_rest (for the divergence message)
+        self._rest_pose = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
 
     # ---- the bound buffers -----------------------------------------------------
     @property
@@ -517,6 +540,8 @@ class Plant:
         self.x[13 : 13 + m] = phi
         # integral state of the velocity loop balances the cable torque
         self.x[13 + 2 * m : 13 + 3 * m] = -forces * r.drum_radii / r.gear_ratios
+        self._time = 0.0
+        self._rest_pose = pose.copy()
         self._evaluate()
 
     def attach_payload(self) -> None:
@@ -582,8 +607,11 @@ class Plant:
             :data:`MAX_SUBSTEPS` sub-steps, ``omega_cmd`` does not hold ``m`` numbers, ``jam`` is
             not two 3-vectors (nothing is integrated then).
         PoseError
-            If the platform reached a pose where the pulley geometry is undefined (or the state
-            became non-finite).
+            If the platform reached a pose where the pulley geometry is undefined.
+        PlantDivergedError
+            (a PoseError) If the state became non-finite, or the geometry broke while the sub-step
+            is above the robot's stable bound: one line naming the time since :meth:`set_rest`, the
+            sub-step and the bound.
         """
         n_sub = self._substeps(duration)  # checks the duration (then held as a float in _last_duration)
         dt = self._last_duration / n_sub
@@ -603,7 +631,8 @@ class Plant:
                 self._jam1[:] = j1
             bad = c.advance(float(load_share[0]), float(load_share[1]), dt, n_sub)
             if bad >= 0:
-                self._raise_advance(bad)
+                self._raise_advance(bad, self._time + self._last_duration)
+            self._time += self._last_duration
             return
         if jam is None:
             j0 = j1 = self._jam0
@@ -611,27 +640,31 @@ class Plant:
         else:
             j0, j1 = self._jam_pair(jam)
             self._jam1[:] = j1
-        bad = self._advance(
-            self.x,
-            omc,
-            float(load_share[0]),
-            float(load_share[1]),
-            j0,
-            j1,
-            self.cp,
-            self.RA,
-            self.sp,
-            dt,
-            n_sub,
-            self.f_plat,
-            self.f_winch,
-            self.tau,
-            self.ldot,
-            self._ws,
-            self._rk,
-        )
+        # a diverging state overflows on its way to inf/NaN: the typed error below reports it, not
+        # numpy's RuntimeWarnings (as on the compiled path)
+        with np.errstate(over="ignore", invalid="ignore"):
+            bad = self._advance(
+                self.x,
+                omc,
+                float(load_share[0]),
+                float(load_share[1]),
+                j0,
+                j1,
+                self.cp,
+                self.RA,
+                self.sp,
+                dt,
+                n_sub,
+                self.f_plat,
+                self.f_winch,
+                self.tau,
+                self.ldot,
+                self._ws,
+                self._rk,
+            )
         if bad >= 0:
-            self._raise_advance(bad)
+            self._raise_advance(bad, self._time + self._last_duration)
+        self._time += self._last_duration
 
     def _substeps(self, duration: float) -> int:
         """Number of equal RK4 sub-steps (none longer than ``options.substep``) for ``duration``.
@@ -693,10 +726,47 @@ class Plant:
             )
         return a, b
 
-    def _raise_advance(self, bad: int) -> None:
-        """The :class:`PoseError` of an integration that returned ``bad`` (a cable row or ``m``)."""
-        what = "state diverged" if bad >= self.m else f"{self._robot.cable_label(bad)} geometry invalid"
-        raise PoseError(f"plant: {what} at pose {self.pose()}")
+    def _raise_advance(self, bad: int, t: float | None = None) -> None:
+        """The error of an integration that returned ``bad`` (a cable row, or ``m``: non-finite).
+
+        ``t`` is the simulated time (s) at the end of the failed integration (default: the time
+        since :meth:`set_rest`). A non-finite state raises :class:`PlantDivergedError` naming the
+        sub-step and the stable bound of the robot at its rest pose; an invalid geometry raises it
+        too when the sub-step is above that bound (the likely cause), else a
+        :class:`~cablerobot.errors.PoseError` naming the cable and the pose.
+        """
+        t = self._time if t is None else float(t)
+        n_sub = self._last_n_sub if self._last_duration > 0.0 else 1
+        h = self._last_duration / n_sub if self._last_duration > 0.0 else self.options.substep
+        try:
+            st = plant_stability(
+                self._robot,
+                self._rest_pose,
+                payload=self.payload if self.payload_attached else None,
+                options=self.options,
+            )
+        except (ValueError, np.linalg.LinAlgError):  # no estimate: say what is known
+            st = None
+        too_long = st is not None and h > st.substep_max
+        if bad < self.m and not too_long:
+            raise PoseError(f"plant: {self._robot.cable_label(bad)} geometry invalid at pose {self.pose()}")
+        what = "state diverged"
+        if bad < self.m:
+            what = f"{self._robot.cable_label(bad)} geometry invalid (the state ran off: it diverged)"
+        if st is None:
+            why = f"sub-step {1e3 * h:.3g} ms; no stability estimate at the rest pose {self._rest_pose}"
+        elif too_long:
+            why = (
+                f"sub-step {1e3 * h:.3g} ms, but the robot needs <= {1e3 * st.substep_max:.3g} ms "
+                f"({st.cause()}); set [plant] substep (PlantOptions.substep) below that or leave it out to "
+                f"derive it"
+            )
+        else:
+            why = (
+                f"sub-step {1e3 * h:.3g} ms, inside the stable bound {1e3 * st.substep_max:.3g} ms "
+                f"({st.cause()}): not the step size"
+            )
+        raise PlantDivergedError(f"plant: {what} at t = {t:.4g} s: {why}")
 
     # ---- faults --------------------------------------------------------------
     def set_torque_limit(self, cable: int, torque: float | None) -> None:

@@ -3,28 +3,32 @@
 from __future__ import annotations
 
 import gc
+import math
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
 from cablerobot import _ccore
-from cablerobot.control import ApcController, ControlEvent, SampledReference, StdController
+from cablerobot.control import ControlEvent, SampledReference, StdController
 from cablerobot.control._kernels import fk_gauss_newton as _fk_reference
 from cablerobot.control.controllers import apc_redundancy_message
-from cablerobot.control.tuning import check_gains, suggest_gains
-from cablerobot.errors import ModelError, ScenarioError
+from cablerobot.control.parameters import ControllerParameters, build_controller
+from cablerobot.control.tuning import check_gains
+from cablerobot.errors import ModelError, PoseError, ScenarioError
 from cablerobot.kinematics.drives import motor_angles_from_lengths
 from cablerobot.kinematics.inverse import cable_lengths
 from cablerobot.model.io import load_robot
 from cablerobot.model.robot import Robot
+from cablerobot.simulation.controller_setup import scenario_controller_parameters
 from cablerobot.simulation.mismatch import perturbed_robot
-from cablerobot.simulation.plant import Plant, static_distribution
+from cablerobot.simulation.plant import Plant, PlantOptions, static_distribution
 from cablerobot.simulation.scenario import Scenario, load_scenario
+from cablerobot.simulation.stability import DEFAULT_SUBSTEP, choose_substep, plant_stability
 
 __all__ = ["CONTROLLERS", "ControllerName", "SimulationLog", "load_log", "run_handling"]
 
@@ -513,27 +517,18 @@ def _compiled_loop(
         log_left -= 1
         bad = c_cycle(lp, s_prev, s1, -jf_prev, -jf1)
         if bad >= 0:
-            plant._raise_advance(bad)
+            plant._raise_advance(bad, (k + 1) * dt)
         s_prev, jf_prev = s1, jf1
         if progress is not None and k >= next_progress:
             progress(k / n_steps)
             next_progress += max(1, n_steps // 100)
 
 
-def _force_gains(robot: Robot, sc: Scenario, home: np.ndarray) -> tuple[float, float]:
-    """``(kp, ki)`` of the scenario, or derived from the robot where it leaves them out."""
+def _check_controller(p: ControllerParameters, robot: Robot, ref: SampledReference, sc: Scenario) -> None:
+    """One ``UserWarning`` per controller parameter implausible for this robot (control/tuning.py),
+    with the cable speeds of the reference."""
+    apc = p.controller == "apc"
     c = sc.controller
-    if c.kp is not None and c.ki is not None:
-        return c.kp, c.ki
-    s = suggest_gains(robot, home, kv=c.kv)
-    return (s.kp if c.kp is None else c.kp), (s.ki if c.ki is None else c.ki)
-
-
-def _check_controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenario) -> None:
-    """One ``UserWarning`` per controller parameter implausible for this robot (control/tuning.py)."""
-    c = sc.controller
-    home = ref.poses[0]
-    kp, ki = _force_gains(robot, sc, home) if kind == "apc" else (None, None)
     step = max(1, round(0.01 / ref.dt))  # cable speeds from the reference every 10 ms
     poses = ref.poses[::step]
     if poses.shape[0] >= 2:
@@ -542,34 +537,75 @@ def _check_controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenar
     else:
         peak = None
     msgs = check_gains(
-        robot, home, kv=c.kv, kp=kp, ki=ki, output_limit=c.output_limit if kind == "apc" else None,
-        force_margin=c.force_margin if kind == "apc" else 0.0, f_min=c.f_min, f_max=c.f_max,
-        dt=sc.control_period, kp_velocity=sc.plant.kp_velocity, peak_cable_speed=peak,
-        velocity_feedforward=c.velocity_feedforward,
+        robot, p.gain_pose, kv=p.kv, kp=p.kp if apc else None, ki=p.ki if apc else None,
+        output_limit=p.output_limit if apc else None, force_margin=p.force_margin if apc else 0.0,
+        f_min=c.f_min, f_max=c.f_max, dt=sc.control_period, kp_velocity=sc.plant.kp_velocity,
+        peak_cable_speed=peak, velocity_feedforward=p.velocity_feedforward,
     )  # fmt: skip
     for msg in msgs:
         warnings.warn(f"{sc.source or sc.name}: {msg}", UserWarning, stacklevel=3)
 
 
 def _controller(kind: str, robot: Robot, ref: SampledReference, sc: Scenario) -> StdController:
-    c = sc.controller
-    if kind == "std":
-        return StdController(robot, ref, kv=c.kv, velocity_feedforward=c.velocity_feedforward)
-    kp, ki = _force_gains(robot, sc, ref.poses[0])
-    return ApcController(
-        robot,
-        ref,
-        kv=c.kv,
-        kp=kp,
-        ki=ki,
-        kd=c.kd,
-        output_limit=c.output_limit,
-        f_min=c.f_min,
-        f_max=c.f_max,
-        velocity_feedforward=c.velocity_feedforward,
-        force_margin=c.force_margin,
-        integral_leak_time=c.integral_leak_time,
-    )
+    """The scenario's controller on ``robot``: its values, the robot's rules for the rest
+    (:func:`~cablerobot.simulation.controller_setup.scenario_controller_parameters`); its parameters
+    in ``controller.parameters``."""
+    p = scenario_controller_parameters(robot, sc, kind, gain_pose=ref.poses[0], check=False)
+    _check_controller(p, robot, ref, sc)
+    return build_controller(robot, ref, p)
+
+
+def _stability_poses(sc: Scenario, robot: Robot, total: float) -> np.ndarray:
+    """Poses of the run where the plant is stiffest: the start and where each cable is shortest.
+
+    The trajectory sampled every 10 ms over ``[0, total]`` (at most 10001 samples); poses where
+    the robot's geometry is undefined are left out (the plant reports those when it gets there).
+    """
+    t = np.linspace(0.0, total, min(max(2, round(total / 0.01) + 1), 10001))
+    poses = sc.build_trajectory().poses(t)
+    try:
+        lengths = cable_lengths(robot, poses)
+    except PoseError:  # some pose outside the geometry: take the valid ones
+        ok, rows = [], []
+        for i, p in enumerate(poses):
+            try:
+                rows.append(cable_lengths(robot, p))
+                ok.append(i)
+            except PoseError:
+                continue
+        if not ok:
+            return poses[:1]
+        poses, lengths = poses[ok], np.array(rows)
+    return poses[np.unique(np.concatenate([[0], np.argmin(lengths, axis=0)]))]
+
+
+def _plant_options(sc: Scenario, robot: Robot, total: float) -> PlantOptions:
+    """The plant options of ``[plant]`` with the sub-step this robot needs.
+
+    ``[plant] substep`` not given, or given by a bundled scenario (only a default there, as its
+    ``robot``): the longest ``control_period / n`` within the stable bound of
+    :func:`~cablerobot.simulation.stability.plant_stability` (at the stiffest poses of the run, with
+    and without the payload) and within 0.5 ms (the bundled scenario's value; 0.5 ms on
+    copacabana). Given in a scenario file: used as given, with one ``UserWarning`` naming the
+    fastest mode and the bound if it is above it.
+    """
+    opts = sc.plant_options()
+    requested = sc.plant.substep
+    st = plant_stability(robot, _stability_poses(sc, robot, total), payload=sc.payload(), options=opts)
+    dt = sc.control_period
+    if requested is None or sc.source.startswith("<bundled"):
+        h = choose_substep(st.substep_max, dt, DEFAULT_SUBSTEP if requested is None else requested)
+        return replace(opts, substep=h)
+    h = dt / max(1, math.ceil(dt / requested - 1e-9))  # what the plant takes: equal sub-steps per period
+    if h > st.substep_max:
+        warnings.warn(
+            f"{sc.source or sc.name}: plant.substep = {1e3 * requested:.4g} ms is above the stable bound "
+            f"{1e3 * st.substep_max:.3g} ms of robot {robot.name!r} ({st.cause()}); the plant may diverge: "
+            f"leave substep out to derive it",
+            UserWarning,
+            stacklevel=3,
+        )
+    return opts
 
 
 def run_handling(
@@ -580,6 +616,8 @@ def run_handling(
     seed: int | None = None,
     duration: float | None = None,
     progress: Callable[[float], None] | None = None,
+    parameters: ControllerParameters | None = None,
+    wrap: Callable[[StdController], StdController] | None = None,
 ) -> SimulationLog:
     """Simulate the handling scenario in closed loop with the STD or APC controller.
 
@@ -589,7 +627,9 @@ def run_handling(
     ``plant.calibrate_at_home`` is set. Every control period: read the
     quantised encoders and the noisy winch force sensors, call
     ``controller.step``, and integrate the plant over the period with the
-    command held.
+    command held. The plant's RK4 sub-step is derived from the robot's fastest
+    mode unless the scenario file sets ``[plant] substep`` (see
+    :func:`cablerobot.simulation.stability.plant_stability`).
 
     Parameters
     ----------
@@ -605,6 +645,14 @@ def run_handling(
         Simulate only the first ``duration`` seconds (short runs for tests).
     progress : callable, optional
         Called with the fraction done (0..1) about 100 times.
+    parameters : ControllerParameters, optional
+        The controller's gains and limits (e.g. an export's, :func:`cablerobot.deploy.controller_parameters`);
+        default: the scenario's ``[controller]`` values, the robot's rules for the rest
+        (:func:`~cablerobot.simulation.controller_setup.scenario_controller_parameters`). Its
+        ``controller`` must be ``controller``.
+    wrap : callable, optional
+        Applied to each controller built for the run (e.g. a recorder of every cycle); it returns the
+        object the loop steps.
 
     Returns
     -------
@@ -616,6 +664,16 @@ def run_handling(
         Unknown controller name, bad duration or a negative seed.
     PoseError
         If the plant leaves the region where its geometry is defined.
+    PlantDivergedError
+        (a PoseError) If the plant's state diverged: one line naming the time, the sub-step and
+        the stable bound.
+    ModelError
+        If the robot would need sub-steps below 1 us (derived sub-step).
+
+    Warns
+    -----
+    UserWarning
+        A ``[plant] substep`` set in a scenario file above the robot's stable bound (one line).
 
     Examples
     --------
@@ -651,13 +709,20 @@ def run_handling(
     ss = np.random.SeedSequence(seed)
     rng_mm, rng_bias, rng_noise = (np.random.default_rng(s) for s in ss.spawn(3))
     true_robot = perturbed_robot(model, sc.mismatch(), rng_mm)
-    plant = Plant(true_robot, sc.plant_options(), sc.payload())
+    plant = Plant(true_robot, _plant_options(sc, true_robot, total), sc.payload())
 
     traj = sc.build_trajectory()
     times = np.arange(n_steps + 1) * dt
     ref = SampledReference(0.0, dt, traj.poses(times), np.clip(sc.eta_schedule()(times), 0.0, 1.0))
-    _check_controller(controller, model, ref, sc)
-    ctl = _controller(controller, model, ref, sc)
+    if parameters is not None and parameters.controller != controller:
+        raise ScenarioError(f"parameters are for {parameters.controller!r}, the run asks for {controller!r}")
+
+    def make() -> StdController:
+        ctl = build_controller(model, ref, parameters) if parameters is not None else \
+            _controller(controller, model, ref, sc)
+        return ctl if wrap is None else wrap(ctl)
+
+    ctl = make()
 
     home = traj.start
     f0 = static_distribution(true_robot, home, float(ref.etas[0]))
@@ -701,7 +766,7 @@ def run_handling(
     next_progress = 0
     perf = time.perf_counter
     # compilation / cache load of every kernel of the controller before the clock starts
-    ctl_probe = _controller(controller, model, ref, sc)
+    ctl_probe = make()
     ctl_probe.step(0.0, motor_angles_from_lengths(model, cable_lengths(model, home)), f0)
     gc_was_enabled = gc.isenabled()
     gc.disable()  # the loop allocates almost nothing; a collection would only add latency outliers
@@ -780,8 +845,10 @@ def run_handling(
     wall = perf() - t_wall0
     if progress is not None:
         progress(1.0)
-    f_min = np.broadcast_to(model.f_min if sc.controller.f_min is None else sc.controller.f_min, (m,)).copy()
-    f_max = np.broadcast_to(model.f_max if sc.controller.f_max is None else sc.controller.f_max, (m,)).copy()
+    params = getattr(ctl, "parameters", None)  # the controller's limits (a test may wrap the controller)
+    if params is None:
+        params = scenario_controller_parameters(model, sc, controller, gain_pose=ref.poses[0], check=False)
+    f_min, f_max = params.f_min.copy(), params.f_max.copy()
     for v in L.values():
         if v.dtype.kind == "f":
             v.setflags(write=False)

@@ -95,9 +95,16 @@ class MismatchSection(_Section):
 
 
 class PlantSection(_Section):
-    """Plant numerics, drives and sensors (``[plant]``)."""
+    """Plant numerics, drives and sensors (``[plant]``).
 
-    substep: Annotated[float, Field(gt=0.0, le=1e-3, allow_inf_nan=False)] = 5e-4
+    ``substep`` None (not given): the runner derives it from the robot
+    (:func:`cablerobot.simulation.stability.plant_stability`): the longest ``control_period / n``
+    within 0.5 ms and the stable bound. A bundled scenario's value is only such a default too (as its
+    ``robot``). A value set in a scenario file is used as given (1e-6 to 1e-3 s, at most
+    ``control_period``), with a warning if it is above the robot's stable bound.
+    """
+
+    substep: Annotated[float, Field(ge=1e-6, le=1e-3, allow_inf_nan=False)] | None = None
     cable_damping: NonNegative | None = None
     kp_velocity: NonNegative = 0.3
     ki_velocity: NonNegative = 30.0
@@ -284,10 +291,11 @@ class Scenario(_Section):
         return float(self.duration) if self.duration is not None else self.build_trajectory().duration
 
     def plant_options(self) -> PlantOptions:
-        """The :class:`PlantOptions` of ``[plant]``."""
+        """The :class:`PlantOptions` of ``[plant]`` (``substep`` not given: the plant's default 0.5 ms;
+        :func:`cablerobot.simulation.run_handling` derives it from the robot instead)."""
         p = self.plant
         return PlantOptions(
-            substep=p.substep,
+            substep=PlantOptions.substep if p.substep is None else p.substep,
             cable_damping=p.cable_damping,
             kp_velocity=p.kp_velocity,
             ki_velocity=p.ki_velocity,
@@ -341,7 +349,7 @@ def _check_semantics(sc: Scenario, source: str) -> None:
         raise _fail(source, "log_interval", f"must be >= control_period ({sc.control_period} s)")
     if abs(sc.log_interval / sc.control_period - round(sc.log_interval / sc.control_period)) > 1e-9:
         raise _fail(source, "log_interval", "must be a whole multiple of control_period")
-    if sc.plant.substep > sc.control_period:
+    if sc.plant.substep is not None and sc.plant.substep > sc.control_period:
         raise _fail(source, "plant.substep", "must not exceed control_period")
     times = [k.time for k in sc.eta]
     for i in range(1, len(times)):

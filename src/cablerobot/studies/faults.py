@@ -41,6 +41,7 @@ __all__ = [
     "DEFAULT_FAULTS",
     "DETECTING_EVENTS",
     "FaultResult",
+    "default_faults",
     "run_fault_study",
     "score_fault_run",
     "write_fault_report",
@@ -57,6 +58,70 @@ DEFAULT_FAULTS: dict[str, dict[str, Any]] = {
     "jam_long": {"kind": "jam", "t_start": 11.9, "duration": 1.0, "magnitude": 600.0},
     "cable_loss": {"kind": "cable_loss", "cable": 5, "t_start": 3.0},
 }
+
+#: a travel fault starts this share into the first move (handling_short: 1.0 + 0.7 x 2.87 s = 3.0 s)
+TRAVEL_FAULT_SHARE = 0.7
+
+
+def default_faults(scenario: Scenario, robot: Robot) -> dict[str, dict[str, Any]]:
+    """:data:`DEFAULT_FAULTS` timed for ``scenario``'s phases and chosen for ``robot``.
+
+    The bundled ``handling_short`` on copacabana gets :data:`DEFAULT_FAULTS` itself. Any other
+    scenario: the sensor, encoder and drive faults start :data:`TRAVEL_FAULT_SHARE` into the first move
+    (a scenario without a move: that share into the run) on cable 3 (or the last cable of a robot with
+    fewer), the long jam at the unload time (as long as the unload ramp allows, at most 1 s; left out
+    without an object), and the lost cable is the one whose loss leaves a force distribution within the
+    limits at most poses of the planned trajectory (every 20 ms, with the object while it hangs; ties:
+    the lowest-numbered). On ``handling_short``'s phases the rule gives :data:`DEFAULT_FAULTS`.
+    """
+    if scenario.source == "<bundled handling_short>" and robot.name == "copacabana":
+        return DEFAULT_FAULTS
+    moves = [ph for ph in scenario.build_trajectory().phases if not ph.is_dwell]
+    o = scenario.object
+    if moves:
+        t_travel = round(moves[0].t_start + TRAVEL_FAULT_SHARE * moves[0].duration, 3)
+    else:
+        t_travel = round(TRAVEL_FAULT_SHARE * scenario.total_duration(), 3)
+    cable = min(3, robot.m)
+    out: dict[str, dict[str, Any]] = {}
+    for name, spec in DEFAULT_FAULTS.items():
+        s = dict(spec)
+        if s["kind"] == "jam":
+            if o is None:
+                continue
+            s.update(t_start=float(o.unload_time), duration=min(1.0, float(o.unload_ramp)))
+        elif s["kind"] == "cable_loss":
+            s.update(t_start=t_travel, cable=_cable_to_lose(scenario, robot) + 1)
+        else:
+            s.update(t_start=t_travel, cable=cable)
+        out[name] = s
+    return out
+
+
+def _cable_to_lose(scenario: Scenario, robot: Robot) -> int:
+    """The 0-based cable whose loss leaves the most of the planned trajectory feasible (see above)."""
+    from cablerobot.errors import PoseError
+    from cablerobot.statics import gravity_wrench, preload_forces
+
+    total = scenario.total_duration()
+    t = np.arange(0.0, total, 0.02)
+    poses = scenario.build_trajectory().poses(t)
+    o = scenario.object
+    load = (o.load_time, o.unload_time + o.unload_ramp) if o is not None else (np.inf, np.inf)
+    mass = np.where((t >= load[0]) & (t <= load[1]), 0.0 if o is None else o.mass, 0.0)
+    cog = None if o is None else np.asarray(o.hook_point) - np.array([0.0, 0.0, o.hook_length])
+    best, best_share = robot.m - 1, -1.0
+    for i in range(robot.m):
+        rest = robot.select_cables([j for j in range(robot.m) if j != i], name=robot.name)
+        try:
+            ok = np.asarray(preload_forces(rest, poses, gravity_wrench(rest, poses, mass, cog), 0.5).feasible)
+        except (PoseError, ValueError):
+            continue
+        share = float(np.mean(ok))
+        if share > best_share + 1e-12:
+            best, best_share = i, share
+    return best
+
 
 #: fault kind -> event kinds that count as its detection (per controller)
 DETECTING_EVENTS: dict[str, dict[str, tuple[str, ...]]] = {
@@ -173,7 +238,7 @@ def run_fault_study(
         Base scenario (its own ``[[faults]]`` are replaced); default the compressed
         ``handling_short``.
     faults : dict, optional
-        Name -> ``[[faults]]`` entry (default :data:`DEFAULT_FAULTS`).
+        Name -> ``[[faults]]`` entry (default :func:`default_faults` for the scenario and robot).
     controllers : tuple of {"std", "apc"}
     progress : callable, optional
         Called with ``"<fault> <controller>"`` before each run.
@@ -181,16 +246,24 @@ def run_fault_study(
     Returns
     -------
     list of FaultResult
+        A run whose platform left its workspace (a :class:`~cablerobot.errors.PoseError`) is
+        scored as failed (``max_pose_error`` inf).
+
+    Raises
+    ------
+    PlantDivergedError
+        If a run's plant diverged numerically (its sub-step too long for the robot): one line naming
+        the fault, the controller, the sub-step and the stable bound, instead of a row of inf.
     """
     import warnings
 
     from cablerobot.control.controllers import apc_redundancy_message
-    from cablerobot.errors import ModelError, PoseError
+    from cablerobot.errors import ModelError, PlantDivergedError, PoseError
     from cablerobot.model.io import load_robot
 
     base = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    faults = DEFAULT_FAULTS if faults is None else faults
     model = robot if isinstance(robot, Robot) else load_robot(base.robot if robot is None else robot)
+    faults = default_faults(base, model) if faults is None else faults
     controllers = tuple(controllers)
     if "apc" in controllers and model.redundancy <= 0:
         if controllers == ("apc",):
@@ -205,7 +278,9 @@ def run_fault_study(
                 progress(f"{name} {c}")
             try:
                 log = run_handling(model, sc, c)
-            except PoseError:
+            except PlantDivergedError as exc:  # a numerical failure, not a result: no table of inf
+                raise PlantDivergedError(f"fault run {name} ({c}): {exc}") from None
+            except PoseError:  # the platform left its workspace: the run failed (scored as such)
                 log = None
             out.append(score_fault_run(name, spec, log, c, redundancy=model.redundancy))
     return out

@@ -116,6 +116,10 @@ class HandlingTrace:
     control_events : tuple of (float, str, int, str)
         The controller's reactions ``(t, kind, cable, reason)`` (cable -1: none in
         particular), from :attr:`cablerobot.simulation.SimulationLog.events`.
+    motor_angles : (k, m) ndarray or None, rad
+        The encoder angles the controller got (quantised, with the injected encoder faults;
+        :attr:`cablerobot.simulation.SimulationLog.motor_angles`); None in traces written
+        without them.
     """
 
     controller: str
@@ -136,6 +140,7 @@ class HandlingTrace:
     exclude: tuple[tuple[float, float], ...] = ()
     events: dict[str, float] = field(default_factory=dict)
     control_events: tuple[tuple[float, str, int, str], ...] = ()
+    motor_angles: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.t, dtype=float)
@@ -153,15 +158,19 @@ class HandlingTrace:
             checks["forces_target"] = (k, None)
         if self.feasible is not None:
             checks["feasible"] = (k,)
+        if self.motor_angles is not None:
+            checks["motor_angles"] = (k, None)
         m = np.shape(self.forces_true)[-1] if np.ndim(self.forces_true) == 2 else None
+        per_cable = ("forces_true", "forces_measured", "forces_target", "motor_angles")
         for name, shape in checks.items():
             a = np.asarray(getattr(self, name))
-            want = tuple(m if (s is None and name.startswith("forces")) else s for s in shape)
+            want = tuple(m if (s is None and name in per_cable) else s for s in shape)
             ok = a.ndim == len(want) and all(w is None or w == d for w, d in zip(want, a.shape, strict=True))
             if not ok:
                 raise ValueError(f"trace `{name}` must have shape {want} (k = {k} samples), got {a.shape}")
-            # a measured force may be NaN (a sensor that dropped out); everything else must be finite
-            if name not in ("feasible", "forces_measured") and not np.all(np.isfinite(a)):
+            # a reading may be NaN (a force sensor that dropped out, an encoder frame lost); everything
+            # else must be finite
+            if name not in ("feasible", "forces_measured", "motor_angles") and not np.all(np.isfinite(a)):
                 bad = np.argwhere(~np.isfinite(a))[0]
                 raise ValueError(f"trace `{name}` has a non-finite value at sample {int(bad[0])} "
                                  f"(t = {t[bad[0]]:.4f} s)")
@@ -264,6 +273,7 @@ def trace_from_log(log: Any, jam_settle: float = JAM_SETTLE) -> HandlingTrace:
         wall_time=float(log.wall_time), simulated_time=float(log.duration), exclude=exclude, events=events,
         control_events=tuple((float(e.t), str(e.kind), int(e.cable), str(e.reason))
                              for e in getattr(log, "events", ())),
+        motor_angles=np.asarray(log.motor_angles, dtype=float) if hasattr(log, "motor_angles") else None,
     )
 
 
@@ -338,14 +348,17 @@ def run_handling_study(
     scen = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     traces: dict[str, HandlingTrace] = {}
     used_seed = scen.seed if seed is None else int(seed)
+    limits = [math.inf, -math.inf]
     for c in names:
         callback, close = _fraction_bar(progress, f"handling {c.upper()}")
         log = run_handling(robot, scen, c, seed=used_seed, duration=duration, progress=callback)
         close()
         traces[c] = trace_from_log(log, jam_settle)
+        limits = [min(limits[0], float(np.min(log.f_min))), max(limits[1], float(np.max(log.f_max)))]
     first = traces[names[0]]
     options = {"duration_s": first.simulated_time, "control_period_s": scen.control_period,
-               "log_interval_s": float(first.t[1] - first.t[0]), "jam_settle_s": jam_settle,
+               "limits_N": limits, "log_interval_s": float(first.t[1] - first.t[0]),
+               "jam_settle_s": jam_settle,
                "exclude_s": [list(w) for w in first.exclude], "events_s": dict(first.events),
                "scenario_source": scen.source or "bundled default"}
     return HandlingStudyResult(robot=robot, scenario_name=scen.name, seed=used_seed, traces=traces,

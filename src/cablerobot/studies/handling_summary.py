@@ -273,7 +273,8 @@ def compare_controllers(std: dict[str, Any], apc: dict[str, Any]) -> dict[str, A
 
 def summarize_handling(res: HandlingStudyResult) -> dict[str, Any]:
     """Summary per controller and, with both, the APC/STD comparison (JSON-ready)."""
-    per = {c: summarize_trace(res.robot, tr) for c, tr in res.traces.items()}
+    lo, hi = res.options.get("limits_N", (None, None))  # the controller's limits (scenario's or robot's)
+    per = {c: summarize_trace(res.robot, tr, f_min=lo, f_max=hi) for c, tr in res.traces.items()}
     out: dict[str, Any] = {
         "robot": res.robot.name,
         "scenario": res.scenario_name,

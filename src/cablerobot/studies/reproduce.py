@@ -498,7 +498,7 @@ def run_reproduce(
     plt.close(plot_handling(list(hres.traces.values()), out / "handling.png", f_min=lo, f_max=hi))
     files.append("handling.png")
     for c, tr in hres.traces.items():
-        save_trace_npz(out / f"handling_{c}.npz", tr)
+        save_trace_npz(out / f"handling_{c}.npz", tr, robot=robot)
         files.append(f"handling_{c}.npz")
     timing["handling"] = time.perf_counter() - t0
 
