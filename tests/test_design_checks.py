@@ -179,3 +179,19 @@ def test_a_tiny_inertia_on_a_ten_kilo_platform_warns(copa):
     assert "mass 10 kg" in msgs[0]
     # the same platform with a plausible inertia is silent
     assert design_warnings(copa.replace(platform_mass=10.0, platform_inertia=np.diag([0.5, 0.5, 0.3]))) == []
+
+
+def test_a_huge_inertia_on_short_lever_arms_warns(copa):
+    """CASPR's IPAnema_1 gives its 25 kg platform with anchors 0.085 m from the centre 14 kg m^2: a radius of
+    gyration of 0.75 m. In closed loop that is a slow, lightly damped tilt (see test_robot_scenario)."""
+    robot = _quiet_load(CASPR_DIR / "IPAnema_1")
+    msgs = design_warnings(robot)
+    assert len(msgs) == 1
+    assert "platform.inertia: largest principal moment 14 kg m^2 is above 10 x m r^2" in msgs[0]
+    assert "radius of gyration 0.7483 m" in msgs[0] and "mass 25 kg" in msgs[0]
+    # copacabana's 1.38 kg m^2 on 13.9 kg and 0.57 m (0.31 x m r^2) is plausible; 10.5 x m r^2 is not
+    r = float(np.max(np.linalg.norm(copa.platform_anchors - copa.platform_anchors.mean(axis=0), axis=1)))
+    top = 10.0 * copa.platform_mass * r**2
+    assert design_warnings(copa.replace(platform_inertia=np.diag([0.6, 0.6, 0.99]) * top)) == []
+    big = design_warnings(copa.replace(platform_inertia=np.diag([0.6, 0.6, 1.05]) * top))
+    assert len(big) == 1 and "largest principal moment" in big[0]

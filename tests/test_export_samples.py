@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from tests.community_data import CASPR_DIR
+from tests.community_data import CASPR_DIR, WIREX_DIR
 from tests.test_export_params import header_array, header_value, sup_value
 
 import cablerobot as cr
@@ -43,13 +43,25 @@ CC = shutil.which("cc") or shutil.which("gcc")
 MAKE = shutil.which("make")
 needs_cc = pytest.mark.skipif(CC is None or MAKE is None, reason="no C compiler (cc/gcc) or make found")
 
-#: robots with a handling task: copacabana (bundled handling_short) and three with a generated one
+#: robots with a handling task: copacabana (bundled handling_short), box8 and every community robot with a
+#: generated one (tests/test_robot_scenario.py's GENERATED)
 ROBOTS = {
     "copacabana": "copacabana",
     "box8": str(ROOT / "tests" / "data" / "box8.toml"),
+    "COPacabana_Handling_2016": str(WIREX_DIR / "COPacabana_Handling_2016.wcrfx"),
+    "IPAnema2": str(WIREX_DIR / "IPAnema2.wcrfx"),
+    "ACROBOT": str(CASPR_DIR / "ACROBOT"),
     "CAROCA": str(CASPR_DIR / "CAROCA"),
+    "Example_spatial": str(CASPR_DIR / "Example_spatial"),
+    "IPAnema_1": str(CASPR_DIR / "IPAnema_1"),
     "IPAnema_2": str(CASPR_DIR / "IPAnema_2"),
+    "MACARM": str(CASPR_DIR / "MACARM"),
+    "The_Cable_Robot_Simulator": str(CASPR_DIR / "The_Cable_Robot_Simulator"),
+    "FAST": str(CASPR_DIR / "FAST"),
 }
+#: the controller each robot's export is checked with: APC where the robot has redundant cables
+KINDS = [("copacabana", "apc"), ("copacabana", "std"), ("IPAnema_2", "std"),
+         *((name, "std" if name == "FAST" else "apc") for name in ROBOTS if name != "copacabana")]
 CYCLES = round(SAMPLE_DURATION / 1e-3)
 
 
@@ -85,8 +97,7 @@ def _host_vs_python(out: Path, m: int) -> float:
 
 
 @needs_cc
-@pytest.mark.parametrize(("name", "kind"), [("copacabana", "apc"), ("copacabana", "std"), ("box8", "apc"),
-                                            ("CAROCA", "apc"), ("IPAnema_2", "std")])  # fmt: skip
+@pytest.mark.parametrize(("name", "kind"), KINDS)
 def test_export_writes_samples_and_the_check_passes(tmp_path, capsys, name, kind):
     out = tmp_path / "x"
     assert main(["export-c", ROBOTS[name], "--controller", kind, "--out", str(out), "--check"]) == 0

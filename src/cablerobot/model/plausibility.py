@@ -11,6 +11,8 @@ turn findings into one :class:`UserWarning` line each.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cablerobot.model.robot import Robot
@@ -19,6 +21,7 @@ __all__ = [
     "COG_HULL_TOL",
     "COG_RANGE_FACTOR",
     "FRAME_BOX_MARGIN",
+    "INERTIA_MAX_RATIO",
     "INERTIA_MIN_RATIO",
     "INERTIA_TRIANGLE_TOL",
     "LENGTH_RANGE",
@@ -314,6 +317,9 @@ def robot_warnings(robot: Robot) -> list[str]:
 
 #: a principal inertia below this fraction of ``m r^2`` (r: the platform anchors' radius) is suspect
 INERTIA_MIN_RATIO = 1e-3
+#: a principal inertia above this multiple of ``m r^2`` is suspect: its radius of gyration is over
+#: ``sqrt(10) = 3.2`` times the platform anchors' radius (CASPR's and WireX's placeholders 1 and 14 kg m^2)
+INERTIA_MAX_RATIO = 10.0
 #: relative slack of the triangle inequality ``I1 + I2 >= I3`` of the principal inertias (rounded data)
 INERTIA_TRIANGLE_TOL = 1e-3
 #: a centre of gravity farther outside the platform anchors' convex hull than this times the platform's
@@ -448,6 +454,17 @@ def _inertia_warnings(robot: Robot, src: str) -> list[str]:
             f"anchors' radius {_g(rad)} m): a solid of that mass and size has far more; {names} in another "
             "unit (g m^2?) or a placeholder?"
         )
+    top = INERTIA_MAX_RATIO * mass * rad**2
+    if top > 0.0 and float(moments.max()) > top:
+        which = "Izz" if planar else "largest principal moment"
+        gyration = math.sqrt(float(moments.max()) / mass)
+        out.append(
+            f"{src}: platform.inertia: {which} {_g(float(moments.max()))} kg m^2 is above "
+            f"{INERTIA_MAX_RATIO:g} x m r^2 = {_g(top)} kg m^2 (mass {_g(mass)} kg, platform anchors' radius "
+            f"{_g(rad)} m): its radius of gyration {_g(gyration)} m puts the mass far beyond the anchors, so "
+            "the platform turns slowly on short lever arms (a slow, lightly damped mode in closed loop); a "
+            "placeholder?"
+        )
     return out
 
 
@@ -483,6 +500,8 @@ def design_warnings(robot: Robot) -> list[str]:
     - an implausibly small inertia: the smallest principal moment (planar: ``Izz``) below
       :data:`INERTIA_MIN_RATIO` times ``m r^2``, ``r`` the platform anchors' largest distance from
       their centre (planar: in the x-y plane): far below what a solid of that mass and size has;
+    - an implausibly large inertia: the largest principal moment (planar: ``Izz``) above
+      :data:`INERTIA_MAX_RATIO` times ``m r^2``: a radius of gyration over 3.2 times ``r``;
     - a centre of gravity outside the platform anchors' convex hull (:func:`cog_hull_distance`) by
       more than :data:`COG_HULL_TOL` times the platform's size, at least 1 cm (``3R3T``; one far
       beyond the platform is named by :func:`robot_warnings` already).
