@@ -54,7 +54,8 @@ def robot_of(spec: str) -> cr.Robot:
 def robot_rules(robot: cr.Robot) -> dict[str, float | np.ndarray]:
     """The parameters the export's documented rules give without a scenario, computed here.
 
-    Limits: the robot's, f_max capped at 0.9 x what a drive pulls (motor_torque_max gear_ratio / drum_radius);
+    Limits: the robot's, f_max capped at 0.9 x what a drive pulls (motor_torque_max gear_ratio / drum_radius),
+    f_min raised to 5 % of the smallest capped f_max (3 significant digits) where lower;
     kp, ki: suggest_gains with kv = 16.7 at the middle of the default path; output limit: 0.1 x the smallest
     motor speed limit; force margin: 1.5 % of the smallest f_max - f_min; kd 0, no feed-forward, integral
     leak 1 s, dt 1 ms.
@@ -64,15 +65,16 @@ def robot_rules(robot: cr.Robot) -> dict[str, float | np.ndarray]:
     s = suggest_gains(robot, pose, kv=16.7)
     pull = np.asarray(robot.motor_torque_max) * np.asarray(robot.gear_ratios) / np.asarray(robot.drum_radii)
     f_max = np.minimum(np.asarray(robot.f_max, dtype=float), 0.9 * pull)
+    f_min = np.maximum(np.asarray(robot.f_min, dtype=float), float(f"{0.05 * float(np.min(f_max)):.3g}"))
     return {
-        "f_min": np.asarray(robot.f_min, dtype=float),
+        "f_min": f_min,
         "f_max": f_max,
         "kv": 16.7,
         "kp": s.kp,
         "ki": s.ki,
         "kd": 0.0,
         "output_limit": 0.1 * float(np.min(robot.motor_speed_max)),
-        "force_margin": 0.015 * float(np.min(f_max - np.asarray(robot.f_min))),
+        "force_margin": 0.015 * float(np.min(f_max - f_min)),
         "dt": 1e-3,
         "velocity_feedforward": 0.0,
         "integral_leak_time": 1.0,
@@ -128,7 +130,7 @@ def test_export_writes_the_robots_limits_and_derived_gains(spec, tmp_path):
     assert [str(w.message) for w in caught] == []
     head = (tmp_path / "out" / "cr_robot_params.h").read_text()
     want = robot_rules(robot)
-    np.testing.assert_array_equal(header_array(head, "f_min"), robot.f_min)
+    np.testing.assert_array_equal(header_array(head, "f_min"), want["f_min"])
     np.testing.assert_array_equal(header_array(head, "f_max"), want["f_max"])
     for key in ("kv", "dt", "output_limit", "velocity_feedforward", "integral_leak_time"):
         assert header_value(head, key) == want[key], key
@@ -138,7 +140,7 @@ def test_export_writes_the_robots_limits_and_derived_gains(spec, tmp_path):
         assert header_value(head, "kp") == want["kp"] and header_value(head, "ki") == want["ki"]
         assert header_value(head, "kd") == 0.0
         assert header_value(head, "force_margin") == want["force_margin"]
-        assert 0.0 < header_value(head, "force_margin") < 0.25 * float(np.min(robot.f_max - robot.f_min))
+        assert 0.0 < header_value(head, "force_margin") < 0.25 * float(np.min(want["f_max"] - want["f_min"]))
         np.testing.assert_allclose(res.parameters.gain_pose, want["pose"], rtol=0, atol=0)
     else:
         for key in ("kp", "ki", "kd", "force_margin"):  # no force loop
@@ -148,10 +150,13 @@ def test_export_writes_the_robots_limits_and_derived_gains(spec, tmp_path):
     d = SupervisorOptions()
     scale = max(1.0, float(np.max(robot.f_max)) / 700.0)
     assert sup_value(head, "force_high") == d.force_high * scale
-    assert sup_value(head, "loss_force") == min(d.loss_force, 0.3 * float(np.min(robot.f_min)))
+    planned = want["f_min"] if kind == "apc" else robot.f_min  # STD plans no force: the robot's f_min
+    assert sup_value(head, "loss_force") == min(d.loss_force, 0.3 * float(np.min(planned)))
     src = res.parameters.sources
     capped = bool(np.any(want["f_max"] < robot.f_max))  # a drive pulls less than f_max: f_max capped
-    assert src["f_min"] == "robot" and src["f_max"] == ("robot: drives" if capped else "robot")
+    raised = bool(np.any(want["f_min"] > robot.f_min))  # CASPR's 0 N: the 5 % floor
+    assert src["f_min"] == ("robot: floor" if raised else "robot")
+    assert src["f_max"] == ("robot: drives" if capped else "robot")
     assert src["kp"] == src["ki"] == ("tuning" if kind == "apc" else "unused")
 
 

@@ -58,12 +58,14 @@ __all__ = [
     "DRIVE_SHARE",
     "FORCE_LOOP_ONLY",
     "FORCE_MARGIN_SHARE",
+    "F_MIN_SHARE",
     "OUTPUT_LIMIT_SHARE",
     "PARAMETERS",
     "ControllerParameters",
     "build_controller",
     "check_ratings",
     "derive_parameters",
+    "f_min_floor",
     "source_text",
     "usable_f_max",
 ]
@@ -71,6 +73,10 @@ __all__ = [
 #: a derived upper force limit keeps at most this share of the drive's pull ``motor_torque_max i_G / R_D``
 #: (the supervisor's ``drive_force_margin``: APC caps a saturated drive's cable to it as well)
 DRIVE_SHARE = 0.9
+#: a derived lower force limit is at least this share of the smallest usable f_max (the paper: 50 N of
+#: 700 N): a robot file's f_min of 0 (CASPR's default) would let APC plan cables at the sensors' noise
+#: level and leave the supervisor no force to tell a lost cable by
+F_MIN_SHARE = 0.05
 #: derived force margin: this share of the smallest force range ``min_i (f_max,i - f_min,i)``
 FORCE_MARGIN_SHARE = 0.015
 #: derived output limit of the force PID: this share of the smallest motor speed limit
@@ -166,6 +172,22 @@ def usable_f_max(robot: Robot) -> np.ndarray:
     return np.minimum(np.asarray(robot.f_max, dtype=float), DRIVE_SHARE * drive_force_limits(robot))
 
 
+def f_min_floor(robot: Robot) -> np.ndarray:
+    """Per cable, the lower force limit a controller plans with: ``f_min``, raised to
+    :data:`F_MIN_SHARE` of the smallest :func:`usable_f_max` (to 3 significant digits) where it is
+    lower (N, (m,)).
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> r = load_robot("planar4")
+    >>> float(r.f_min[0]), float(f_min_floor(r)[0]), float(f_min_floor(r.replace(f_min=[0.0] * 4))[0])
+    (10.0, 10.0, 10.0)
+    """
+    floor = float(f"{F_MIN_SHARE * float(np.min(usable_f_max(robot))):.3g}")
+    return np.maximum(np.asarray(robot.f_min, dtype=float), floor)
+
+
 def source_text(p: ControllerParameters, name: str) -> str:
     """Where parameter ``name`` of ``p`` came from, with the rule of a derived value (one line).
 
@@ -182,6 +204,9 @@ def source_text(p: ControllerParameters, name: str) -> str:
     if src == "tuning":
         pose = ", ".join(f"{v:.4g}" for v in np.asarray(p.gain_pose).ravel())
         return f"tuning: suggest_gains at pose [{pose}]"
+    if src == "robot: floor" and name == "f_min":
+        return (f"robot: f_min, raised to {100 * F_MIN_SHARE:g} % of the smallest usable f_max where lower "
+                "(a cable planned near 0 N is slack within the sensors' noise)")
     if src == "robot: drives" and name == "f_max":
         return f"robot: f_max, capped at {DRIVE_SHARE:g} x what the drives pull (motor_torque_max i_G / R_D)"
     if src == "robot" and name == "output_limit":
@@ -302,7 +327,10 @@ def derive_parameters(
     m = robot.m
     usable = usable_f_max(robot)
     capped = bool(np.any(usable < robot.f_max))
-    f_min = np.array(np.broadcast_to(pick("f_min", robot.f_min, "robot"), (m,)), dtype=float)
+    floored = f_min_floor(robot)
+    raised = bool(np.any(floored > robot.f_min))
+    f_min = np.array(np.broadcast_to(pick("f_min", floored, "robot: floor" if raised else "robot"), (m,)),
+                     dtype=float)  # fmt: skip
     f_max = np.array(np.broadcast_to(pick("f_max", usable, "robot: drives" if capped else "robot"), (m,)),
                      dtype=float)  # fmt: skip
     check_ratings(robot, f_min, f_max, where)

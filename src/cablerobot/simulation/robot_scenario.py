@@ -35,11 +35,11 @@ pose, unload it with a short jam, go home) for any spatial robot, from the robot
   costs force in proportion to ``EA / l``, so the same error on cables ten times stiffer would
   leave no force range to control.
 
-- **the controller**: a planning floor ``f_min`` of :data:`F_MIN_SHARE` of the usable ``f_max`` where the
-  robot file's is lower (CASPR's default of 0 N would let APC plan cables at the sensors' noise level);
-  the rest from the robot's rules (:mod:`cablerobot.control.parameters`; :func:`scenario_toml` writes
-  them out so that they can be edited). The plant's sub-step is derived at run time
-  (:mod:`cablerobot.simulation.stability`).
+- **the controller**: the robot's rules (:mod:`cablerobot.control.parameters`), the export's too: among
+  them a planning floor ``f_min`` of :data:`~cablerobot.control.parameters.F_MIN_SHARE` of the usable
+  ``f_max`` where the robot file's is lower (CASPR's default of 0 N would let APC plan cables at the
+  sensors' noise level); :func:`scenario_toml` writes them out so that they can be edited. The plant's
+  sub-step is derived at run time (:mod:`cablerobot.simulation.stability`).
 
 :func:`complete_scenario` derives what a scenario file leaves out the same way.
 """
@@ -99,9 +99,6 @@ ETA_TRAVEL, ETA_HANDLE = 0.2, 0.8
 CABLE_SPEED_SHARE = 0.2
 #: ... and at most the speed whose quintic move peaks at this acceleration (m/s^2, 0.04 g)
 ACCELERATION = 0.04 * 9.81
-#: the controller plans no cable below this share of its usable f_max (the paper: 50 N of 700 N): a robot
-#: file's f_min of 0 (CASPR's default) would let APC plan cables at the sensors' noise level
-F_MIN_SHARE = 0.05
 #: damping ratio of the platform on its cables that the generated plant has at least
 CABLE_DAMPING_RATIO = 0.25
 #: cable stiffness (N/m, median EA / l at home) and force range (N) of copacabana, for which the format's
@@ -262,7 +259,7 @@ def scenario_for_robot(robot: Robot, *, seed: int = 1) -> tuple[Scenario, list[s
         raise ScenarioError(
             f"robot {name!r} is {robot.motion_pattern}: the handling task needs a spatial robot (3R3T)"
         )
-    from cablerobot.control.parameters import DRIVE_SHARE, usable_f_max
+    from cablerobot.control.parameters import DRIVE_SHARE, F_MIN_SHARE, f_min_floor, usable_f_max
     from cablerobot.model.plausibility import drive_force_limits
 
     weak = np.flatnonzero(usable_f_max(robot) < robot.f_max)
@@ -360,16 +357,13 @@ def scenario_for_robot(robot: Robot, *, seed: int = 1) -> tuple[Scenario, list[s
         "jam_duration": 0.5, "jam_force": round(JAM_WEIGHTS * 9.81 * mass, 1), "jam_ramp": 0.05, **times,
     }  # fmt: skip
     plant, plant_note = _plant_section(robot, home)
-    controller: dict[str, float] = {}
-    floor = F_MIN_SHARE * float(np.min(usable_f_max(robot)))
-    if float(np.min(robot.f_min)) < floor:
-        controller["f_min"] = float(f"{floor:.3g}")
+    floored = f_min_floor(robot)
     where = f"pick {_rounded(pick_p)} m, place {_rounded(place_p)} m"
     data = {
         "format": "cablerobot-handling/1", "name": f"handling_{_slug(name)}",
         "description": f"handling task generated for {name}: {mass:g} kg, {where}",
         "robot": robot.source or name, "duration": duration, "seed": int(seed), "object": obj,
-        "trajectory": traj, "eta": eta, "controller": controller, "plant": plant,
+        "trajectory": traj, "eta": eta, "plant": plant,
     }  # fmt: skip
     rot = "rotated (4, 0, 5) deg" if carry is rotated else "not rotated (infeasible with the object)"
     notes = [
@@ -384,8 +378,8 @@ def scenario_for_robot(robot: Robot, *, seed: int = 1) -> tuple[Scenario, list[s
         f"eta: {ETA_HANDLE:g} while loading and unloading, {ETA_TRAVEL:g} while travelling",
         plant_note,
     ]
-    if controller:
-        notes.append(f"controller: f_min {controller['f_min']:g} N ({100 * F_MIN_SHARE:g} % of the usable "
+    if np.any(floored > robot.f_min):
+        notes.append(f"controller: f_min {float(np.max(floored)):g} N ({100 * F_MIN_SHARE:g} % of the usable "
                      f"f_max; the robot's is {float(np.min(robot.f_min)):g} N)")  # fmt: skip
     return scenario_from_dict(data, ""), notes
 
@@ -465,6 +459,8 @@ def scenario_toml(sc: Scenario, robot: Robot, notes: list[str], controller: str 
     ctl = dict(data.get("controller", {}))
     for key in ("kv", "kd", "output_limit", "force_margin", "integral_leak_time"):
         ctl[key] = float(getattr(p, key))
+    if p.sources.get("f_min") == "robot: floor":  # the floor over the robot's f_min, written out
+        ctl["f_min"] = float(p.f_min[0]) if np.all(p.f_min == p.f_min[0]) else [float(v) for v in p.f_min]
     if p.controller == "apc":
         ctl["kp"], ctl["ki"] = float(p.kp), float(p.ki)
     data["controller"] = ctl
