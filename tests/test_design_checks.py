@@ -75,6 +75,18 @@ def test_anchors_on_one_line_name_the_missing_moment(copa):
     assert "no platform moment about x can be produced" in msg
 
 
+@pytest.mark.parametrize("block_entries", [8, 8 * 7, 8 * 179])
+def test_poses_in_blocks_give_the_same_finding(copa, monkeypatch, block_entries):
+    import cablerobot.analysis.design_checks as dc
+
+    deficient = [_on_one_line(copa), copa.replace(platform_anchors=np.zeros((8, 3)))]
+    whole = [rank_deficiency(r) for r in deficient]
+    monkeypatch.setattr(dc, "BLOCK_ENTRIES", block_entries)  # 1, 7 or 179 poses per block
+    assert [rank_deficiency(r) for r in deficient] == whole
+    msg, rank, count = rank_deficiency(copa)
+    assert msg is None and rank == 6 and count == block_entries // 8  # the first block has full rank
+
+
 def test_anchors_in_one_point_miss_every_moment(copa):
     msg, rank, _ = rank_deficiency(copa.replace(platform_anchors=np.zeros((8, 3))))
     assert rank == 3 and "no platform moment about x, y or z can be produced" in msg

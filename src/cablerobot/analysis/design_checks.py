@@ -45,6 +45,8 @@ __all__ = [
 #: a singular value of the (moment rows scaled by the platform's size) ``A^T`` below this times its
 #: largest counts as zero
 RANK_TOL = 1e-9
+#: cable entries (poses x cables) of A^T computed at a time by :func:`rank_deficiency`
+BLOCK_ENTRIES = 200_000
 #: about how many positions of the frame box the checks sample, per number of position axes
 SAMPLE_POSITIONS = {3: 100, 2: 100}
 #: orientations (rad) added at every fourth sampled position, per motion pattern (the rest: no rotation)
@@ -170,7 +172,9 @@ def _platform_frame(robot: Robot, AT: np.ndarray, R: np.ndarray) -> np.ndarray:
 def _null_space(AT: np.ndarray) -> np.ndarray:
     """Orthonormal basis (n, d) of the wrench directions ``w`` with ``A w = 0`` at every one of the poses."""
     stacked = np.swapaxes(AT, -1, -2).reshape(-1, AT.shape[1])  # all A (m x n) on top of each other
-    _, s, vt = np.linalg.svd(stacked, full_matrices=True)
+    # vt (n x n) is all that is needed: without U (k m x k m, gigabytes for many cables) unless there are
+    # fewer rows than wrench directions
+    _, s, vt = np.linalg.svd(stacked, full_matrices=stacked.shape[0] < stacked.shape[1])
     s_full = np.zeros(vt.shape[0])
     s_full[: s.size] = s
     top = float(s_full.max(initial=0.0))
@@ -249,7 +253,8 @@ def rank_deficiency(robot: Robot, poses: np.ndarray | None = None) -> tuple[str 
     max_rank : int
         The largest rank over the valid poses.
     count : int
-        Number of valid poses.
+        Number of valid poses examined: all of them, unless a pose of full rank ended the check (the
+        poses are taken in blocks of :data:`BLOCK_ENTRIES` cable entries).
 
     Examples
     --------
@@ -264,22 +269,36 @@ def rank_deficiency(robot: Robot, poses: np.ndarray | None = None) -> tuple[str 
     if poses is None:
         poses = sample_poses(robot)
     poses = np.asarray(poses, dtype=float).reshape(-1, robot.pose_size)
-    AT, R, valid = _matrices(robot, poses)
-    n, count = robot.n, len(AT)
-    if count == 0:
-        return None, 0, 0
+    n = robot.n
     moments = [j for j, c in enumerate(WRENCH_COMPONENTS[robot.motion_pattern]) if c[0] == "m"]
     length = float(np.max(np.linalg.norm(robot.platform_anchors, axis=1), initial=0.0)) or 1.0
-    scaled = AT.copy()
-    scaled[:, moments] /= length
-    try:
-        s = np.linalg.svd(scaled, compute_uv=False)  # (k, min(n, m))
-    except np.linalg.LinAlgError:  # pragma: no cover - SVD did not converge: no conclusion
+    # poses in blocks of about BLOCK_ENTRIES cable entries (bounded memory for many cables); a pose of full
+    # rank ends the check (the usual case), so all of A^T is kept only for a robot that is rank deficient
+    block = max(1, BLOCK_ENTRIES // max(robot.m, 1))
+    parts: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    count = 0
+    for a in range(0, len(poses), block):
+        AT_b, R_b, valid_b = _matrices(robot, poses[a:a + block])
+        if not len(AT_b):
+            continue
+        scaled_b = AT_b.copy()
+        scaled_b[:, moments] /= length
+        try:
+            s = np.linalg.svd(scaled_b, compute_uv=False)  # (k, min(n, m))
+        except np.linalg.LinAlgError:  # pragma: no cover - SVD did not converge: no conclusion
+            return None, 0, 0
+        ranks_b = np.sum(s > RANK_TOL * s[:, :1], axis=1)
+        count += len(AT_b)
+        if int(ranks_b.max()) >= n:
+            return None, int(ranks_b.max()), count
+        parts.append((scaled_b, R_b, valid_b, ranks_b))
+    if count == 0:
         return None, 0, 0
-    ranks = np.sum(s > RANK_TOL * s[:, :1], axis=1)
+    scaled = np.concatenate([q[0] for q in parts])
+    R = np.concatenate([q[1] for q in parts])
+    valid = np.concatenate([q[2] for q in parts])
+    ranks = np.concatenate([q[3] for q in parts])
     max_rank = int(ranks.max())
-    if max_rank >= n:
-        return None, max_rank, count
     world = _null_space(scaled)
     plat = _null_space(_platform_frame(robot, scaled, R)) if moments else world
     if world.shape[1] >= plat.shape[1] and world.shape[1] > 0:

@@ -76,6 +76,7 @@ from __future__ import annotations
 import re
 import warnings
 import xml.etree.ElementTree as ET
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -85,6 +86,7 @@ from scipy.spatial.transform import Rotation
 
 from cablerobot.errors import ModelError, PoseError
 from cablerobot.model._xml import parse_xml
+from cablerobot.model.limits import check_file_size, text_problem
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
 from cablerobot.model.schema import (
     BUILTIN_DEFAULTS,
@@ -225,6 +227,7 @@ class _Doc:
     def __init__(self, path: Path) -> None:
         self.path = path
         self.name = str(path)
+        check_file_size(path, "robot")
         try:
             raw = path.read_bytes()
         except OSError as exc:
@@ -334,6 +337,9 @@ def _read_bodies(doc: _Doc) -> _Body:
         )
     link = rigid[0]
     xpath = f"{lpath}/link_rigid[1]"
+    problem = text_problem(link.get("name", ""))
+    if problem is not None:
+        raise doc.fail(f"{xpath}@name", problem)
     joint_el, jpath = doc.child(link, xpath, "joint")
     jtype = joint_el.get("type")
     if jtype is None:
@@ -405,6 +411,9 @@ def _cable_sets(doc: _Doc) -> tuple[dict[str, tuple[ET.Element, str]], str | Non
         sid = el.get("id")
         if sid is None:
             raise doc.fail(f"cables/cable_set[{k}]@id", "attribute required")
+        problem = text_problem(sid)
+        if problem is not None:
+            raise doc.fail(f"cables/cable_set[{k}]@id", problem)
         if sid in sets:
             raise doc.fail(f"cables/cable_set[{k}]@id", f"cable set {sid!r} defined twice")
         sets[sid] = (el, f'cables/cable_set[@id="{sid}"]')
@@ -443,6 +452,9 @@ class _Import:
     def cable(self, el: ET.Element, xpath: str, index: int) -> dict[str, Any] | None:
         doc, fp = self.doc, f"cables[{index}]"
         name = el.get("name") or str(index + 1)
+        problem = text_problem(name)
+        if problem is not None:
+            raise doc.fail(f"{xpath}@name", problem)
         if re.fullmatch(rf"cable\s*0*{index + 1}", name.strip(), re.IGNORECASE):
             name = str(index + 1)  # "cable 3" in row 2: the label says "cable 3" already
         label = f"cable {index + 1} ({name!r})" if name != str(index + 1) else f"cable {index + 1}"
@@ -589,12 +601,14 @@ class _Import:
 def _unique_names(imp: _Import, cables: list[dict[str, Any]]) -> None:
     """CASPR allows repeated cable names; this package needs unique ones: rename repeats (one note)."""
     seen: set[str] = set()
+    later = Counter(c["name"] for c in cables)  # names of cables[i:] (before renaming), O(m) in all
     renamed = []
     for i, c in enumerate(cables):
+        later[c["name"]] -= 1
         if c["name"] in seen:
             new = str(i + 1)
             k = 1
-            while new in seen or any(new == d["name"] for d in cables[i + 1 :]):
+            while new in seen or later[new] > 0:
                 k += 1
                 new = f"{i + 1}.{k}"
             renamed.append(f"cable {i + 1} named {c['name']!r} like an earlier cable: renamed {new!r}")

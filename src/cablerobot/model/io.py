@@ -5,6 +5,11 @@ Readers by suffix: ``.toml`` and ``.json`` (the cablerobot format),
 (a ``*_cables.xml`` file or a model folder holding one,
 :mod:`cablerobot.model.caspr`). A name without a path separator or suffix
 loads a bundled robot (:func:`bundled_robots`).
+
+Every file is measured before it is read: one larger than the limit of
+:mod:`cablerobot.model.limits` (64 MB; environment variable
+``CABLEROBOT_MAX_INPUT_MB``) is refused. A JSON object with a key given twice
+is refused (TOML refuses that itself).
 """
 
 from __future__ import annotations
@@ -13,10 +18,13 @@ import json
 import tomllib
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import tomli_w
 
+from cablerobot.atomic import atomic_write_text
 from cablerobot.errors import ModelError
+from cablerobot.model.limits import check_file_size, shorten
 from cablerobot.model.robot import Robot
 from cablerobot.model.schema import robot_from_dict, robot_to_dict
 
@@ -35,6 +43,78 @@ def _is_caspr(path: Path) -> bool:
     if path.is_dir():
         return any(path.glob("*_cables.xml"))
     return path.name.lower().endswith("_cables.xml")
+
+
+class _DuplicateKey(ValueError):
+    """A JSON object gives ``key`` twice."""
+
+    def __init__(self, key: str) -> None:
+        super().__init__(key)
+        self.key = key
+
+
+def _unique_pairs(pairs: list[tuple[str, object]]) -> dict[str, object]:
+    """``object_pairs_hook`` for :func:`json.loads` that refuses a key given twice in one object."""
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen: set[str] = set()
+        for key, _ in pairs:
+            if key in seen:
+                raise _DuplicateKey(key)
+            seen.add(key)
+    return out
+
+
+def _duplicate_key_position(text: str, key: str) -> tuple[int, int] | None:
+    """Line and column (1-based) of the JSON object that gives ``key`` twice (the pure-Python
+    decoder, which knows where each object starts; used only after the fast one found a duplicate)."""
+    from json.scanner import py_make_scanner
+
+    found: list[int] = []
+
+    def parse_object(s_and_end: tuple[str, int], *args: Any) -> tuple[dict[str, object], int]:
+        start = s_and_end[1] - 1
+
+        def hook(pairs: list[tuple[str, object]]) -> dict[str, object]:
+            if not found and sum(1 for k, _ in pairs if k == key) > 1:
+                found.append(start)
+            return dict(pairs)
+
+        strict, scan_once, object_hook, _, *memo = args
+        return json.decoder.JSONObject(s_and_end, strict, scan_once, object_hook, hook, *memo)
+
+    dec = json.JSONDecoder()
+    dec.parse_object = parse_object  # type: ignore[assignment]
+    dec.scan_once = py_make_scanner(dec)  # type: ignore[attr-defined]
+    try:
+        dec.decode(text)
+    except (ValueError, RecursionError):
+        return None
+    if not found:
+        return None
+    pos = found[0]
+    line = text.count("\n", 0, pos) + 1
+    return line, pos - (text.rfind("\n", 0, pos) + 1) + 1
+
+
+def _parse(path: Path, suffix: str, raw: bytes) -> object:
+    """The parsed TOML or JSON content of ``raw`` (read from ``path``)."""
+    try:
+        text = raw.decode("utf-8")
+        if suffix == ".toml":
+            return tomllib.loads(text)
+        return json.loads(text, object_pairs_hook=_unique_pairs)
+    except _DuplicateKey as exc:
+        at = _duplicate_key_position(text, exc.key)
+        where = f" in the object at line {at[0]}, column {at[1]}" if at else ""
+        raise ModelError(
+            f"{path}: duplicate JSON key {shorten(exc.key)}{where}: each key may appear once per object "
+            "(JSON readers would silently keep the last value)"
+        ) from None
+    except RecursionError:
+        raise ModelError(f"{path}: not valid {suffix[1:].upper()}: nested too deeply") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+        raise ModelError(f"{path}: not valid {suffix[1:].upper()}: {exc}") from None
 
 
 def read_robot_file(
@@ -56,8 +136,10 @@ def read_robot_file(
     Raises
     ------
     ModelError
-        Unknown suffix, unreadable or malformed file, invalid content, or an
-        option that does not apply to the file type.
+        Unknown suffix, a file over the size limit (64 MB, environment variable
+        ``CABLEROBOT_MAX_INPUT_MB``; checked before reading), unreadable or
+        malformed file (a JSON key given twice in one object included), invalid
+        content, or an option that does not apply to the file type.
     """
     path = Path(path)
     if _is_caspr(path):
@@ -72,6 +154,7 @@ def read_robot_file(
             f"{path}: unknown robot file type {suffix!r}; expected .toml, .json, .wcrfx, a CASPR "
             "*_cables.xml file or a CASPR model folder"
         )
+    check_file_size(path, "robot")
     try:
         raw = path.read_bytes()
     except OSError as exc:
@@ -85,11 +168,7 @@ def read_robot_file(
             f"{path}: motion_pattern overrides apply to WireX and CASPR files; edit the file's "
             "motion_pattern field instead"
         )
-    try:
-        text = raw.decode("utf-8")
-        data = tomllib.loads(text) if suffix == ".toml" else json.loads(text)
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
-        raise ModelError(f"{path}: not valid {suffix[1:].upper()}: {exc}") from None
+    data = _parse(path, suffix, raw)
     if not isinstance(data, dict):
         raise ModelError(f"{path}: (top level): expected a table/object, got {type(data).__name__}")
     return robot_from_dict(data, str(path), base_dir=path.parent)
@@ -153,9 +232,9 @@ def save_robot(robot: Robot, path: str | Path, *, overwrite: bool = False) -> Pa
     data = robot_to_dict(robot, base_dir=path.parent)  # mesh paths relative to the file's folder
     suffix = path.suffix.lower()
     if suffix == ".toml":
-        path.write_text(tomli_w.dumps(data), "utf-8")
+        atomic_write_text(path, tomli_w.dumps(data))
     elif suffix == ".json":
-        path.write_text(json.dumps(data, indent=1) + "\n", "utf-8")
+        atomic_write_text(path, json.dumps(data, indent=1) + "\n")
     else:
         raise ValueError(f"{path}: can write .toml or .json, not {suffix!r}")
     return path

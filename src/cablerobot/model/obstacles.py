@@ -7,7 +7,9 @@ immutable, in SI units (m). :func:`cablerobot.analysis.interference.check_interf
 tests the cables against them.
 
 Mesh files are read with trimesh (extra ``cablerobot[mesh]``), imported only when
-a mesh file is read.
+a mesh file is read. A mesh file over the size limit of :mod:`cablerobot.model.limits`
+(50 MB; environment variable ``CABLEROBOT_MAX_MESH_MB``) is refused before it is read,
+and so is a triangle with a non-finite (NaN, inf) vertex.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from cablerobot.errors import ModelError
+from cablerobot.model.limits import check_file_size
 
 __all__ = ["BoxObstacle", "MeshObstacle", "Obstacle", "TriangleMesh", "obstacle_label", "read_mesh_file"]
 
@@ -194,14 +197,23 @@ def read_mesh_file(
     Raises
     ------
     ModelError
-        The file is missing or unreadable, trimesh is not installed (extra
-        ``cablerobot[mesh]``), or the mesh has no triangle or non-finite vertices;
-        the message names ``where`` and the file.
+        The file is missing or unreadable, larger than the mesh size limit (50 MB,
+        environment variable ``CABLEROBOT_MAX_MESH_MB``; checked before reading),
+        trimesh is not installed (extra ``cablerobot[mesh]``), the mesh has no
+        triangle, or a vertex is not finite (NaN or inf; the message names the
+        first triangle that uses it, trimesh would drop it silently); the message
+        names ``where`` and the file.
+
+    Notes
+    -----
+    The file is read with ``process=False`` so that non-finite vertices can be found, then
+    processed as trimesh's default does (``Trimesh.process``: duplicate vertices merged).
     """
     p = Path(path).expanduser().resolve()
     pre = f"{where}: " if where else ""
-    if not p.is_file():
+    if not p.exists():
         raise ModelError(f"{pre}mesh file {str(p)!r} not found")
+    check_file_size(p, "mesh", where)  # also refuses a folder, device or FIFO
     try:
         import trimesh
     except ImportError:
@@ -209,14 +221,48 @@ def read_mesh_file(
             f"{pre}reading mesh file {str(p)!r} needs trimesh: pip install 'cablerobot[mesh]'"
         ) from None
     try:
-        tm = trimesh.load(str(p), force="mesh")
+        with np.errstate(all="ignore"):  # a non-finite vertex (refused below) makes its normal NaN
+            tm = trimesh.load(str(p), force="mesh", process=False)
+        raw_v = np.asarray(tm.vertices, dtype=float)
+        raw_f = np.asarray(tm.faces, dtype=np.intp)
+    except Exception as exc:  # trimesh raises many types for bad files
+        raise ModelError(f"{pre}cannot read mesh file {str(p)!r}: {exc}") from None
+    if raw_f.ndim != 2 or raw_f.shape[0] == 0 or raw_f.shape[1] != 3:
+        raise ModelError(f"{pre}mesh file {str(p)!r} holds no triangle (empty mesh)")
+    _refuse_non_finite(raw_v, raw_f, f"{pre}mesh file {str(p)!r}")
+    try:
+        tm.process()  # what trimesh.load does by default (process=True)
         vertices = np.asarray(tm.vertices, dtype=float)
         faces = np.asarray(tm.faces, dtype=np.intp)
-    except Exception as exc:  # trimesh raises many types for bad files
+    except Exception as exc:  # pragma: no cover - trimesh failing on a finite mesh
         raise ModelError(f"{pre}cannot read mesh file {str(p)!r}: {exc}") from None
     if faces.ndim != 2 or faces.shape[0] == 0 or faces.shape[1] != 3:
         raise ModelError(f"{pre}mesh file {str(p)!r} holds no triangle (empty mesh)")
-    if not np.isfinite(vertices).all():
-        raise ModelError(f"{pre}mesh file {str(p)!r} has non-finite vertex coordinates")
     off = np.zeros(3) if offset is None else np.asarray(offset, dtype=float)
     return TriangleMesh(scale * vertices + off, faces, path=str(p), scale=scale, offset=off)
+
+
+def _refuse_non_finite(vertices: np.ndarray, faces: np.ndarray, what: str) -> None:
+    """Refuse a mesh with a NaN or inf vertex coordinate: one line naming the first triangle using it."""
+    finite = np.isfinite(vertices).all(axis=1)
+    if bool(np.all(finite)):
+        return
+    ok_f = (faces >= 0) & (faces < len(vertices))
+    bad_corner = np.zeros(faces.shape, dtype=bool)
+    bad_corner[ok_f] = ~finite[faces[ok_f]]
+    tris = np.flatnonzero(bad_corner.any(axis=1))
+    n_bad = int(np.count_nonzero(~finite))
+    if len(tris):
+        t = int(tris[0])
+        corner = int(np.flatnonzero(bad_corner[t])[0])
+        v = int(faces[t, corner])
+        more = f" ({len(tris)} triangles in all)" if len(tris) > 1 else ""
+        raise ModelError(
+            f"{what}: triangle {t} (0-based, of {len(faces)}) has a non-finite vertex {v} = "
+            f"{vertices[v].tolist()}{more}: fix the file or remove the triangle"
+        )
+    v = int(np.flatnonzero(~finite)[0])
+    raise ModelError(
+        f"{what}: vertex {v} (0-based) = {vertices[v].tolist()} is not finite ({n_bad} such vertices, "
+        "no triangle uses them): fix or remove them"
+    )

@@ -17,6 +17,7 @@ after mapping the x-z plane onto x-y, ``P_XZ`` joints).
 from __future__ import annotations
 
 import dataclasses
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -272,7 +273,8 @@ class Robot:
             raise IndexError(f"cable indices {bad} out of range for {self.m} cables")
         names = [self.cable_names[i] for i in idx]
         if len(set(names)) != len(names):
-            names = [f"{n}_{k}" if names.count(n) > 1 else n for k, n in enumerate(names)]
+            counts = Counter(names)  # O(m), not names.count per cable
+            names = [f"{n}_{k}" if counts[n] > 1 else n for k, n in enumerate(names)]
         fields: dict[str, object] = {k: getattr(self, k)[idx] for k in PER_CABLE_FIELDS}
         fields["cable_names"] = tuple(names)
         fields.update(changes)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import re
 import warnings
+from collections import Counter
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -19,6 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from cablerobot._validation import format_location
 from cablerobot.errors import ModelError
+from cablerobot.model.limits import shorten, text_problem
 from cablerobot.model.obstacles import BoxObstacle, MeshObstacle, Obstacle, TriangleMesh, read_mesh_file
 from cablerobot.model.plausibility import robot_warnings
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
@@ -32,6 +34,7 @@ __all__ = [
     "RobotFile",
     "default_gravity",
     "defaults_text",
+    "duplicate_anchor_pair",
     "relocate_error",
     "robot_from_dict",
     "robot_to_dict",
@@ -43,6 +46,7 @@ FORMAT = "cablerobot-robot/1"
 ORTHONORMAL_TOL = 1e-6
 #: two cables whose frame anchors and platform anchors are both closer than this (m) are the same cable
 DUPLICATE_TOL = 1e-9
+_EYE3 = np.eye(3)
 
 #: motion patterns whose file vectors (anchors, centre of gravity) have 2 entries: the world x-y plane
 _PLANAR = ("1R2T", "2T")
@@ -359,11 +363,117 @@ def _obstacles(source: str, spec: RobotFile, base_dir: Path, dim: int) -> tuple[
             fields = (f"{p}.mesh", f"{p}.offset", f"{p}.vertices", f"{p}.faces")
             mesh = _mesh_entry(source, fields, base_dir, ob.mesh, ob.scale, ob.offset, ob.vertices, ob.faces)
             out.append(MeshObstacle(name, mesh))
-    names = [o.name for o in out]
-    if len(set(names)) != len(names):
-        dup = next(nm for nm in names if names.count(nm) > 1)
+    dup = _first_repeated([o.name for o in out])
+    if dup is not None:
         raise _fail(source, "obstacles", f"obstacle names must be unique, {dup!r} appears twice")
     return tuple(out)
+
+
+def _first_repeated(names: list[str]) -> str | None:
+    """The first name of ``names`` (in order) that appears more than once, or None; O(m)."""
+    counts = Counter(names)
+    return next((nm for nm in names if counts[nm] > 1), None)
+
+
+def _check_names(source: str, spec: RobotFile) -> None:
+    """Refuse over-long names and names with control or bidi characters (:mod:`cablerobot.model.limits`)."""
+    fields: list[tuple[str, str | None, bool]] = [
+        ("name", spec.name, False), ("description", spec.description, True)
+    ]
+    fields += [(f"cables[{i}].name", c.name, False) for i, c in enumerate(spec.cables)]
+    fields += [(f"obstacles[{j}].name", ob.name, False) for j, ob in enumerate(spec.obstacles)]
+    for path, value, is_description in fields:
+        if value is not None:
+            problem = text_problem(value, description=is_description)
+            if problem is not None:
+                raise _fail(source, path, problem)
+
+
+def duplicate_anchor_pair(
+    frame_anchors: np.ndarray, platform_anchors: np.ndarray, tol: float = DUPLICATE_TOL
+) -> tuple[int, int] | None:
+    """The first pair of cables whose frame anchors and platform anchors are both within ``tol``.
+
+    "First": ``i`` is the smallest row that has such a partner, ``j > i`` its smallest partner (the
+    order in which a scan of the full ``m x m`` distance matrices finds them). Distances are the
+    Euclidean norms of the anchor differences, compared with ``<= tol``.
+
+    O(m log m) time and O(m) memory: exact duplicates are grouped by a lexicographic sort, and the
+    distinct points are searched with a k-d tree in the 6-D space of both anchors (a pair within
+    ``tol`` in both lies within ``sqrt(2) tol`` there); every candidate pair is then tested with
+    the two separate norms.
+
+    Parameters
+    ----------
+    frame_anchors, platform_anchors : (m, 3) arrays
+    tol : float
+
+    Returns
+    -------
+    (i, j) or None
+
+    Examples
+    --------
+    >>> a = np.array([[0.0, 0, 0], [1, 0, 0], [0, 0, 0], [1, 0, 0]])
+    >>> b = np.array([[0.0, 0, 0], [0, 0, 0], [0, 0, 1], [0, 0, 1e-10]])
+    >>> duplicate_anchor_pair(a, b)
+    (1, 3)
+    >>> duplicate_anchor_pair(a[:3], b[:3]) is None
+    True
+    """
+    fa = np.asarray(frame_anchors, dtype=float)
+    pa = np.asarray(platform_anchors, dtype=float)
+    m = len(fa)
+    if m < 2:
+        return None
+    pts = np.hstack([fa.reshape(m, -1), pa.reshape(m, -1)])
+    d = fa.reshape(m, -1).shape[1]
+    # exact duplicates: a stable lexicographic sort keeps each group's members in ascending row order
+    order = np.lexsort(pts.T[::-1])
+    srt = pts[order]
+    new = np.ones(m, dtype=bool)
+    new[1:] = np.any(srt[1:] != srt[:-1], axis=1)
+    starts = np.flatnonzero(new)
+    counts = np.diff(np.append(starts, m))
+    first = order[starts]  # smallest row of each group
+    second = np.where(counts > 1, order[np.minimum(starts + 1, m - 1)], m)  # its next row (m: none)
+    reps = srt[starts]
+    nu = len(reps)
+
+    def near(g: np.ndarray, h: np.ndarray) -> np.ndarray:
+        # the same arithmetic as np.linalg.norm(a[:, None, :] - a[None, :, :], axis=-1) <= tol
+        df = np.linalg.norm(reps[g, :d] - reps[h, :d], axis=-1)
+        dp = np.linalg.norm(reps[g, d:] - reps[h, d:], axis=-1)
+        return (df <= tol) & (dp <= tol)
+
+    has_near = np.zeros(nu, dtype=bool)
+    tree = None
+    if nu > 1:
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(reps)
+        radius = 1.5 * tol  # > sqrt(2) tol, with margin for rounding
+        k = min(8, nu)
+        dist, idx = tree.query(reps, k=k, distance_upper_bound=radius)
+        dist, idx = dist.reshape(nu, k), idx.reshape(nu, k)
+        rows = np.arange(nu)[:, None]
+        cand = np.isfinite(dist) & (idx != rows)
+        g, slot = np.nonzero(cand)
+        ok = near(g, idx[g, slot])
+        has_near[g[ok]] = True
+        # a row with all k slots filled may have more candidates than it shows: search its whole ball
+        for row in np.flatnonzero(np.isfinite(dist).all(axis=1) & ~has_near):
+            hs = np.array([h for h in tree.query_ball_point(reps[row], radius) if h != row], dtype=np.intp)
+            has_near[row] = bool(np.any(near(np.full(len(hs), row), hs)))
+    has_partner = has_near | (counts > 1)
+    if not np.any(has_partner):
+        return None
+    g0 = int(np.flatnonzero(has_partner)[np.argmin(first[has_partner])])
+    partners = [int(second[g0])] if counts[g0] > 1 else []
+    if has_near[g0] and tree is not None:
+        hs = np.array([h for h in tree.query_ball_point(reps[g0], 1.5 * tol) if h != g0], dtype=np.intp)
+        partners += [int(x) for x in first[hs[near(np.full(len(hs), g0), hs)]]]
+    return int(first[g0]), min(partners)
 
 
 def robot_from_dict(
@@ -399,8 +509,10 @@ def robot_from_dict(
         err = exc.errors()[0]
         more = f" (and {exc.error_count() - 1} more errors)" if exc.error_count() > 1 else ""
         got = err.get("input")
-        got_s = "" if isinstance(got, dict | list) else f", got {got!r}"
+        shown = shorten(got) if isinstance(got, str) else repr(got)[:80]
+        got_s = "" if isinstance(got, dict | list) else f", got {shown}"
         raise _fail(source, format_location(tuple(err["loc"])), f"{err['msg']}{got_s}{more}") from None
+    _check_names(source, spec)
 
     pattern = spec.motion_pattern
     n = MOTION_PATTERNS[pattern][0]
@@ -450,7 +562,7 @@ def robot_from_dict(
         elif c.pulley_orientation_deg is not None:
             Rm = _rot_deg(_vec(source, f"{p}.pulley_orientation_deg", c.pulley_orientation_deg, 3))
         else:
-            Rm = np.eye(3)
+            Rm = _EYE3  # shared: np.array(rots) below copies
         rots.append(Rm)
         names.append(c.name if c.name is not None else str(i + 1))
         if per["f_min"][-1] >= per["f_max"][-1]:
@@ -458,19 +570,16 @@ def robot_from_dict(
                 source, f"{p}.f_min", f"expected f_min < f_max, got f_min = {per['f_min'][-1]:g} N >= "
                 f"f_max = {per['f_max'][-1]:g} N",
             )
-    if len(set(names)) != m:
-        dup = next(nm for nm in names if names.count(nm) > 1)
+    dup = _first_repeated(names)
+    if dup is not None:
         raise _fail(source, "cables", f"cable names must be unique, {dup!r} appears twice")
     frame_a, plat_a = np.array(frame), np.array(plat)
     # Shared anchors are legal, as in WireX (which checks none): two cables may end in one platform point
     # (IPAnema, CableMasterRobot, EndlessZ) or start from one frame point. Two cables sharing both
-    # anchors are the same cable twice, which is refused.
-    d_frame = np.linalg.norm(frame_a[:, None, :] - frame_a[None, :, :], axis=-1)
-    d_plat = np.linalg.norm(plat_a[:, None, :] - plat_a[None, :, :], axis=-1)
-    same = (d_frame <= DUPLICATE_TOL) & (d_plat <= DUPLICATE_TOL)
-    np.fill_diagonal(same, False)
-    if np.any(same):
-        i, j = sorted(int(k) for k in np.argwhere(same)[0])
+    # anchors are the same cable twice, which is refused (O(m log m), not an m x m matrix).
+    pair = duplicate_anchor_pair(frame_a, plat_a, DUPLICATE_TOL)
+    if pair is not None:
+        i, j = pair
         raise _fail(
             source, f"cables[{j}].frame_anchor", f"duplicate cable: frame anchor {frame_a[j].tolist()} and "
             f"platform anchor {plat_a[j].tolist()} equal those of cables[{i}] (two cables need "

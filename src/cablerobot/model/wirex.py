@@ -62,6 +62,7 @@ import numpy as np
 
 from cablerobot.errors import ModelError
 from cablerobot.model._xml import parse_xml
+from cablerobot.model.limits import text_problem
 from cablerobot.model.robot import MOTION_PATTERNS, Robot
 from cablerobot.model.schema import (
     BUILTIN_DEFAULTS,
@@ -182,6 +183,9 @@ def _winch_types(rd: _Reader, root: ET.Element) -> dict[str, tuple[ET.Element, s
         name = w.get("name")
         if name is None:
             raise rd.fail(f"{path}@name", "attribute required (chains refer to winch types by name)")
+        problem = text_problem(name)
+        if problem is not None:
+            raise rd.fail(f"{path}@name", problem)
         if name in winches:
             raise rd.fail(f"{path}@name", f"winch type {name!r} defined twice")
         winches[name] = (w, f'winch[@name="{name}"]')
@@ -250,6 +254,10 @@ def _chain(
 ) -> dict[str, Any]:
     """One ``<chain>`` as a cable entry; anchors in 3-D (planar robots are projected later)."""
     fp = f"cables[{index}]"
+    for attr in ("id", "winchtype"):
+        problem = None if chain.get(attr) is None else text_problem(chain.get(attr, ""))
+        if problem is not None:
+            raise rd.fail(f"{path}@{attr}", problem)
     base, bpath = rd.child(chain, path, "base")
     plat, ppath = rd.child(chain, path, "platform")
     a = [rd.required(base, bpath, k) for k in _XYZ]
@@ -585,6 +593,7 @@ def robot_from_wirex_bytes(
         "cables": cables,
     }
     rd.origin["name"] = f"{rpath}@name"
+    rd.origin["description"] = f"{rpath}@description"
     rd.origin["motion_pattern"] = f"{rpath}@motionpattern"
     try:
         robot = robot_from_dict(data, source)
