@@ -15,8 +15,9 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "cablerobot"
 #: rank of each subpackage; a module may import only from packages of lower or equal rank. ``deploy``
 #: (the C export, ``cablerobot export-c``) sits on top of the library, below the command line only
 RANK = {
-    "errors": 0, "_validation": 0, "data": 0, "_ccore": 0, "core_c": 0, "model": 1, "kinematics": 2,
-    "statics": 3,
+    "errors": 0, "_validation": 0, "data": 0, "_ccore": 0, "core_c": 0, "atomic": 0, "output_folder": 0,
+    "model": 1, "kinematics": 2,
+    "statics": 3, "motion": 3,
     "analysis": 4, "control": 4, "simulation": 5, "studies": 6, "viz": 6, "deploy": 7, "cli": 8,
 }
 
@@ -61,11 +62,7 @@ def _module_name(path: Path) -> str:
 ALL_MODULES = {_module_name(p): p for p in SRC.rglob("*.py")}
 #: import cycles that are known and still to be broken: each a sorted tuple of its modules. A cycle
 #: not listed fails the test; a listed one that is gone fails it too (remove it from here then)
-KNOWN_CYCLES = {
-    # compute_workspace(out_dir=...) hands over to workspace_run, which builds on workspace, and
-    # chunk_store reads workspace.RESULT_DTYPE (lazily in each case)
-    ("cablerobot.analysis.chunk_store", "cablerobot.analysis.workspace", "cablerobot.analysis.workspace_run"),
-}
+KNOWN_CYCLES: set[tuple[str, ...]] = set()
 
 
 def _module_imports(name: str, path: Path) -> set[str]:

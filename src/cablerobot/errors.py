@@ -14,6 +14,7 @@ __all__ = [
     "PlantDivergedError",
     "PoseError",
     "ScenarioError",
+    "SchedulerError",
 ]
 
 
@@ -46,3 +47,28 @@ class InfeasibleError(CableRobotError, RuntimeError):
 
 class ScenarioError(CableRobotError, ValueError):
     """A simulation scenario or study input is invalid (names the field path)."""
+
+
+class SchedulerError(CableRobotError, ConnectionError):
+    """A Dask scheduler cannot be reached or used, or a run on it failed (one line naming the address).
+
+    Raised by :mod:`cablerobot.analysis.cluster` (also importable as
+    ``cablerobot.analysis.workspace.SchedulerError``).
+
+    Attributes
+    ----------
+    address : str or None
+        The scheduler's address (set for a failed run).
+    run_dir : Path or None
+        The run folder of a failed run.
+    saved, total : int or None
+        Chunks saved in ``run_dir`` and chunks of the run (None without a run folder).
+    reason : BaseException or None
+        What the failed run raised.
+    """
+
+    address: str | None = None
+    run_dir: object | None = None
+    saved: int | None = None
+    total: int | None = None
+    reason: BaseException | None = None

@@ -88,27 +88,35 @@ from typing import Any, Literal
 
 import numpy as np
 
+from cablerobot.analysis.cluster import (  # the cluster code lives there; re-exported for compatibility
+    DEFAULT_CONNECT_TIMEOUT,
+    SchedulerError,  # noqa: F401 - importable from here as before
+    client_address,
+    close_client,
+    connect_scheduler,
+    dask_errors,
+)
 from cablerobot.analysis.energy import copper_losses
 from cablerobot.analysis.stiffness import stiffness_matrix_from_geometry
 from cablerobot.analysis.stiffness_figures import translational_stiffness
+from cablerobot.analysis.workspace_dtypes import RESULT_DTYPE
 from cablerobot.analysis.workspace_grid import WorkspaceGrid
-from cablerobot.errors import CableRobotError, PoseError, ScenarioError
+from cablerobot.errors import PoseError, ScenarioError
 from cablerobot.kinematics import cable_geometry, structure_matrix_from_geometry
 from cablerobot.kinematics.poses import check_poses
 from cablerobot.model.robot import Robot
 
+# RESULT_DTYPE, SchedulerError and connect_scheduler are importable from here as before; they are documented
+# where they are defined (analysis/workspace_dtypes.py, errors.py, analysis/cluster.py)
 __all__ = [
     "DEFAULT_CHUNK",
     "DEFAULT_MAX_MEMORY",
     "DEFAULT_RETRIES",
     "KINDS",
-    "RESULT_DTYPE",
     "LocalScheduler",
-    "SchedulerError",
     "WorkspaceEstimate",
     "WorkspaceResult",
     "compute_workspace",
-    "connect_scheduler",
     "estimate_workspace",
     "evaluate_poses",
     "format_bytes",
@@ -117,12 +125,12 @@ __all__ = [
 
 #: poses per Dask task (large enough to amortise Python overhead, small enough for a progress bar)
 DEFAULT_CHUNK = 4096
-#: seconds to wait for a scheduler given by address
-DEFAULT_CONNECT_TIMEOUT = 10.0
+# DEFAULT_CONNECT_TIMEOUT (10 s, the whole handshake with a scheduler given by address), SchedulerError and
+# connect_scheduler live in analysis/cluster.py (connection, security, one-line errors)
 #: default memory budget of the ``workspace`` command (bytes): larger runs need an explicit go-ahead
 DEFAULT_MAX_MEMORY = 2e9
-#: dtype of the grid-sized value arrays kept (margin, stiffness, power, forces)
-RESULT_DTYPE = np.float32
+# RESULT_DTYPE (float32), the dtype of the grid-sized value arrays kept (margin, stiffness, power,
+# forces), lives in analysis/workspace_dtypes.py: the run store below this module needs it too
 #: chunks submitted at a time per worker (bounds the results in flight)
 CHUNKS_IN_FLIGHT_PER_WORKER = 4
 #: Dask retries of a chunk whose task raised (a lost worker's tasks are recomputed regardless)
@@ -136,10 +144,6 @@ LocalScheduler = Literal["threads", "sync"]
 _LOCAL = ("threads", "sync")
 
 ProgressFn = Callable[[int], None]
-
-
-class SchedulerError(CableRobotError, ConnectionError):
-    """A Dask scheduler cannot be reached (names the address)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -498,42 +502,6 @@ def _geometry_subset(geo: Any, idx: np.ndarray) -> Any:
     return dataclasses.replace(geo, **{f.name: getattr(geo, f.name)[idx] for f in dataclasses.fields(geo)})
 
 
-def connect_scheduler(address: str, timeout: float = DEFAULT_CONNECT_TIMEOUT) -> Any:
-    """Connect to a running Dask scheduler.
-
-    Parameters
-    ----------
-    address : str
-        Scheduler address, e.g. ``"tcp://127.0.0.1:8786"``.
-    timeout : float, s
-
-    Returns
-    -------
-    distributed.Client
-
-    Raises
-    ------
-    ImportError
-        If ``distributed`` is not installed (extra ``cablerobot[distributed]``).
-    SchedulerError
-        If the scheduler cannot be reached within ``timeout``.
-    """
-    try:
-        import distributed
-    except ImportError as exc:  # pragma: no cover - depends on the environment
-        raise ImportError(
-            "--scheduler needs the 'distributed' package: pip install 'cablerobot[distributed]'"
-        ) from exc
-    try:
-        return distributed.Client(address, timeout=timeout, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as exc:
-        msg = " ".join(str(exc).split()) or type(exc).__name__
-        raise SchedulerError(
-            f"cannot reach the Dask scheduler at {address!r} within {timeout:g} s: {msg}"
-        ) from exc
-
-
-
 def result_bytes_per_pose(robot: Robot, n_etas: int, keep_forces: bool = True, verify: bool = False,
                           kind: str = "feasible", interference: float | None = None) -> int:
     """Bytes of the grid-sized result arrays per pose (the floor of the memory a run needs).
@@ -689,12 +657,18 @@ def estimate_workspace(
     wrench_set: Any = None,
     interference: float | None = None,
     streamed: bool = False,
+    mesh: bool = False,
+    figures: bool = False,
 ) -> WorkspaceEstimate:
     """Estimate time and peak memory of :func:`compute_workspace` from a timed probe.
 
     The probe evaluates up to ``probe_poses`` poses spread evenly over the grid
     (once to warm up, once timed, once under :mod:`tracemalloc` for the working
-    memory of a chunk).
+    memory of a chunk). With ``mesh`` or ``figures`` (what ``cablerobot workspace`` writes after
+    the run) the estimate also counts the hull meshes and the figures
+    (:func:`workspace_output_bytes`) and, for a streamed run, the memory-mapped results they and
+    the exports read back (their pages count in the resident memory): the peak then bounds the
+    whole command (:attr:`WorkspaceEstimate.peak_bytes` of the returned estimate).
 
     Parameters
     ----------
@@ -715,10 +689,15 @@ def estimate_workspace(
         The run streams to a run folder (``compute_workspace(..., out_dir=...)``): the
         result arrays are memory-mapped files and the peak memory is bounded by the chunks
         in flight plus the bool masks of the summary (:attr:`WorkspaceEstimate.streamed`).
+    mesh, figures : bool
+        The hull meshes (marching cubes, STL and PLY: ``save_workspace_geometry``) and the
+        figures (``save_workspace_figures``, the sections) are made after the run.
 
     Returns
     -------
     WorkspaceEstimate
+        With ``mesh`` or ``figures``: one that counts them too (``mesh_bytes``, ``figure_bytes``,
+        ``read_bytes``; see :func:`workspace_output_bytes`).
     """
     import tracemalloc
 
@@ -766,12 +745,96 @@ def estimate_workspace(
     # float64 results of one finished chunk waiting to be copied into the compact arrays
     part = size * (1 + etas.size * (1 + 8 * (3 + (robot.m if keep_forces else 0))))
     working = per_chunk * min(w, chunks) + part * min(chunks, CHUNKS_IN_FLIGHT_PER_WORKER * w)
-    return WorkspaceEstimate(
-        poses=total, chunks=chunks, chunk=chunk, etas=int(etas.size), workers=w,
-        seconds=per_pose * total / speedup, probe_poses=int(probe.shape[0]), speedup=speedup,
-        result_bytes=result_bytes_per_pose(robot, etas.size, keep_forces, verify, kind, clearance) * total,
-        working_bytes=int(working), keep_forces=keep_forces, base_bytes=_process_peak_bytes(),
-        streamed=bool(streamed), mask_bytes=int(streamed) * (2 * int(etas.size) + 1) * total)
+    kw_est = {
+        "poses": total, "chunks": chunks, "chunk": chunk, "etas": int(etas.size), "workers": w,
+        "seconds": per_pose * total / speedup, "probe_poses": int(probe.shape[0]), "speedup": speedup,
+        "result_bytes": result_bytes_per_pose(robot, etas.size, keep_forces, verify, kind, clearance) * total,
+        "working_bytes": int(working), "keep_forces": keep_forces, "base_bytes": _process_peak_bytes(),
+        "streamed": bool(streamed), "mask_bytes": int(streamed) * (2 * int(etas.size) + 1) * total,
+    }
+    if not (mesh or figures):
+        return WorkspaceEstimate(**kw_est)
+    mesh_b, fig_b = workspace_output_bytes(grid, int(etas.size), mesh=mesh, figures=figures)
+    return _OutputsEstimate(**kw_est, mesh_bytes=mesh_b, figure_bytes=fig_b,
+                            read_bytes=kw_est["result_bytes"] if streamed else 0)
+
+
+#: the hull meshes: scikit-image and trimesh imported (resident memory; measured 22 MB), bytes
+MESH_IMPORT_BYTES = 25_000_000
+#: the mesh per grid position: the padded float32 mask and the bool masks it is made from, bytes
+MESH_BYTES_PER_POSITION = 16
+#: the mesh per triangle: marching cubes' vertices and faces, trimesh's volume, area, watertightness
+#: and bodies, the STL/PLY bytes (measured: about 680), bytes
+MESH_BYTES_PER_FACE = 800
+#: triangles of a hull, at most about: this many per cell face of the grid box's surface (a compact
+#: region as large as the grid; a ragged one has more)
+MESH_FACES_PER_BOX_CELL = 4
+#: the figures: matplotlib imported (measured 21 MB) and one canvas drawn at a time (10 MB), bytes
+FIGURE_BYTES = 40_000_000
+#: the figures per pose: the slices' values and colour masks, bytes
+FIGURE_BYTES_PER_POSE = 16
+
+
+def workspace_output_bytes(grid: WorkspaceGrid, etas: int, *, mesh: bool = True,
+                           figures: bool = True) -> tuple[int, int]:  # fmt: skip
+    """Memory of the hull meshes and of the figures that ``cablerobot workspace`` makes after a run
+    of ``grid`` (bytes each; 0 for what is not made).
+
+    The mesh (3-D grids: one marching-cubes surface at a time, per eta and orientation):
+    :data:`MESH_IMPORT_BYTES` plus :data:`MESH_BYTES_PER_POSITION` per grid position plus
+    :data:`MESH_BYTES_PER_FACE` per triangle, the triangles bounded by :data:`MESH_FACES_PER_BOX_CELL`
+    per cell face of the grid box's surface (2-D and 1-D grids: outlines, per position only). The
+    figures: :data:`FIGURE_BYTES` plus :data:`FIGURE_BYTES_PER_POSE` per pose. ``etas`` does not
+    change them (one eta after the other).
+
+    Examples
+    --------
+    >>> from cablerobot import load_robot
+    >>> g = WorkspaceGrid.from_bounds(load_robot("copacabana"), [(-0.5, 0.5, 10)] * 2 + [(0.5, 1.5, 10)])
+    >>> workspace_output_bytes(g, 1)
+    (26936000, 40016000)
+    """
+    del etas  # one eta after the other: the peak is one eta's
+    sizes = [int(a.size) for a in grid.axes]
+    positions = int(np.prod(sizes))
+    mesh_b = 0
+    if mesh:
+        active = [k for k in sizes if k > 1]
+        faces = 0
+        if len(active) == 3:
+            kx, ky, kz = active
+            faces = MESH_FACES_PER_BOX_CELL * 2 * (kx * ky + ky * kz + kx * kz)
+        mesh_b = MESH_IMPORT_BYTES + MESH_BYTES_PER_POSITION * positions + MESH_BYTES_PER_FACE * faces
+    fig_b = FIGURE_BYTES + FIGURE_BYTES_PER_POSE * grid.size if figures else 0
+    return int(mesh_b), int(fig_b)
+
+
+@dataclass(frozen=True)
+class _OutputsEstimate(WorkspaceEstimate):
+    """A :class:`WorkspaceEstimate` of the whole ``workspace`` command: the run plus the hull meshes
+    (``mesh_bytes``), the figures (``figure_bytes``) and, for a streamed run, the memory-mapped results
+    read back by them, the summary and the exports (``read_bytes``: their pages count in the resident
+    memory). These stay: the libraries imported for them and the pages read."""
+
+    mesh_bytes: int = 0
+    figure_bytes: int = 0
+    read_bytes: int = 0
+
+    @property
+    def peak_bytes(self) -> int:
+        """:attr:`WorkspaceEstimate.peak_bytes` plus the meshes, figures and results read back."""
+        return super().peak_bytes + self.mesh_bytes + self.figure_bytes + self.read_bytes
+
+    def describe(self) -> str:
+        """One line for the user (:meth:`WorkspaceEstimate.describe`, with the meshes and figures)."""
+        line = super().describe()
+        extra = [f"{name} {format_bytes(v)}" for name, v in (
+            ("mesh", self.mesh_bytes), ("figures", self.figure_bytes), ("results read back", self.read_bytes))
+            if v]  # fmt: skip
+        so_far = f"; process so far {format_bytes(self.base_bytes)})"
+        if not extra or so_far not in line:
+            return line
+        return line.replace(so_far, "; " + "; ".join(extra) + so_far)
 
 
 def _kind_kwargs(kind: str, ws: Any, clearance: float | None) -> dict[str, Any]:
@@ -867,7 +930,8 @@ def compute_workspace(
     progress : callable, optional
         Called with the number of chunks just finished (for a progress bar).
     connect_timeout : float, s
-        How long to wait for a scheduler given by address.
+        Deadline for the whole handshake with a scheduler given by address
+        (:func:`~cablerobot.analysis.cluster.connect_scheduler`).
     keep_forces : bool
         Keep the cable forces per pose (``m`` float32 values per pose and eta;
         ``result.forces`` is None without them).
@@ -906,7 +970,10 @@ def compute_workspace(
         ``out_dir``: a folder holding another run (resume) or a run without
         ``resume``/``force``.
     SchedulerError
-        If ``client`` is an address that cannot be reached.
+        If ``client`` is an address that cannot be reached within ``connect_timeout`` (or is no
+        Dask scheduler), or the run on the cluster fails (scheduler lost, a task failed on a
+        worker): one line naming the address and, with ``out_dir``, the chunks saved there and
+        that ``resume=True`` continues (:mod:`cablerobot.analysis.cluster`).
     WorkspaceInterrupted
         With ``out_dir``, on Ctrl-C (a ``KeyboardInterrupt``; the folder stays resumable).
     """
@@ -920,12 +987,22 @@ def compute_workspace(
     lo, hi = _limits(robot, f_min, f_max)
     total = grid.size
     if out_dir is not None:
-        return _streamed(robot, grid, requested, out_dir, kind, ws, clearance, resume=resume, force=force,
-                         chunk=chunk, client=client,
-                         num_workers=1 if scheduler == "sync" and client is None else num_workers,
-                         progress=progress, progress_poses=progress_poses, retries=retries,
-                         connect_timeout=connect_timeout, payload_mass=pm, payload_cog=pc, f_min=lo,
-                         f_max=hi, verify=verify, keep_forces=keep_forces)
+        options = {"resume": resume, "force": force, "chunk": chunk,
+                   "num_workers": 1 if scheduler == "sync" and client is None else num_workers,
+                   "progress": progress, "progress_poses": progress_poses, "retries": retries,
+                   "connect_timeout": connect_timeout, "payload_mass": pm, "payload_cog": pc, "f_min": lo,
+                   "f_max": hi, "verify": verify, "keep_forces": keep_forces}
+        if client is None:
+            return _streamed(robot, grid, requested, out_dir, kind, ws, clearance, client=None, **options)
+        own = isinstance(client, str)  # connected and closed here: a hard deadline, a short close
+        cl = connect_scheduler(client, connect_timeout) if own else client
+        try:
+            # a lost scheduler or a failed task: one line naming the address and the chunks saved
+            with dask_errors(client if own else client_address(cl), run_dir=out_dir):
+                return _streamed(robot, grid, requested, out_dir, kind, ws, clearance, client=cl, **options)
+        finally:
+            if own:
+                close_client(cl)
     need = result_bytes_per_pose(robot, etas.size, keep_forces, verify, kind, clearance) * total
     if max_memory is not None and need > max_memory:
         raise ScenarioError(
@@ -947,16 +1024,31 @@ def compute_workspace(
         own = isinstance(client, str)
         cl = connect_scheduler(client, connect_timeout) if own else client
         try:
-            _run_distributed(cl, robot, grid, ranges, etas, kwargs, progress, store, retries)
-            info["scheduler"] = str(cl.scheduler.address) if getattr(cl, "scheduler", None) else "distributed"
-            info["workers"] = len(cl.scheduler_info().get("workers", {}))
+            with dask_errors(client if own else client_address(cl)):  # one line naming the address
+                _run_distributed(cl, robot, grid, ranges, etas, kwargs, progress, store, retries)
+                info["scheduler"] = str(cl.scheduler.address) if getattr(cl, "scheduler", None) \
+                    else "distributed"
+                info["workers"] = len(cl.scheduler_info().get("workers", {}))
         finally:
             if own:
-                cl.close()
+                close_client(cl)
     res = store.result(etas, pm, pc, lo, hi, info)
     import dataclasses
 
     return dataclasses.replace(res, kind=kind, wrench_set=None if ws is None else ws.vertices.copy())
+
+
+#: the streamed runner behind ``compute_workspace(out_dir=...)``:
+#: :func:`~cablerobot.analysis.workspace_run.run_workspace`, which registers itself when its module is
+#: imported (``cablerobot.analysis`` imports it). That module imports this one, so this one does not
+#: import it: the imports go one way (chunk_store <- workspace <- workspace_run).
+_STREAMED_RUNNER: Callable[..., WorkspaceResult] | None = None
+
+
+def _register_streamed_runner(runner: Callable[..., WorkspaceResult]) -> None:
+    """Set the function :func:`compute_workspace` calls with ``out_dir`` (see :data:`_STREAMED_RUNNER`)."""
+    global _STREAMED_RUNNER
+    _STREAMED_RUNNER = runner
 
 
 def _streamed(robot: Robot, grid: WorkspaceGrid, etas: np.ndarray, out_dir: Any, kind: str, ws: Any,
@@ -964,8 +1056,10 @@ def _streamed(robot: Robot, grid: WorkspaceGrid, etas: np.ndarray, out_dir: Any,
     """:func:`compute_workspace` with ``out_dir``: :func:`run_workspace` plus the fields it leaves out."""
     import dataclasses
 
-    from cablerobot.analysis.workspace_run import run_workspace
-
+    run_workspace = _STREAMED_RUNNER
+    if run_workspace is None:  # pragma: no cover - importing cablerobot.analysis registers it
+        raise RuntimeError("compute_workspace(out_dir=...) needs cablerobot.analysis.workspace_run "
+                           "imported (import cablerobot.analysis)")
     with warnings.catch_warnings():  # compute_workspace has warned already (m = n)
         warnings.filterwarnings("ignore", message=".*has no redundancy.*", category=UserWarning)
         res = run_workspace(robot, grid, etas, out_dir, **options, **_kind_kwargs(kind, ws, clearance))

@@ -50,6 +50,7 @@ from typing import Any
 
 import numpy as np
 
+from cablerobot.atomic import atomic_write_bytes
 from cablerobot.errors import CableRobotError
 
 __all__ = [
@@ -217,7 +218,7 @@ class WorkspaceMesh:
         if self.empty:
             raise ValueError(f"mesh file {str(p)!r}: {self.note or EMPTY_NOTE}; nothing to write")
         data = self.to_trimesh().export(file_type=kind)
-        p.write_bytes(data if isinstance(data, bytes) else str(data).encode())
+        atomic_write_bytes(p, data if isinstance(data, bytes) else str(data).encode())
         return p
 
 

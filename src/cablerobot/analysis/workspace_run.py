@@ -41,6 +41,15 @@ where unknown),
 evaluation that :class:`~cablerobot.analysis.workspace.WorkspaceResult` has no
 field for are listed in ``info["extra_arrays"]`` (name -> ``.npy`` path).
 
+The run folder trusts nothing it did not create (:mod:`~cablerobot.analysis.chunk_store`): no
+symbolic link in it is followed (the folder, its files, ``chunks/``, ``arrays/`` and every file in
+them; refused with one line, with ``resume`` and ``force`` alike), every log record must name the
+file of its own chunk, and a full disk is one :class:`OSError` naming the file and saying that
+``resume=True`` continues once space is freed. The modules import one way: the store
+(``chunk_store``) at the bottom, the engine (``workspace``) above it, this module on top
+(:func:`~cablerobot.analysis.workspace.compute_workspace` reaches :func:`run_workspace` through
+the runner this module registers, not an import).
+
 Once the arrays are assembled, ``result.json`` (written atomically, last) records
 what rebuilds the result without the robot file (grid axes and orientations,
 etas, limits, payload, kind, wrench-set vertices, interference clearance,
@@ -60,13 +69,23 @@ from typing import Any
 
 import numpy as np
 
-from cablerobot.analysis.chunk_store import CHUNK_FORMAT, ChunkStore, canonical_json, compact
+from cablerobot.analysis.chunk_store import (
+    CHUNK_FORMAT,
+    DISK_FULL_ERRNOS,
+    ChunkStore,
+    canonical_json,
+    compact,
+    create_npy,
+    disk_full_error,
+    open_npy,
+    read_file,
+    refuse_link,
+)
 from cablerobot.analysis.workspace import (
     CHUNKS_IN_FLIGHT_PER_WORKER,
     DEFAULT_CHUNK,
     DEFAULT_CONNECT_TIMEOUT,
     DEFAULT_RETRIES,
-    RESULT_DTYPE,
     WorkspaceResult,
     _check_chunk,
     _default_workers,
@@ -75,8 +94,10 @@ from cablerobot.analysis.workspace import (
     _evaluate_range,
     _limits,
     _payload,
+    _register_streamed_runner,
     connect_scheduler,
 )
+from cablerobot.analysis.workspace_dtypes import RESULT_DTYPE
 from cablerobot.analysis.workspace_grid import WorkspaceGrid
 from cablerobot.model.robot import Robot
 
@@ -214,7 +235,12 @@ def run_workspace(
     WorkspaceInterrupted
         On Ctrl-C or ``stop_after`` (the folder stays resumable).
     ScenarioError
-        A folder holding a run without ``resume``/``force``; a run key that differs on resume.
+        A folder holding a run without ``resume``/``force``; a run key that differs on resume;
+        a symbolic link in the run folder
+        (:class:`~cablerobot.analysis.chunk_store.SymlinkRefusedError`, nothing written).
+    OSError
+        A full disk: one line naming the file, the chunks saved and that ``resume`` continues
+        once space is freed (:func:`~cablerobot.analysis.chunk_store.disk_full_error`).
     ValueError
         Bad etas, limits, payload or chunk.
     SchedulerError
@@ -258,16 +284,20 @@ def run_workspace(
                 info["scheduler"], info["workers"] = "threads", w
                 _run_threads(store, robot, grid, etas, kwargs, todo, w, step, stop_after, info)
             else:
+                from cablerobot.analysis.cluster import client_address, close_client, dask_errors
+
                 own = isinstance(client, str)
                 cl = connect_scheduler(client, connect_timeout) if own else client
                 try:
                     info["scheduler"] = str(cl.scheduler.address) if getattr(cl, "scheduler", None) \
                         else "distributed"
-                    _run_dask(store, cl, robot, grid, etas, kwargs, todo, step, stop_after, retries, info)
-                    info["workers"] = len(cl.scheduler_info().get("workers", {}))
+                    # a lost scheduler or a failed task: one line with the saved chunks and --resume
+                    with dask_errors(client if own else client_address(cl), run_dir=store.root):
+                        _run_dask(store, cl, robot, grid, etas, kwargs, todo, step, stop_after, retries, info)
+                        info["workers"] = len(cl.scheduler_info().get("workers", {}))
                 finally:
                     if own:
-                        cl.close()
+                        close_client(cl)
             info["seconds_compute"] = time.perf_counter() - t0
             t1 = time.perf_counter()
             arrays = _assemble(store, grid)
@@ -276,6 +306,10 @@ def run_workspace(
             if isinstance(exc, WorkspaceInterrupted):
                 raise
             raise WorkspaceInterrupted(store.root, len(store.records), len(ranges)) from exc
+        except OSError as exc:
+            if exc.errno not in DISK_FULL_ERRNOS:
+                raise
+            raise disk_full_error(exc, len(store.records), len(ranges), store.root) from None
         poses_done = sum(b - a for a, b in (ranges[i] for i in todo))
         info["poses_computed"] = poses_done
         info["poses_per_second"] = poses_done / info["seconds_compute"] if poses_done else None
@@ -284,8 +318,11 @@ def run_workspace(
                                     if all(math.isfinite(s) for s in task_s) else None)
         kind, _, clearance = _kind_of(kwargs)
         info["kind"], info["interference_clearance"] = kind, clearance
-        store.write_result(_describe_result(robot, grid, requested, etas, pm, pc, lo, hi, kwargs, arrays,
-                                            info, store.run_key))
+        try:
+            store.write_result(_describe_result(robot, grid, requested, etas, pm, pc, lo, hi, kwargs,
+                                                arrays, info, store.run_key))
+        except OSError as exc:
+            raise disk_full_error(exc, len(store.records), len(ranges), store.root) from None
     finally:
         store.close()
     return _result(grid, etas, pm, pc, lo, hi, arrays, kwargs, info)
@@ -333,7 +370,7 @@ def _run_folder(path: str | Path) -> Path:
 
     p = Path(path)
     for root in (p, p / RUN_SUBDIR):
-        if (root / MANIFEST).is_file():
+        if os.path.lexists(root / MANIFEST):  # a link is found here and refused by read_run
             return root
     if not p.exists():
         raise ScenarioError(f"{p}: no such folder (expected a workspace run folder or an output folder of "
@@ -387,14 +424,16 @@ def open_workspace_run(path: str | Path) -> WorkspaceResult:
         raise ScenarioError(f"{root}: incomplete workspace run: {missing} of {total} chunks missing; "
                             f"to finish it, {resume}")
     rpath = root / RESULT
-    if not rpath.is_file():
+    if refuse_link(rpath, "file") is None:
         raise ScenarioError(f"{root}: no {RESULT} (written by an older version of cablerobot, or interrupted "
                             f"while assembling the arrays); rerun: {resume}, which reuses every chunk "
                             f"(--force instead if another cablerobot version wrote them)")
     import json
 
     try:
-        d = json.loads(rpath.read_text(encoding="utf-8"))
+        d = json.loads(read_file(rpath).decode("utf-8"))
+        if not isinstance(d, dict):
+            raise ValueError(f"a JSON {type(d).__name__}, expected an object")
         if d.get("format") != RESULT_FORMAT:
             raise ValueError(f"format {d.get('format')!r}, expected {RESULT_FORMAT}")
         if d.get("run_key") != manifest.get("run_key"):
@@ -404,16 +443,22 @@ def open_workspace_run(path: str | Path) -> WorkspaceResult:
         ori = np.asarray(g["orientations"], dtype=float).reshape(int(g["shape"][0]), -1)
         layout = d["arrays"]
         info = dict(d["info"])
-    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
-        raise ScenarioError(f"{rpath}: unreadable ({exc}); {resume} to write it again") from None
+    except ScenarioError:
+        raise
+    except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError, RecursionError) as exc:
+        why = "nested too deeply" if isinstance(exc, RecursionError) else str(exc)
+        raise ScenarioError(f"{rpath}: corrupt or unreadable ({why}); {resume} to write it again") from None
     for a in (*axes, ori):
         a.setflags(write=False)
     grid = WorkspaceGrid(axes, ori)
     arrays: dict[str, np.ndarray] = {}
+    refuse_link(root / "arrays", "dir")
     for name, spec in layout.items():
         f = root / "arrays" / f"{name}.npy"
         try:
-            arr = np.load(f, mmap_mode="r", allow_pickle=False)
+            arr = open_npy(f)
+        except ScenarioError:
+            raise
         except (OSError, ValueError) as exc:
             raise ScenarioError(f"{f}: cannot read it ({exc}); the arrays are not assembled: "
                                 f"{resume}") from None
@@ -545,9 +590,12 @@ def _check_worker_versions(client: Any) -> None:
 
 def _assemble(store: ChunkStore, grid: WorkspaceGrid) -> dict[str, np.ndarray]:
     """Stream the chunk files into grid-shaped ``.npy`` files; read-only memory maps of them."""
+    import uuid
+
+    from cablerobot.atomic import TMP_SUFFIX, fsync_dir
+
     G, N = tuple(grid.shape), grid.size
-    out_dir = store.array_dir
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = store.make_array_dir()
     first = store.load(0)
     layout: dict[str, tuple[tuple[int, ...], tuple[int, ...], np.dtype]] = {}
     files: dict[str, Any] = {}
@@ -558,11 +606,9 @@ def _assemble(store: ChunkStore, grid: WorkspaceGrid) -> dict[str, np.ndarray]:
             ax = pose_axis(name, a.ndim)
             lead, trail = tuple(a.shape[:ax]), tuple(a.shape[ax + 1:])
             layout[name] = (lead, trail, a.dtype)
-            tmp[name] = out_dir / f".{name}.npy.tmp-{os.getpid()}"
-            mm = np.lib.format.open_memmap(tmp[name], mode="w+", dtype=a.dtype, shape=lead + G + trail)
-            offsets[name] = int(mm.offset)
-            del mm  # the header and the file size are in place; fill with positioned writes
-            files[name] = open(tmp[name], "r+b", buffering=0)  # closed below
+            # a new file (O_EXCL, O_NOFOLLOW) under a temporary name, renamed into place when complete
+            tmp[name] = out_dir / f".{name}.{uuid.uuid4().hex[:10]}{TMP_SUFFIX}.npy"
+            files[name], offsets[name] = create_npy(tmp[name], a.dtype, lead + G + trail)  # closed below
         for i, (a0, b0) in enumerate(store.ranges):
             part = first if i == 0 else store.load(i)
             if set(part) != set(layout):
@@ -576,19 +622,28 @@ def _assemble(store: ChunkStore, grid: WorkspaceGrid) -> dict[str, np.ndarray]:
                 L, T = math.prod(lead), math.prod(trail)
                 flat = np.ascontiguousarray(arr).reshape(L, n * T)
                 fh, off, size = files[name], offsets[name], dt.itemsize
-                for j in range(L):
-                    fh.seek(off + (j * N + a0) * T * size)
-                    fh.write(memoryview(flat[j]).cast("B"))
+                try:
+                    for j in range(L):
+                        fh.seek(off + (j * N + a0) * T * size)
+                        view = memoryview(flat[j]).cast("B")
+                        while view:
+                            view = view[fh.write(view):]
+                except OSError as exc:  # e.g. no space left: name the array file
+                    raise OSError(exc.errno, exc.strerror or str(exc), str(out_dir / f"{name}.npy")) from None
         for name, fh in files.items():
+            if store.fsync:
+                os.fsync(fh.fileno())
             fh.close()
-            os.replace(tmp[name], out_dir / f"{name}.npy")
+            os.replace(tmp[name], out_dir / f"{name}.npy")  # replaces a name, never writes through a link
         files = {}
+        if store.fsync:
+            fsync_dir(out_dir)
     finally:
         for fh in files.values():
             fh.close()
         for p in tmp.values():
             p.unlink(missing_ok=True)
-    return {name: np.load(out_dir / f"{name}.npy", mmap_mode="r") for name in layout}
+    return {name: open_npy(out_dir / f"{name}.npy") for name in layout}
 
 
 def _layout_error(store: ChunkStore, index: int, what: str) -> Exception:
@@ -622,3 +677,6 @@ def _result(grid, etas, pm, pc, lo, hi, arrays, kwargs, info) -> WorkspaceResult
     if vertices is not None:
         kw["wrench_set"] = vertices.copy()
     return WorkspaceResult(**kw)
+
+
+_register_streamed_runner(run_workspace)  # compute_workspace(out_dir=...) runs it (see workspace.py)

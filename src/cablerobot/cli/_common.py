@@ -5,11 +5,14 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import shutil
 import tempfile
 import warnings
 from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
+
+from cablerobot.output_folder import incomplete_command, incomplete_reason, mark_incomplete
 
 if TYPE_CHECKING:
     from cablerobot.model.robot import Robot
@@ -21,6 +24,7 @@ __all__ = [
     "add_robot_argument",
     "check_out_dir",
     "check_resume_dir",
+    "discard_failed_output",
     "load_cli_robot",
     "missing_dirs",
     "parse_pose",
@@ -29,6 +33,7 @@ __all__ = [
     "remove_empty_dirs",
     "robot_for_scenario",
     "run_design_checks",
+    "set_current_command",
 ]
 
 T = TypeVar("T")
@@ -276,6 +281,33 @@ def remove_empty_dirs(dirs: Sequence[Path]) -> None:
             return
 
 
+def discard_failed_output(dirs: Sequence[Path]) -> None:
+    """After a command failed or was interrupted: remove the output folder it created, deepest of ``dirs``.
+
+    ``dirs`` are the folders the command created (:func:`missing_dirs` before it ran); the deepest is
+    ``--out`` and holds only what the command wrote, so it is removed whole, then its created parents if
+    empty. A resumable run (:data:`RESUMABLE_MARKER`, kept for ``--resume``) stays; so does every folder
+    that existed before (it keeps the incomplete marker: :mod:`cablerobot.output_folder`). Symbolic links
+    are removed, never followed.
+    """
+    dirs = list(dirs)
+    if not dirs:
+        return
+    out = dirs[-1]
+    if out.is_dir() and not out.is_symlink() and not (out / RESUMABLE_MARKER).exists():
+        shutil.rmtree(out, ignore_errors=True)
+    remove_empty_dirs(dirs)
+
+
+_COMMAND = ""
+
+
+def set_current_command(name: str) -> None:
+    """The command's name for the incomplete marker that :func:`prepare_out_dir` writes (set by ``main``)."""
+    global _COMMAND
+    _COMMAND = name
+
+
 def _why(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
@@ -337,6 +369,12 @@ def check_out_dir(path: str | Path, force: bool) -> Path:
             raise FileExistsError(
                 f"--out {p} holds a workspace run; pass --resume to continue it or --force to start afresh"
             )
+        left = incomplete_command(p)
+        if left is not None and left in ("", _COMMAND):
+            warnings.warn(f"--out {p} holds the incomplete output of an earlier run "
+                          f"({incomplete_reason(p)}); writing over it", UserWarning, stacklevel=2)
+            force = True
+    if p.is_dir() and any(p.iterdir()) and not force:
         raise FileExistsError(
             f"--out {p} is not empty; pass --force to write into it (files may be replaced)"
         )
@@ -363,6 +401,10 @@ def check_out_dir(path: str | Path, force: bool) -> Path:
 def prepare_out_dir(path: str | Path, force: bool) -> Path:
     """Check ``--out`` (:func:`check_out_dir`) and create it; call it just before writing.
 
+    Puts the incomplete marker into the folder (:func:`cablerobot.output_folder.mark_incomplete`); ``main``
+    removes it when the command has finished, so a folder left by an interrupted command is visibly
+    incomplete (readers refuse it, a rerun of the same command writes into it without ``--force``).
+
     Raises
     ------
     FileExistsError
@@ -375,6 +417,7 @@ def prepare_out_dir(path: str | Path, force: bool) -> Path:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise OSError(f"--out {p}: cannot create the folder: {_why(exc)}") from None
+    mark_incomplete(p, _COMMAND)
     return p
 
 

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cablerobot.atomic import atomic_write_text
+
 __all__ = ["HandlingSetup", "check_handling_plan", "handling_setup", "write_scenario"]
 
 #: file the derived scenario is written to in ``--out``
@@ -85,7 +87,7 @@ def write_scenario(setup: HandlingSetup, out: Path, controller: str = "apc") -> 
         print(f"cablerobot: derived {line}", file=sys.stderr)
     path = out / SCENARIO_FILE
     kind = controller if controller in ("std", "apc") else "apc"
-    path.write_text(scenario_toml(setup.scenario, setup.robot, setup.notes, kind), encoding="utf-8")
+    atomic_write_text(path, scenario_toml(setup.scenario, setup.robot, setup.notes, kind))
     return path
 
 

@@ -132,7 +132,10 @@ def run(args: argparse.Namespace) -> int:
         from cablerobot.deploy.check import host_compiler
 
         host_compiler()  # no make / compiler: one line before anything is written
-    res = export_c_with_samples(robot, args.out, controller=args.controller, scenario=scenario)
+    from cablerobot.cli._common import prepare_out_dir
+
+    out = prepare_out_dir(args.out, args.force)  # the folder is marked incomplete until main() ends
+    res = export_c_with_samples(robot, out, controller=args.controller, scenario=scenario)
     p = res.parameters
     print(
         f"cablerobot: exported the {p.controller.upper()} core for {robot.name!r} (m={robot.m}, n={robot.n}"

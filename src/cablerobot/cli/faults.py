@@ -1,4 +1,10 @@
-"""``cablerobot faults``: each fault on the handling task with STD and APC, as a table."""
+"""``cablerobot faults``: each fault on the handling task with STD and APC, as a table.
+
+Before the runs it prints one line, the estimate of its peak memory
+(:func:`cablerobot.studies.handling.estimate_handling` with ``command="faults"``), and refuses a
+study above ``--max-memory`` (default: half the machine's available memory) with one line naming the
+estimate and the ``--log-every`` that fits.
+"""
 
 from __future__ import annotations
 
@@ -28,6 +34,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "simulated, and ROBOT may only repeat it; its plan is checked first (--force runs a "
                         "plan that fails the check)")
     p.add_argument("--quick", action="store_true", help="only the sensor dropout and the cable loss")
+    p.add_argument("--log-every", type=int, default=1, metavar="N",
+                   help="keep every N-th sample of the scenario's log in each run (default 1: all; the "
+                        "forces within limits and the max pose error are then of the kept samples)")
+    p.add_argument("--max-memory", type=float, default=None, metavar="GB",
+                   help="memory budget in GB: a study whose estimated peak memory (printed before it) is "
+                        "above it is refused with one line (default: half the machine's available memory)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_out_arguments(p, "faults_out")
     p.set_defaults(func=run)
@@ -35,11 +47,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study and write its table."""
-    from cablerobot.cli._scenario import check_handling_plan, handling_setup, write_scenario
-    from cablerobot.studies.faults import default_faults, run_fault_study, write_fault_report
+    import math
 
+    # what the run imports anyway, loaded before the estimate takes the process's memory as its baseline
+    import cablerobot.studies.handling_io
+    import cablerobot.studies.handling_summary
+    import cablerobot.studies.report_utils  # noqa: F401
+    from cablerobot.cli._scenario import check_handling_plan, handling_setup, write_scenario
+    from cablerobot.studies.faults import DEFAULT_FAULTS, default_faults, run_fault_study, write_fault_report
+    from cablerobot.studies.handling import default_max_memory, estimate_handling
+
+    if args.log_every < 1:
+        raise ValueError(f"--log-every must be a positive integer, got {args.log_every}")
+    if args.max_memory is not None and not (math.isfinite(args.max_memory) and args.max_memory > 0):
+        raise ValueError(f"--max-memory must be a positive number of GB, got {args.max_memory:g}")
     setup = handling_setup(args, "handling_short")  # validated (and derived) before touching --out
     scenario, robot = setup.scenario, setup.robot
+    # the memory estimate before anything of the run's size is allocated (the plan check is)
+    names = ("std", "apc") if robot.m > robot.n else ("std",)
+    est = estimate_handling(robot, scenario, names, log_every=args.log_every, command="faults",
+                            runs=len(names) * (2 if args.quick else len(DEFAULT_FAULTS)))
+    print(est.describe(), flush=True)
+    est.check(default_max_memory() if args.max_memory is None else args.max_memory * 1e9,
+              "a scenario with a shorter duration")
     faults = default_faults(scenario, robot)
     if args.quick:
         faults = {k: v for k, v in faults.items() if k in ("sensor_dropout_nan", "cable_loss")}
@@ -48,8 +78,9 @@ def run(args: argparse.Namespace) -> int:
     out = prepare_out_dir(args.out, args.force)
     derived = write_scenario(setup, out)
     results = []
+    keep = {"log_every": args.log_every} if args.log_every != 1 else {}  # 1: the study as without the option
     for name in progress(list(faults), total=len(faults), desc="faults", enabled=not args.no_progress):
-        results += run_fault_study(robot, scenario, {name: faults[name]})
+        results += run_fault_study(robot, scenario, {name: faults[name]}, **keep)
     label = args.scenario if args.scenario is not None else (derived.name if derived else "handling_short")
     paths = write_fault_report(results, out, scenario=str(label))
     if derived is not None:

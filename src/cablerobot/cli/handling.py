@@ -6,6 +6,14 @@ unload with a 0.5 s jam at ~55.4 s, return) and writes into ``--out``:
 ``handling.png`` (Fig. 5 style), ``handling_<ctrl>.npz`` (the full logs),
 ``handling_<ctrl>.csv`` (the logs at ``--csv-rate``), ``summary.json``, and prints the
 summary table.
+
+Before the plan check and the run it prints one line, the estimate of its peak memory
+(:func:`cablerobot.studies.handling.estimate_handling`: the plan check, the logs, the run, the
+summary, CSV tables and figure over the process's memory now), and refuses a run above
+``--max-memory`` (default: half the machine's available memory,
+:data:`~cablerobot.studies.handling.DEFAULT_MEMORY_FRACTION`) with one line naming the estimate and
+the ``--log-every`` that fits. ``--log-every N`` keeps every N-th sample of the scenario's log
+(the summary is then of the kept samples; its step times are of every cycle).
 """
 
 from __future__ import annotations
@@ -46,6 +54,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--csv-rate", type=float, default=100.0, metavar="HZ",
                    help="sample rate of the CSV logs in Hz, 0 for none (default 100; the .npz has every "
                         "sample)")
+    p.add_argument("--log-every", type=int, default=1, metavar="N",
+                   help="keep every N-th sample of the scenario's log (log_interval, 10 ms bundled) in the "
+                        "logs, the CSV and the summary (default 1: all; the summary's figures are then of "
+                        "the kept samples, its step times of every control cycle)")
+    p.add_argument("--max-memory", type=float, default=None, metavar="GB",
+                   help="memory budget in GB: a run whose estimated peak memory (printed before it) is "
+                        "above it is refused with one line (default: half the machine's available memory)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_out_arguments(p, "handling")
     p.set_defaults(func=run)
@@ -64,13 +79,28 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     if not (math.isfinite(args.csv_rate) and args.csv_rate >= 0):
         raise ValueError(f"--csv-rate must be >= 0 Hz, got {args.csv_rate:g}")
-    from cablerobot.studies.handling import check_controllers
+    if args.log_every < 1:
+        raise ValueError(f"--log-every must be a positive integer, got {args.log_every}")
+    if args.max_memory is not None and not (math.isfinite(args.max_memory) and args.max_memory > 0):
+        raise ValueError(f"--max-memory must be a positive number of GB, got {args.max_memory:g}")
+    # what the run imports anyway, loaded before the estimate takes the process's memory as its baseline
+    import cablerobot.studies.handling_io
+    import cablerobot.studies.handling_summary
+    import cablerobot.studies.report_utils  # noqa: F401
+    from cablerobot.studies.handling import check_controllers, default_max_memory, estimate_handling
 
     setup = handling_setup(args, "handling_default")  # validated (and derived) before touching --out
     scenario, robot = setup.scenario, setup.robot
     controllers = check_controllers(args.controller)
     if robot.m <= robot.n:
         controllers = tuple(c for c in controllers if c != "apc") or controllers
+    # the memory estimate before anything of the run's size is allocated (the plan check is)
+    est = estimate_handling(robot, scenario, controllers, duration=args.duration, log_every=args.log_every,
+                            csv_rate=args.csv_rate)
+    print(est.describe(), flush=True)
+    budget = default_max_memory() if args.max_memory is None else args.max_memory * 1e9
+    est.check(budget, "a shorter --duration",
+              "a scenario file with a shorter duration (the plan check covers all of it, --duration or not)")
     plan = check_handling_plan(setup, controllers, args.force)
     out = prepare_out_dir(args.out, args.force)
 
@@ -86,7 +116,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"cablerobot: simulating {args.controller} on {robot.name!r} (scenario {scenario.name!r}) ...",
           file=sys.stderr)
     res = run_handling_study(robot, scenario, controllers, seed=args.seed, duration=args.duration,
-                             progress=bar)
+                             progress=bar, log_every=args.log_every)
     summary = summarize_handling(res)
     written = []
     derived = write_scenario(setup, out, controllers[-1])

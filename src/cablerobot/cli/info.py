@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from cablerobot.atomic import atomic_write_text
 from cablerobot.cli._common import add_robot_argument, load_cli_robot
 
 if TYPE_CHECKING:
@@ -182,14 +183,14 @@ def write_info(robot: Robot, out: Path, text: str | None = None) -> list[Path]:
     name = robot.name or "robot"
     png = robot_picture(robot, out / "robot.png")
     md = out / "info.md"
-    md.write_text(
+    atomic_write_text(
+        md,
         f"# {name}\n\n![{name}](robot.png)\n\nThe robot at the middle of its default path with the "
         "exact preload at eta = 0.5 for gravity: cables numbered from 1, coloured by force (`cablerobot "
         f"view` draws the same scene in 3-D).\n\n```text\n{text}\n```\n",
-        encoding="utf-8",
     )
     txt = out / "info.txt"
-    txt.write_text(text + "\n", encoding="utf-8")
+    atomic_write_text(txt, text + "\n")
     return [md, txt, png]
 
 

@@ -3,23 +3,58 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import os
 import pkgutil
+import signal
 import sys
 import warnings
 from collections.abc import Sequence
 from typing import Any
 
 import cablerobot.cli as _cli_pkg
-from cablerobot.cli._common import check_out_dir, missing_dirs, remove_empty_dirs
+from cablerobot.cli._common import check_out_dir, discard_failed_output, missing_dirs, set_current_command
 from cablerobot.errors import CableRobotError
+from cablerobot.output_folder import incomplete_command, mark_complete
 
-__all__ = ["build_parser", "main"]
+__all__ = ["Terminated", "build_parser", "main"]
 
 EXIT_USAGE = 2
 #: exit code when stdout was closed early (as Python's own on EPIPE)
 EXIT_BROKEN_PIPE = 1
+#: exit codes after SIGINT (Ctrl-C) and SIGTERM (128 + the signal number, as a shell reports them)
+EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143
+#: test hook: a file that main() creates once its signal handling is in place and the command starts
+READY_FILE_ENV = "CABLEROBOT_TEST_READY_FILE"
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM during a command: handled as Ctrl-C (what was saved stays saved), exit 143."""
+
+
+_SIGTERM_SEEN: list[bool] = []
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    _SIGTERM_SEEN.append(True)  # a command that turns the interrupt into exit 130 still ends with 143
+    raise Terminated("SIGTERM")
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Any:
+    """Within the block SIGTERM raises :class:`Terminated` (main thread only); the old handler after it."""
+    _SIGTERM_SEEN.clear()
+    try:
+        old = signal.signal(signal.SIGTERM, _on_sigterm)
+    except (ValueError, OSError):  # not the main thread (an embedding application): leave it alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, old)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -82,20 +117,38 @@ def main(argv: Sequence[str] | None = None) -> int:
     computes anything, and a folder the failed command created stays behind only
     if it holds files. A closed stdout (``cablerobot ... | head``) ends quietly
     with exit code 1.
+
+    Output folders are complete or visibly incomplete (:mod:`cablerobot.output_folder`): the
+    incomplete marker a command put into ``--out`` is removed once the command has finished
+    (also when it reports a failed check with a non-zero code); after an exception or an interrupt
+    the folder stays marked, or, if the command created it, is removed (a workspace run with saved
+    chunks stays for ``--resume``). SIGTERM is handled like Ctrl-C: one line, exit 143 (130 for
+    Ctrl-C).
     """
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    out = getattr(args, "out", None)
-    created = missing_dirs(out) if out is not None else []
-    ok = False
-    with warnings.catch_warnings():
+    out: str | None = None
+    created: list = []
+    finished = False
+    with warnings.catch_warnings(), _sigterm_as_interrupt():
         warnings.showwarning = _show_warning
         try:
+            args = build_parser().parse_args(argv)  # imports every command: an interrupt here is one line too
+            if os.environ.get(READY_FILE_ENV):  # test hook: signal handling is in place, the command starts
+                open(os.environ[READY_FILE_ENV], "w").close()
+            set_current_command(str(getattr(args, "command", "") or ""))
+            out = getattr(args, "out", None)
+            created = missing_dirs(out) if out is not None else []
             if out is not None:
                 # workspace --resume continues a run in a non-empty folder (the command checks it holds one)
                 check_out_dir(out, bool(getattr(args, "force", False) or getattr(args, "resume", False)))
-            code = int(args.func(args) or 0)
-            ok = code == 0
+            try:
+                code = int(args.func(args) or 0)
+            except KeyboardInterrupt:
+                if _SIGTERM_SEEN:
+                    raise Terminated("SIGTERM") from None
+                raise
+            if code == EXIT_INTERRUPTED and _SIGTERM_SEEN:
+                code = EXIT_TERMINATED
+            finished = code not in (EXIT_INTERRUPTED, EXIT_TERMINATED)
             sys.stdout.flush()  # a closed pipe shows here, not at interpreter exit
             return code
         except BrokenPipeError:
@@ -105,12 +158,28 @@ def main(argv: Sequence[str] | None = None) -> int:
             msg = _oserror_text(exc) if isinstance(exc, OSError) else str(exc)
             print(f"cablerobot: error: {' '.join(msg.split())}", file=sys.stderr)
             return EXIT_USAGE
+        except Terminated:
+            print("cablerobot: terminated (SIGTERM)", file=sys.stderr)
+            return EXIT_TERMINATED
         except KeyboardInterrupt:
             print("cablerobot: interrupted", file=sys.stderr)
-            return 130
+            return EXIT_INTERRUPTED
         finally:
-            if not ok:
-                remove_empty_dirs(created)
+            _finish_out(out, created, finished)
+
+
+def _finish_out(out: str | None, created: list, finished: bool) -> None:
+    """The folder's last step: complete (marker removed) or, after a failure, discarded if created."""
+    if out is None:
+        return
+    try:
+        if finished:
+            if incomplete_command(out) is not None:
+                mark_complete(out)
+        else:
+            discard_failed_output(created)
+    except OSError as exc:  # a disk that fails at the very end: say so, keep the exit code
+        print(f"cablerobot: warning: --out {out}: {_oserror_text(exc)}", file=sys.stderr)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -7,8 +7,11 @@ stiffness in the worst direction and holding power. Writes ``workspace.npz``
 figure (the total orientation workspace: positions feasible at every
 orientation) and, with several orientations, a figure per orientation into
 ``--out``, and prints a table (one row per orientation plus the total). Runs on
-Dask's local threaded scheduler unless ``--scheduler ADDRESS`` names a running
-Dask scheduler.
+Dask's local threaded scheduler unless ``--scheduler ADDRESS`` (or
+``--scheduler-file FILE``; TLS with ``--tls-ca-file``/``--tls-cert``/``--tls-key``)
+names a running Dask scheduler; ``--timeout`` bounds the whole handshake and every
+failure of the cluster is one line naming the address, with the command that
+resumes once chunks are saved (:mod:`cablerobot.analysis.cluster`, docs/cluster.md).
 
 Workspace kinds (``--kind``): ``feasible`` (default, gravity only),
 ``wrench-set`` (every applied external wrench of ``--wrench-box`` half-widths or
@@ -93,10 +96,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="payload centre of gravity in platform coordinates, m (default the origin)")
     p.add_argument("--limits", type=float, nargs=2, metavar=("F_MIN", "F_MAX"), default=None,
                    help="cable force limits in N (default: the robot's)")
-    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786 "
-                        "(default: local threads)")
-    p.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for --scheduler (default 10)")
+    _add_cluster_arguments(p)
     p.add_argument("--workers", type=int, default=None, help="local threads (default: one per core)")
     p.add_argument("--chunk", type=int, default=None,
                    help="poses per chunk: one task and one file of the run folder (default 4096)")
@@ -143,6 +143,69 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                         "chunks; the same robot, grid and options are required)")
     p.set_defaults(func=run)
     _PARSER = p
+
+
+def _add_cluster_arguments(p: argparse.ArgumentParser) -> None:
+    """``--scheduler``/``--scheduler-file``, ``--timeout`` and the TLS files (docs/cluster.md)."""
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="address of a running Dask scheduler, e.g. tcp://127.0.0.1:8786 or "
+                            "tls://HOST:8786 (default: local threads)")
+    where.add_argument("--scheduler-file", metavar="FILE", default=None,
+                       help="Dask scheduler file (JSON with the address, written by dask scheduler "
+                            "--scheduler-file FILE) instead of --scheduler")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                   help="seconds for the whole handshake with the scheduler: connect, Dask's handshake and "
+                        "its first answer (default 10)")
+    p.add_argument("--tls-ca-file", metavar="CA.pem", default=None,
+                   help="tls:// scheduler: the cluster's CA certificate (PEM); default: Dask's "
+                        "distributed.comm.tls configuration")
+    p.add_argument("--tls-cert", metavar="CERT.pem", default=None,
+                   help="tls:// scheduler: this client's certificate (PEM; Dask's TLS is mutual)")
+    p.add_argument("--tls-key", metavar="KEY.pem", default=None,
+                   help="tls:// scheduler: the key of --tls-cert (PEM; not needed if the certificate file "
+                        "holds it)")
+
+
+def _connect(args: argparse.Namespace) -> Any:
+    """The ``distributed.Client`` of ``--scheduler``/``--scheduler-file``, or None for local threads.
+
+    Raises
+    ------
+    SchedulerError
+        One line naming the address (or the file): unreachable, silent or not a Dask scheduler
+        within ``--timeout``, an unusable protocol, bad TLS options or files.
+    """
+    from cablerobot.analysis.cluster import connect_scheduler
+    from cablerobot.errors import SchedulerError
+
+    tls = {"tls_ca_file": args.tls_ca_file, "tls_cert": args.tls_cert, "tls_key": args.tls_key}
+    if args.scheduler is None and args.scheduler_file is None:
+        if any(v is not None for v in tls.values()):
+            raise SchedulerError("--tls-ca-file/--tls-cert/--tls-key need --scheduler tls://... or "
+                                 "--scheduler-file")
+        return None
+    return connect_scheduler(args.scheduler, timeout=args.timeout, scheduler_file=args.scheduler_file, **tls)
+
+
+def _cluster_errors(client: Any) -> Any:
+    """A context in which a failure of the cluster is one line naming its address (none without client)."""
+    import contextlib
+
+    if client is None:
+        return contextlib.nullcontext()
+    from cablerobot.analysis.cluster import client_address, dask_errors
+
+    return dask_errors(client_address(client))
+
+
+def _with_resume_command(exc: Any, args: argparse.Namespace) -> Any:
+    """``exc`` (a SchedulerError of a failed run) with the command that resumes, if chunks are saved."""
+    if exc.saved is None or exc.address is None:
+        return exc
+    from cablerobot.analysis.cluster import run_error
+
+    return run_error(exc.address, exc.reason, exc.run_dir, resume_command(args))
 
 
 def _bounds(values: list[float] | None, robot: Any) -> list[tuple[float, float, float]]:
@@ -337,13 +400,11 @@ def _free_disk(path: Any) -> int:
 
 
 def _saved_bytes(run_dir: Any) -> int:
-    """Bytes of the chunk files already in a run folder (they need no new disk on resume)."""
-    from pathlib import Path
+    """Bytes of the chunk files a resume reuses (they need no new disk): only recorded chunks in place,
+    no temporaries, foreign files or links (:func:`~cablerobot.analysis.chunk_store.saved_chunk_bytes`)."""
+    from cablerobot.analysis.chunk_store import saved_chunk_bytes
 
-    d = Path(run_dir) / "chunks"
-    if not d.is_dir():
-        return 0
-    return sum(f.stat().st_size for f in d.iterdir() if f.is_file())
+    return saved_chunk_bytes(run_dir)
 
 
 def _check_size(robot: Any, grid: Any, args: argparse.Namespace, chunk: int, budget: float,
@@ -373,6 +434,7 @@ def _check_size(robot: Any, grid: Any, args: argparse.Namespace, chunk: int, bud
         estimate_workspace,
         format_bytes,
         result_bytes_per_pose,
+        workspace_output_bytes,
     )
     from cablerobot.errors import ScenarioError
     from cablerobot.studies.workspace import output_memory_bytes
@@ -394,13 +456,14 @@ def _check_size(robot: Any, grid: Any, args: argparse.Namespace, chunk: int, bud
     n_chunks = math.ceil(grid.size / chunk)
     in_flight = min(n_chunks, CHUNKS_IN_FLIGHT_PER_WORKER * _default_workers(workers))
     peak = 2 * per_pose * min(chunk, grid.size) * in_flight + masks + output
+    peak += sum(workspace_output_bytes(grid, etas.size, mesh=not args.no_mesh, figures=not args.no_figures))
     if grid.size >= ESTIMATE_MIN_POSES:
         f_min, f_max = (None, None) if args.limits is None else args.limits
         est = estimate_workspace(robot, grid, etas, chunk=chunk, workers=workers, keep_forces=keep,
                                  verify=args.verify, payload_mass=args.payload, payload_cog=args.payload_cog,
                                  f_min=f_min, f_max=f_max,
                                  parallel="threads" if client is None else "processes", streamed=True,
-                                 **kind_kw)
+                                 mesh=not args.no_mesh, figures=not args.no_figures, **kind_kw)
         est = dataclasses.replace(est, output_bytes=output, disk_bytes=disk)
         print(est.describe(), flush=True)
         peak = est.peak_bytes
@@ -491,11 +554,12 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from cablerobot.analysis import DEFAULT_CHUNK, WorkspaceGrid, compute_workspace, connect_scheduler
+    from cablerobot.analysis import DEFAULT_CHUNK, WorkspaceGrid, compute_workspace
+    from cablerobot.analysis.cluster import close_client
     from cablerobot.analysis.workspace import DEFAULT_MAX_MEMORY
     from cablerobot.analysis.workspace_run import WorkspaceInterrupted
     from cablerobot.cli._common import check_resume_dir, load_cli_robot, prepare_out_dir
-    from cablerobot.errors import ScenarioError
+    from cablerobot.errors import ScenarioError, SchedulerError
     from cablerobot.studies.workspace import (
         format_workspace_table,
         save_workspace_results,
@@ -528,9 +592,10 @@ def run(args: argparse.Namespace) -> int:
     budget = DEFAULT_MAX_MEMORY if args.max_memory is None else args.max_memory * 1e9
     if not (math.isfinite(budget) and budget > 0):
         raise ValueError(f"--max-memory must be a positive number of GB, got {args.max_memory}")
-    client = connect_scheduler(args.scheduler, timeout=args.timeout) if args.scheduler else None
+    client = _connect(args)  # within --timeout, or one line naming the address
     try:
-        _check_size(robot, grid, args, chunk, budget, client, kind_kw, export, run_dir)
+        with _cluster_errors(client):
+            _check_size(robot, grid, args, chunk, budget, client, kind_kw, export, run_dir)
         out = prepare_out_dir(args.out, True) if resume else prepare_out_dir(args.out, bool(args.force))
         bar = _Bar(grid.size, not args.no_progress)
         try:
@@ -545,11 +610,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"cablerobot: interrupted: {exc.done} of {exc.total} chunks are saved in {exc.run_dir}; "
                   f"resume with: {resume_command(args)}", file=sys.stderr, flush=True)
             return EXIT_INTERRUPTED
+        except SchedulerError as exc:  # the cluster failed mid-run: the line names the command that resumes
+            raise _with_resume_command(exc, args) from exc.__cause__
         finally:
             bar.close()
     finally:
         if client is not None:
-            client.close()
+            close_client(client)  # short, and nothing left for Client.__del__
     info = result.info
     pps, spp = info.get("poses_per_second"), info.get("seconds_per_pose")
     print(f"chunks: {info['chunks_computed']} computed, {info['chunks_reused']} reused, "

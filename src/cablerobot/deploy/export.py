@@ -23,6 +23,7 @@ from importlib.resources.abc import Traversable
 from pathlib import Path
 
 from cablerobot import _ccore
+from cablerobot.atomic import atomic_write_bytes, atomic_write_text
 from cablerobot.deploy.header import POSE_NAMES, comment_safe, params_header
 from cablerobot.deploy.parameters import ControllerParameters, controller_parameters
 from cablerobot.deploy.samples import (
@@ -213,12 +214,12 @@ def _export(
     written: list[Path] = []
     sources: list[str] = []
     for name in controller_files():
-        (out / name).write_bytes((core / name).read_bytes())
+        atomic_write_bytes(out / name, (core / name).read_bytes())
         written.append(out / name)
         if name.endswith(".c"):
             sources.append(name)
     header = out / "cr_robot_params.h"
-    header.write_text(params_header(robot, params), encoding="utf-8")
+    atomic_write_text(header, params_header(robot, params))
     written.append(header)
     made, spent = None, 0.0
     if samples:
@@ -243,7 +244,7 @@ def _export(
         text = (host / name).read_text(encoding="utf-8")
         for key, val in subst.items():
             text = text.replace(key, val)
-        (out / name).write_text(text, encoding="utf-8")
+        atomic_write_text(out / name, text)
         written.append(out / name)
     return ExportResult(out_dir=out, files=written, parameters=params, samples=made, samples_note=note,
                         samples_time=spent)  # fmt: skip

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from cablerobot.atomic import atomic_write_text
 from cablerobot.deploy.header import POSE_NAMES
 from cablerobot.errors import ScenarioError
 from cablerobot.model.robot import Robot
@@ -195,16 +196,12 @@ def _table(header: list[str], rows: np.ndarray) -> str:
 
 def write_samples_csv(path: str | Path, samples: Samples) -> Path:
     """Write :meth:`Samples.csv_text` to ``path``; returns the path."""
-    p = Path(path)
-    p.write_text(samples.csv_text(), encoding="utf-8")
-    return p
+    return atomic_write_text(path, samples.csv_text())
 
 
 def write_expected_csv(path: str | Path, samples: Samples) -> Path:
     """Write :meth:`Samples.expected_csv_text` to ``path``; returns the path."""
-    p = Path(path)
-    p.write_text(samples.expected_csv_text(), encoding="utf-8")
-    return p
+    return atomic_write_text(path, samples.expected_csv_text())
 
 
 def sample_scenario(robot: Robot, scenario: Scenario | str | Path | None = None) -> Scenario:

@@ -16,6 +16,10 @@ against what the drives can wind (``motor_speed_max R_D / i_G``). It finds
 
 The jam's window is left out of both (the jam is the fault that pushes cables beyond their limits,
 as in the paper's experiment).
+
+Memory is bounded: a scenario of more than :data:`PLAN_MAX_POSES` control cycles is checked at every
+:func:`plan_stride`-th cycle (e.g. every 4th, 4 ms apart at 1 kHz, for an 800 s scenario), so that
+the check holds at most about that many poses (some 2.8 kB each on copacabana).
 """
 
 from __future__ import annotations
@@ -28,7 +32,24 @@ from cablerobot.errors import PoseError
 from cablerobot.model.robot import Robot
 from cablerobot.simulation.scenario import Scenario
 
-__all__ = ["PlanCheck", "PlanFinding", "check_plan"]
+__all__ = ["PLAN_MAX_POSES", "PlanCheck", "PlanFinding", "check_plan", "plan_stride"]
+
+#: the most control poses the plan check holds at a time; longer scenarios are checked at a stride
+PLAN_MAX_POSES = 200_000
+
+
+def plan_stride(sc: Scenario) -> int:
+    """Every how many control cycles :func:`check_plan` checks ``sc`` by default (1 up to
+    :data:`PLAN_MAX_POSES` cycles).
+
+    Examples
+    --------
+    >>> from cablerobot.simulation import load_scenario
+    >>> plan_stride(load_scenario("handling_default"))
+    1
+    """
+    cycles = round(sc.total_duration() / float(sc.control_period)) + 1
+    return max(1, -(-cycles // PLAN_MAX_POSES))
 
 
 @dataclass(frozen=True)
@@ -87,7 +108,7 @@ def _pose_text(pose: np.ndarray) -> str:
     return "[" + ", ".join(f"{v:.4g}" for v in pose) + "]"
 
 
-def check_plan(robot: Robot, sc: Scenario, controller: str = "apc", *, every: int = 1) -> PlanCheck:
+def check_plan(robot: Robot, sc: Scenario, controller: str = "apc", *, every: int | None = None) -> PlanCheck:
     """The plan check of the module docstring, for the scenario ``sc`` on ``robot``.
 
     Parameters
@@ -97,8 +118,9 @@ def check_plan(robot: Robot, sc: Scenario, controller: str = "apc", *, every: in
     sc : Scenario
     controller : {"apc", "std"}
         The controller whose limits the forces are checked against.
-    every : int
-        Check every ``every``-th control cycle (1: all).
+    every : int, optional
+        Check every ``every``-th control cycle (default :func:`plan_stride`: all of them up to
+        :data:`PLAN_MAX_POSES` cycles).
 
     Returns
     -------
@@ -121,7 +143,8 @@ def check_plan(robot: Robot, sc: Scenario, controller: str = "apc", *, every: in
     p = scenario_controller_parameters(robot, sc, kind, check=False)
     dt = float(sc.control_period)
     total = sc.total_duration()
-    t = np.arange(0, round(total / dt) + 1, max(1, int(every))) * dt
+    stride = plan_stride(sc) if every is None else max(1, int(every))
+    t = np.arange(0, round(total / dt) + 1, stride) * dt
     traj = sc.build_trajectory()
     poses = traj.poses(t)
     etas = np.clip(sc.eta_schedule()(t), 0.0, 1.0)

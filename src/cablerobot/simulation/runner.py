@@ -14,6 +14,7 @@ from typing import Literal
 import numpy as np
 
 from cablerobot import _ccore
+from cablerobot.atomic import atomic_path
 from cablerobot.control import ControlEvent, SampledReference, StdController
 from cablerobot.control._kernels import fk_gauss_newton as _fk_reference
 from cablerobot.control.controllers import apc_redundancy_message
@@ -30,15 +31,31 @@ from cablerobot.simulation.plant import Plant, PlantOptions, static_distribution
 from cablerobot.simulation.scenario import Scenario, load_scenario
 from cablerobot.simulation.stability import DEFAULT_SUBSTEP, choose_substep, plant_stability
 
-__all__ = ["CONTROLLERS", "ControllerName", "SimulationLog", "load_log", "run_handling"]
+__all__ = [
+    "CONTROLLERS",
+    "CYCLE_CHUNK",
+    "ControllerName",
+    "RunMemory",
+    "SimulationLog",
+    "load_log",
+    "run_handling",
+    "run_memory",
+]
 
 ControllerName = Literal["std", "apc"]
 CONTROLLERS: tuple[str, ...] = ("std", "apc")
+
+#: control cycles whose reference, sensor noise and load/jam profile are made at a time (the noise and
+#: the profiles are not held for the whole run; the same numbers as made at once)
+CYCLE_CHUNK = 32768
 
 
 @dataclass(frozen=True, eq=False)
 class SimulationLog:
     """Time series of one closed-loop run, sampled every ``log_interval``.
+
+    ``log_interval`` is the scenario's ``log_interval`` times the run's ``log_every``
+    (:func:`run_handling`); ``step_times`` has every control cycle whatever the log interval.
 
     Arrays have ``K`` rows (log samples) unless noted; forces in N, poses as
     ``[x, y, z, alpha, beta, gamma]`` (m, rad).
@@ -128,7 +145,7 @@ class SimulationLog:
         return bool(np.all(np.isfinite(self.forces_target)))
 
     def save_npz(self, path: str | Path) -> None:
-        """Write all arrays and metadata to a compressed ``.npz`` file (see :func:`load_log`)."""
+        """Write all arrays and metadata to a compressed ``.npz`` file, atomically (see :func:`load_log`)."""
         data = {}
         for f in fields(self):
             v = getattr(self, f.name)
@@ -139,7 +156,9 @@ class SimulationLog:
                 data["events_reason"] = np.array([e.reason for e in v], dtype=str)
                 continue
             data[f.name] = np.asarray(v)
-        np.savez_compressed(path, **data)
+        final = Path(path) if str(path).endswith(".npz") else Path(f"{path}.npz")  # as numpy names it
+        with atomic_path(final) as tmp, open(tmp, "wb") as fh:
+            np.savez_compressed(fh, **data)
 
 
 def load_log(path: str | Path) -> SimulationLog:
@@ -423,8 +442,8 @@ def _c_log(ffi, L: dict, fk: _EncoderFK, enc: np.ndarray, fmeas: np.ndarray, l0:
 
 
 def _compiled_loop(
-    plant, ctl, ev, fl, L, fk, enc, fmeas, bias, noise, q, dt, n_steps, log_every, shares, jams, step_times,
-    model, progress,
+    plant, ctl, ev, fl, L, fk, enc, fmeas, bias, cycles, q, dt, n_steps, log_every, step_times, model,
+    progress,
 ) -> None:  # fmt: skip
     """The closed loop of :func:`run_handling` with the plant, its sensors and the logging in the core.
 
@@ -433,7 +452,9 @@ def _compiled_loop(
     without faults, the next cycle's quantised encoders and force readings), ``cr_loop_sense`` (the
     readings, with faults: after the faults act on the plant) and ``cr_sim_log_sample`` (true pose,
     encoder FK, plant-side traces); the same numbers as the reference loop with the numpy plant
-    (tests/test_c_sim.py).
+    (tests/test_c_sim.py). The sensor noise comes in chunks (:class:`_Cycles`): the core reads the rows
+    of the chunk's buffer, and the first reading of each chunk is taken here (the last cycle of the
+    previous chunk has no row left to read).
     """
     cpl = plant._c
     ffi, lib = cpl.ffi, cpl.lib
@@ -450,17 +471,16 @@ def _compiled_loop(
     lp.dt, lp.n_sub = dt / n_sub, n_sub
     lp.q, lp.inv_q = q, 1.0 / q
     lp.bias, lp.noise, lp.enc, lp.fmeas = (
-        ffi.cast("double *", ffi.from_buffer(v)) for v in (bias, noise, enc, fmeas)
+        ffi.cast("double *", ffi.from_buffer(v)) for v in (bias, cycles.buf, enc, fmeas)
     )
-    lp.n_noise, lp.row = noise.shape[0], 0
+    lp.n_noise, lp.row = 0, 0
     # without faults the plant cycle reads the next cycle's sensors itself (nothing changes them in
     # between: attaching or detaching the object keeps the motor angles and the cable forces)
     lp.sense_after = 0 if faults else 1
-    if not faults:
-        c_sense(lp)
     load0, unload1 = ev.load[0], ev.unload[1]
     attached = plant.payload_attached
-    shares_l, jams_l = shares.tolist(), jams.tolist()
+    shares_l = jams_l = None
+    start = end = 0
     L_t, L_target, L_ftar, L_eta = L["t"], L["target_pose"], L["forces_target"], L["eta"]
     L_w, L_feas, L_share, L_jam = L["observed_wrench"], L["feasible"], L["load_share"], L["jam_force"]
     omega_obj, c_omega = None, None
@@ -471,6 +491,13 @@ def _compiled_loop(
     s_prev = 0.0
     jf_prev = 0.0
     for k in range(n_steps):
+        if k == end:  # the next chunk of noise rows and profiles; its first reading (no faults)
+            cycles.next()
+            start, end = cycles.start, cycles.end
+            shares_l, jams_l = cycles.shares.tolist(), cycles.jams.tolist()
+            lp.n_noise, lp.row = end - start, 0
+            if not faults:
+                c_sense(lp)
         t = k * dt
         if has_object:  # hook the object on when loading starts, off when unloading ends
             if not attached and load0 <= t < unload1:
@@ -494,8 +521,8 @@ def _compiled_loop(
             omega_obj = omega
             c_omega = ffi.cast("double *", ffi.from_buffer(omega))
             c_log.omega = lp.omega = c_omega
-        s1 = shares_l[k]
-        jf1 = jams_l[k]
+        s1 = shares_l[k - start]
+        jf1 = jams_l[k - start]
         if log_left == 0:
             log_left = log_every
             L_t[j] = t
@@ -531,9 +558,12 @@ def _check_controller(p: ControllerParameters, robot: Robot, ref: SampledReferen
     c = sc.controller
     step = max(1, round(0.01 / ref.dt))  # cable speeds from the reference every 10 ms
     poses = ref.poses[::step]
-    if poses.shape[0] >= 2:
-        lengths = cable_lengths(robot, poses)
-        peak = np.max(np.abs(np.diff(lengths, axis=0)), axis=0) / (step * ref.dt)
+    if poses.shape[0] >= 2:  # the largest length change between samples, a chunk of poses at a time
+        peak = np.zeros(robot.m)
+        for a, b in _chunks(poses.shape[0] - 1, _POSE_CHUNK):
+            lengths = cable_lengths(robot, poses[a : b + 1])
+            np.maximum(peak, np.max(np.abs(np.diff(lengths, axis=0)), axis=0), out=peak)
+        peak /= step * ref.dt
     else:
         peak = None
     msgs = check_gains(
@@ -563,8 +593,9 @@ def _stability_poses(sc: Scenario, robot: Robot, total: float) -> np.ndarray:
     """
     t = np.linspace(0.0, total, min(max(2, round(total / 0.01) + 1), 10001))
     poses = sc.build_trajectory().poses(t)
-    try:
-        lengths = cable_lengths(robot, poses)
+    try:  # a chunk of poses at a time: the geometry's temporaries stay small
+        parts = [cable_lengths(robot, poses[a:b]) for a, b in _chunks(len(poses), _POSE_CHUNK)]
+        lengths = np.concatenate(parts)
     except PoseError:  # some pose outside the geometry: take the valid ones
         ok, rows = [], []
         for i, p in enumerate(poses):
@@ -608,6 +639,137 @@ def _plant_options(sc: Scenario, robot: Robot, total: float) -> PlantOptions:
     return opts
 
 
+def _check_log_every(log_every: object) -> int:
+    """``log_every`` as a positive int, or a :class:`~cablerobot.errors.ScenarioError`."""
+    if isinstance(log_every, bool) or not isinstance(log_every, int | np.integer) or log_every < 1:
+        raise ScenarioError(f"log_every must be a positive integer, got {log_every!r}")
+    return int(log_every)
+
+
+#: poses whose cable geometry is computed at a time (its temporaries: about 2 kB per pose on 8 cables)
+_POSE_CHUNK = 1024
+
+
+def _chunks(n: int, size: int = CYCLE_CHUNK):
+    """``(start, end)`` of consecutive slices of ``range(n)``, ``size`` long (the last shorter)."""
+    for a in range(0, n, size):
+        yield a, min(n, a + size)
+
+
+def _reference(sc: Scenario, traj, n: int, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Target poses and clipped etas at ``k dt``, ``k < n``, evaluated :data:`CYCLE_CHUNK` at a time (the
+    trajectory's temporaries stay a chunk's, the numbers are those of one call on every time)."""
+    eta = sc.eta_schedule()
+    poses: np.ndarray | None = None
+    etas = np.empty(n)
+    for a, b in _chunks(n):
+        t = np.arange(a, b) * dt
+        p = traj.poses(t)
+        if poses is None:
+            poses = np.empty((n, p.shape[1]))
+        poses[a:b] = p
+        etas[a:b] = np.clip(eta(t), 0.0, 1.0)
+    assert poses is not None  # n >= 1
+    return poses, etas
+
+
+class _Cycles:
+    """The per-cycle inputs of the loop, :data:`CYCLE_CHUNK` cycles at a time: the sensor noise rows
+    (``std * standard_normal``, drawn in order from ``rng``: the same numbers as one ``(n_steps, m)``
+    draw) and the load share and jam force at the end of each cycle (``t + dt``). :meth:`next` makes the
+    chunk ``[start, end)`` in place of the previous one; ``noise`` is a view of ``buf``, whose address the
+    compiled loop keeps."""
+
+    def __init__(self, rng: np.random.Generator, std: float, m: int, n_steps: int, dt: float, ev: _Events,
+                 fl: _Faults) -> None:  # fmt: skip
+        self.rng, self.std, self.n_steps, self.dt, self.ev, self.fl = rng, std, n_steps, dt, ev, fl
+        self.buf = np.empty((min(CYCLE_CHUNK, n_steps), m))
+        self.start = self.end = 0
+        self.noise = self.buf[:0]
+        self.shares = self.jams = np.zeros(0)
+
+    def next(self) -> None:
+        a, b = self.end, min(self.n_steps, self.end + CYCLE_CHUNK)
+        noise = self.buf[: b - a]
+        self.rng.standard_normal(out=noise)
+        noise *= self.std
+        t_next = np.arange(a, b) * self.dt + self.dt
+        self.shares = self.ev.shares(t_next)
+        jams = self.ev.jam_forces(t_next)
+        if self.fl.jams:
+            jams += self.fl.jam_forces(t_next)
+        self.noise, self.jams, self.start, self.end = noise, jams, a, b
+
+
+#: floats per log row of :class:`SimulationLog`: t, eta, load share, jam force, 4 poses / wrenches (6),
+#: besides the 6 per-cable arrays (m each); plus one bool (feasible)
+_LOG_FLOATS = 4 + 4 * 6
+_LOG_PER_CABLE = 6
+#: bytes per control cycle held while a run goes on: the reference (pose 6 + eta 1 floats), the step
+#: times (1), and the reference's checks (finite flags, the cable speeds of every 10th pose: about 1)
+_RUN_BYTES_PER_CYCLE = 8 * (6 + 1 + 1) + 8
+#: peak of building the reference: the trajectory's temporaries of one chunk, bytes per cycle
+_TRAJECTORY_BYTES_PER_CYCLE = 176
+
+
+@dataclass(frozen=True)
+class RunMemory:
+    """Memory of one :func:`run_handling` (from the array sizes; see :func:`run_memory`).
+
+    Attributes
+    ----------
+    steps, rows : int
+        Control cycles and log rows.
+    log_bytes : int
+        What the finished run keeps: the log arrays (``rows`` rows) and ``step_times`` (every cycle).
+    run_bytes : int
+        Held only while it runs: the sampled reference (every cycle), the chunk buffers
+        (:data:`CYCLE_CHUNK` cycles of noise and profiles, the trajectory's temporaries).
+    """
+
+    steps: int
+    rows: int
+    log_bytes: int
+    run_bytes: int
+
+    @property
+    def peak_bytes(self) -> int:
+        """Peak of the run over what the process held before it."""
+        return self.log_bytes + self.run_bytes
+
+
+def run_memory(scenario: Scenario, m: int, *, duration: float | None = None, log_every: int = 1) -> RunMemory:
+    """The memory :func:`run_handling` of ``scenario`` on a robot of ``m`` cables needs, from the array
+    sizes: the number of control cycles (duration / control period), of log rows (cycles over
+    ``log_every x log_interval / control_period``) and the cable count. Nothing is allocated (a run of
+    1e9 s is sized, not tried).
+
+    Examples
+    --------
+    >>> from cablerobot.simulation import load_scenario
+    >>> mem = run_memory(load_scenario("handling_default"), 8)
+    >>> mem.steps, mem.rows, mem.log_bytes
+    (80000, 8000, 5512000)
+    >>> run_memory(load_scenario("handling_default"), 8, log_every=10).rows
+    800
+    """
+    every = _check_log_every(log_every)
+    total = scenario.total_duration()
+    if duration is not None:
+        if not (np.isfinite(duration) and duration > 0):
+            raise ScenarioError(f"duration must be > 0, got {duration!r}")
+        total = min(total, float(duration))
+    dt = scenario.control_period
+    steps = max(1, round(total / dt))
+    cycles = every * round(scenario.log_interval / dt)
+    rows = (steps - 1) // cycles + 1
+    log = rows * (8 * (_LOG_FLOATS + _LOG_PER_CABLE * m) + 1) + 8 * steps
+    chunk = min(CYCLE_CHUNK, steps)
+    run = (steps + 1) * _RUN_BYTES_PER_CYCLE - 8 * steps
+    run += chunk * (_TRAJECTORY_BYTES_PER_CYCLE + 8 * m + 8 * 12)
+    return RunMemory(steps=steps, rows=rows, log_bytes=int(log), run_bytes=int(run))
+
+
 def run_handling(
     robot: Robot | str | None = None,
     scenario: Scenario | str | Path | None = None,
@@ -618,6 +780,7 @@ def run_handling(
     progress: Callable[[float], None] | None = None,
     parameters: ControllerParameters | None = None,
     wrap: Callable[[StdController], StdController] | None = None,
+    log_every: int = 1,
 ) -> SimulationLog:
     """Simulate the handling scenario in closed loop with the STD or APC controller.
 
@@ -653,6 +816,11 @@ def run_handling(
     wrap : callable, optional
         Applied to each controller built for the run (e.g. a recorder of every cycle); it returns the
         object the loop steps.
+    log_every : int
+        Keep every ``log_every``-th sample of the scenario's log (the log interval becomes
+        ``log_every x log_interval``; 1: every ``log_interval``). The run itself is the same, cycle
+        for cycle; ``step_times`` keeps every cycle. The log's memory is
+        :func:`run_memory`'s ``log_bytes``.
 
     Returns
     -------
@@ -661,7 +829,7 @@ def run_handling(
     Raises
     ------
     ScenarioError
-        Unknown controller name, bad duration or a negative seed.
+        Unknown controller name, bad duration, a negative seed or ``log_every`` not a positive integer.
     PoseError
         If the plant leaves the region where its geometry is defined.
     PlantDivergedError
@@ -703,7 +871,7 @@ def run_handling(
         total = min(total, float(duration))
     dt = sc.control_period
     n_steps = max(1, round(total / dt))
-    log_every = round(sc.log_interval / dt)
+    log_every = _check_log_every(log_every) * round(sc.log_interval / dt)  # control cycles per log sample
     m = model.m
 
     ss = np.random.SeedSequence(seed)
@@ -712,8 +880,7 @@ def run_handling(
     plant = Plant(true_robot, _plant_options(sc, true_robot, total), sc.payload())
 
     traj = sc.build_trajectory()
-    times = np.arange(n_steps + 1) * dt
-    ref = SampledReference(0.0, dt, traj.poses(times), np.clip(sc.eta_schedule()(times), 0.0, 1.0))
+    ref = SampledReference(0.0, dt, *_reference(sc, traj, n_steps + 1, dt))
     if parameters is not None and parameters.controller != controller:
         raise ScenarioError(f"parameters are for {parameters.controller!r}, the run asks for {controller!r}")
 
@@ -733,9 +900,10 @@ def run_handling(
 
     q = 2.0 * np.pi / sc.plant.encoder_counts
     bias = rng_bias.standard_normal(m) * sc.plant.force_bias_std
-    noise = rng_noise.standard_normal((n_steps, m)) * sc.plant.force_noise_std
     ev = _Events(sc)
     fl = _Faults(sc, model, total)
+    # sensor noise, load share and jam force at the end of every cycle (t + dt), CYCLE_CHUNK cycles at a time
+    cycles = _Cycles(rng_noise, sc.plant.force_noise_std, m, n_steps, dt, ev, fl)
 
     n_log = (n_steps - 1) // log_every + 1
     L = {
@@ -771,12 +939,6 @@ def run_handling(
     gc_was_enabled = gc.isenabled()
     gc.disable()  # the loop allocates almost nothing; a collection would only add latency outliers
     t_wall0 = perf()
-    # load share and jam force at the end of every cycle (t + dt), as the scalar functions give them
-    t_next = np.arange(n_steps) * dt + dt
-    shares = ev.shares(t_next)
-    jams = ev.jam_forces(t_next)
-    if fl.jams:
-        jams += fl.jam_forces(t_next)
     j = 0
     s_prev = 0.0
     jf_prev = 0.0
@@ -785,10 +947,14 @@ def run_handling(
     cpl = plant._c  # the plant on the compiled core (None: numpy reference)
     try:
         if cpl is not None:
-            _compiled_loop(plant, ctl, ev, fl, L, fk, enc, fmeas, bias, noise, q, dt, n_steps, log_every,
-                           shares, jams, step_times, model, progress)  # fmt: skip
+            _compiled_loop(plant, ctl, ev, fl, L, fk, enc, fmeas, bias, cycles, q, dt, n_steps, log_every,
+                           step_times, model, progress)  # fmt: skip
         else:
             for k in range(n_steps):
+                if k == cycles.end:
+                    cycles.next()
+                noise, shares, jams = cycles.noise, cycles.shares, cycles.jams
+                i = k - cycles.start
                 t = k * dt
                 # events: hook the object on when loading starts, off when unloading ends
                 if ev.has:
@@ -804,7 +970,7 @@ def run_handling(
                 np.round(enc, out=enc)
                 enc *= q
                 np.add(f_winch, bias, out=fmeas)
-                fmeas += noise[k]
+                fmeas += noise[i]
                 if fl.any:
                     fl.sensors(fmeas, enc)
                 t1 = perf()
@@ -812,8 +978,8 @@ def run_handling(
                 step_times[k] = perf() - t1
                 if not ctl.feasible:
                     infeasible_seen += 1
-                s1 = float(shares[k])
-                jf1 = float(jams[k])
+                s1 = float(shares[i])
+                jf1 = float(jams[i])
                 if k % log_every == 0:
                     L["t"][j] = t
                     L["target_pose"][j] = ctl.target_pose

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from cablerobot.atomic import atomic_path, atomic_write_text
 from cablerobot.model.robot import Robot
 from cablerobot.simulation import SimulationLog, load_scenario, run_handling
 from cablerobot.simulation.scenario import Scenario
@@ -98,6 +99,10 @@ def default_faults(scenario: Scenario, robot: Robot) -> dict[str, dict[str, Any]
     return out
 
 
+#: poses of the cable-loss choice evaluated at a time
+_LOSS_CHUNK = 4096
+
+
 def _cable_to_lose(scenario: Scenario, robot: Robot) -> int:
     """The 0-based cable whose loss leaves the most of the planned trajectory feasible (see above)."""
     from cablerobot.errors import PoseError
@@ -105,19 +110,24 @@ def _cable_to_lose(scenario: Scenario, robot: Robot) -> int:
 
     total = scenario.total_duration()
     t = np.arange(0.0, total, 0.02)
-    poses = scenario.build_trajectory().poses(t)
+    traj = scenario.build_trajectory()
     o = scenario.object
     load = (o.load_time, o.unload_time + o.unload_ramp) if o is not None else (np.inf, np.inf)
-    mass = np.where((t >= load[0]) & (t <= load[1]), 0.0 if o is None else o.mass, 0.0)
     cog = None if o is None else np.asarray(o.hook_point) - np.array([0.0, 0.0, o.hook_length])
     best, best_share = robot.m - 1, -1.0
     for i in range(robot.m):
         rest = robot.select_cables([j for j in range(robot.m) if j != i], name=robot.name)
+        held = 0  # poses with a distribution, counted _LOSS_CHUNK poses at a time (bounded memory)
         try:
-            ok = np.asarray(preload_forces(rest, poses, gravity_wrench(rest, poses, mass, cog), 0.5).feasible)
+            for a in range(0, t.size, _LOSS_CHUNK):
+                tc = t[a : a + _LOSS_CHUNK]
+                poses = traj.poses(tc)
+                mass = np.where((tc >= load[0]) & (tc <= load[1]), 0.0 if o is None else o.mass, 0.0)
+                res = preload_forces(rest, poses, gravity_wrench(rest, poses, mass, cog), 0.5)
+                held += int(np.count_nonzero(res.feasible))
         except (PoseError, ValueError):
             continue
-        share = float(np.mean(ok))
+        share = held / t.size if t.size else float("nan")
         if share > best_share + 1e-12:
             best, best_share = i, share
     return best
@@ -227,6 +237,7 @@ def run_fault_study(
     controllers: tuple[str, ...] = ("std", "apc"),
     *,
     progress: Callable[[str], None] | None = None,
+    log_every: int = 1,
 ) -> list[FaultResult]:
     """Run every fault with every controller and score it.
 
@@ -242,6 +253,11 @@ def run_fault_study(
     controllers : tuple of {"std", "apc"}
     progress : callable, optional
         Called with ``"<fault> <controller>"`` before each run.
+    log_every : int
+        Keep every ``log_every``-th sample of the scenario's log
+        (:func:`cablerobot.simulation.run_handling`; 1: all): the scores' forces within limits and max
+        pose error are then of the kept samples (a peak between them is missed), the detection and
+        its delay of the controller's events (every cycle).
 
     Returns
     -------
@@ -277,7 +293,7 @@ def run_fault_study(
             if progress is not None:
                 progress(f"{name} {c}")
             try:
-                log = run_handling(model, sc, c)
+                log = run_handling(model, sc, c, log_every=log_every)
             except PlantDivergedError as exc:  # a numerical failure, not a result: no table of inf
                 raise PlantDivergedError(f"fault run {name} ({c}): {exc}") from None
             except PoseError:  # the platform left its workspace: the run failed (scored as such)
@@ -315,11 +331,12 @@ def _cell(key: str, r: FaultResult) -> str:
 
 
 def write_fault_report(results: list[FaultResult], out_dir: str | Path, *, scenario: str = "") -> list[Path]:
-    """Write ``faults.csv``, ``faults.md`` and ``summary.json`` into ``out_dir``; return the paths."""
+    """Write ``faults.csv``, ``faults.md`` and ``summary.json`` (last) into ``out_dir``, each atomically;
+    return the paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     p_csv, p_md, p_json = out / "faults.csv", out / "faults.md", out / "summary.json"
-    with p_csv.open("w", newline="") as fh:
+    with atomic_path(p_csv) as tmp, tmp.open("w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow([k for k, _ in _COLUMNS] + ["kind", "cable_number", "t_start"])
         for r in results:
@@ -336,12 +353,12 @@ def write_fault_report(results: list[FaultResult], out_dir: str | Path, *, scena
         "|" + "---|" * len(_COLUMNS),
     ]
     lines += ["| " + " | ".join(_cell(k, r) for k, _ in _COLUMNS) + " |" for r in results]
-    p_md.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    atomic_write_text(p_md, "\n".join(lines) + "\n")
     rows = []
     for r in results:
         d = asdict(r)
         if not np.isfinite(d["max_pose_error"]):
             d["max_pose_error"] = None  # the run failed
         rows.append(d)
-    p_json.write_text(json.dumps({"scenario": scenario, "results": rows}, indent=2), encoding="utf-8")
+    atomic_write_text(p_json, json.dumps({"scenario": scenario, "results": rows}, indent=2))
     return [p_csv, p_md, p_json]

@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from cablerobot.atomic import atomic_path
 from cablerobot.studies.handling import HandlingTrace
 
 if TYPE_CHECKING:
@@ -105,7 +106,7 @@ def save_trace_npz(path: str | Path, trace: HandlingTrace, robot: Robot | None =
 
         arrays["robot_name"] = np.array(str(robot.name))
         arrays["robot_fingerprint"] = np.array(robot_fingerprint(robot))
-    with p.open("wb") as fh:
+    with atomic_path(p) as tmp, open(tmp, "wb") as fh:  # a handle: numpy adds no ".npz" to the name
         np.savez_compressed(fh, **arrays)
     return p
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cablerobot.atomic import save_figure
 from cablerobot.studies._plotting import import_pyplot
 from cablerobot.studies.handling import HandlingTrace, _is_angle
 
@@ -163,5 +164,5 @@ def plot_handling(
     fig.legend(handles, labels, loc="upper center", ncol=min(len(labels), 7), fontsize=9, frameon=False)
     fig.tight_layout(rect=(0, 0, 1, 0.955))
     if path is not None:
-        fig.savefig(path, dpi=dpi)
+        save_figure(fig, path, dpi=dpi)
     return fig

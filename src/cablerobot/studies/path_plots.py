@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cablerobot.atomic import save_figure
 from cablerobot.studies._plotting import import_pyplot
 from cablerobot.studies.path_study import PathSeries, PathStudyResult
 from cablerobot.studies.path_summary import summarize_path_study
@@ -216,7 +217,7 @@ def plot_path_study(res: PathStudyResult, path: str | Path | None = None, dpi: i
         rows = int(np.ceil(len(labels) / ncol))
         fig.tight_layout(rect=(0, 0.035 * rows + 0.02, 1, 0.96 if not notes else 0.93))
     if path is not None:
-        fig.savefig(path, dpi=dpi)
+        save_figure(fig, path, dpi=dpi)
     return fig
 
 
@@ -267,5 +268,5 @@ def plot_method_comparison(summary: dict, path: str | Path | None = None, dpi: i
                  f"({summary['n_poses']} poses, limits {lim[0]:g}-{lim[1]:g} N)", fontsize=10)
     fig.tight_layout()
     if path is not None:
-        fig.savefig(path, dpi=dpi)
+        save_figure(fig, path, dpi=dpi)
     return fig

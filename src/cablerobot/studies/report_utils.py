@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from cablerobot.atomic import atomic_path, atomic_write_text
+
 __all__ = ["format_number", "markdown_table", "to_jsonable", "write_csv", "write_json"]
 
 
@@ -50,10 +52,8 @@ def to_jsonable(obj: Any) -> Any:
 
 
 def write_json(path: str | Path, obj: Any) -> Path:
-    """Write ``obj`` (see :func:`to_jsonable`) as indented JSON; returns the path."""
-    p = Path(path)
-    p.write_text(json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n", encoding="utf-8")
-    return p
+    """Write ``obj`` (see :func:`to_jsonable`) as indented JSON, atomically; returns the path."""
+    return atomic_write_text(path, json.dumps(to_jsonable(obj), indent=2, allow_nan=False) + "\n")
 
 
 def _cell(value: Any, digits: int) -> str:
@@ -90,7 +90,7 @@ def write_csv(
     """
     p = Path(path)
     width = len(header)
-    with p.open("w", newline="", encoding="utf-8") as fh:
+    with atomic_path(p) as tmp, tmp.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh)
         writer.writerow(header)
         for k, row in enumerate(rows):

@@ -31,6 +31,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from cablerobot.atomic import atomic_write_text, save_figure
+
 __all__ = [
     "CLAIM_KEYS",
     "ClaimCheck",
@@ -508,7 +510,7 @@ def run_reproduce(
     trades = [vertical_path_tradeoff(robot, etas=TRADEOFF_ETAS, count=s.tradeoff_count),
               handling_tradeoff(robot, s.scenario, etas=TRADEOFF_ETAS, interval=s.tradeoff_interval)]
     fig = plot_preload_tradeoff(trades, labels=labels)
-    fig.savefig(out / "preload_tradeoff.png", dpi=100)
+    save_figure(fig, out / "preload_tradeoff.png", dpi=100)
     plt.close(fig)
     files.append("preload_tradeoff.png")
     trade_header = TRADEOFF_HEADER
@@ -610,9 +612,9 @@ def write_report(
     ]
     text = "\n".join(lines)
     md = out / "report.md"
-    md.write_text(text, encoding="utf-8")
+    atomic_write_text(md, text)
     page = markdown_to_html(text, title="cablerobot reproduce", base=out)
-    (out / "report.html").write_text(page, encoding="utf-8")
+    atomic_write_text(out / "report.html", page)
     return md
 
 

@@ -33,6 +33,7 @@ from cablerobot.analysis import (
     stiffness_matrix_from_geometry,
     translational_stiffness,
 )
+from cablerobot.atomic import atomic_path
 from cablerobot.kinematics import CableGeometry, cable_geometry
 from cablerobot.kinematics.poses import check_poses
 from cablerobot.model.robot import Robot
@@ -397,7 +398,8 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path,
     files: list[Path] = []
     if "npz" in wanted:
         files.append(out / "workspace.npz")
-        np.savez_compressed(files[-1], **arrays)
+        with atomic_path(files[-1]) as tmp:
+            np.savez_compressed(tmp, **arrays)
     if "parquet" in wanted:
         try:
             import pyarrow as pa
@@ -407,7 +409,8 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path,
                 raise ImportError("workspace.parquet needs pyarrow: pip install pyarrow") from exc
         else:
             files.append(out / "workspace.parquet")
-            _write_parquet(result, files[-1], pa, pq)
+            with atomic_path(files[-1]) as tmp:
+                _write_parquet(result, tmp, pa, pq)
     files.append(out / "summary.json")
     summary = summarize_workspace(result)
     if geometry is not None:

@@ -40,6 +40,7 @@ from cablerobot.analysis.workspace_hull import (
     workspace_mesh,
     workspace_outline,
 )
+from cablerobot.atomic import save_figure
 
 __all__ = [
     "SECTION_PLANES",
@@ -416,7 +417,7 @@ def save_workspace_geometry(result: WorkspaceResult, out_dir: str | Path, *,
             for plane in planes:
                 fig = plot_workspace_section(result, e, plane, at=at, robot=robot)
                 path = out / f"section_{plane}_eta{eta:.2f}.png"
-                fig.savefig(path, dpi=dpi)
+                save_figure(fig, path, dpi=dpi)
                 files.append(path)
     return files
 

@@ -26,6 +26,7 @@ from typing import Any, Literal
 import numpy as np
 
 from cablerobot.analysis import WorkspaceResult
+from cablerobot.atomic import save_figure
 from cablerobot.studies.workspace import PreloadTradeoff
 
 __all__ = [
@@ -315,12 +316,12 @@ def save_workspace_figures(result: WorkspaceResult, out: str | Path, fmt: str = 
     for e, eta in enumerate(result.etas):
         fig = plot_workspace_slices(result, e)
         path = out / f"slices_eta{eta:.2f}.{fmt}"
-        fig.savefig(path, dpi=110)
+        save_figure(fig, path, dpi=110)
         files.append(path)
         if several:
             fig = plot_orientation_feasibility(result, e)
             path = out / f"orientations_eta{eta:.2f}.{fmt}"
-            fig.savefig(path, dpi=100)
+            save_figure(fig, path, dpi=100)
             files.append(path)
     return files
 

@@ -69,11 +69,16 @@ def load_run(path: str | Path) -> Any:
     ScenarioError
         If the file cannot be read or is no handling log (names the file and why).
     """
+    from cablerobot.output_folder import IncompleteFolderError, require_complete
     from cablerobot.studies.handling_io import load_trace_npz
 
     p = Path(path)
     if not p.is_file():
         raise ScenarioError(f"--log {p}: no such file (expected a handling_*.npz of cablerobot handling)")
+    try:
+        require_complete(p, f"--log {p}")
+    except IncompleteFolderError as exc:
+        raise ScenarioError(str(exc)) from None
     try:
         return load_trace_npz(p)
     except KeyError as exc:

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from cablerobot.atomic import atomic_path
 from cablerobot.viz._deps import require_plotly
 from cablerobot.viz.scene import INTERFERENCE_COLOR, OBSTACLE_COLOR, Scene
 
@@ -647,6 +648,12 @@ def write_html(fig: Any, path: str | Path) -> Path:
     import plotly.io as pio
 
     p = Path(path)
+    with atomic_path(p) as tmp:
+        _write_html(pio, fig, tmp)
+    return p
+
+
+def _write_html(pio: Any, fig: Any, p: Path) -> None:
     pio.write_html(
         fig,
         p,
@@ -660,4 +667,3 @@ def write_html(fig: Any, path: str | Path) -> Path:
             "toImageButtonOptions": {"format": "png", "scale": 2},
         },
     )
-    return p

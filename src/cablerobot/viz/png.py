@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from cablerobot.atomic import save_figure
 from cablerobot.viz._deps import require_matplotlib
 from cablerobot.viz.scene import (
     FORCE_COLORS,
@@ -254,7 +255,7 @@ def save_png(
         )
         fig.text(0.02, 0.015, _wrap(scene.caption, 120), fontsize=7.5, va="bottom", ha="left")
         p = Path(path)
-        fig.savefig(p, dpi=dpi)
+        save_figure(fig, p, dpi=dpi)
     finally:
         plt.close(fig)
     return p

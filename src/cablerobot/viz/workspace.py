@@ -9,6 +9,7 @@ limit).
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -64,10 +65,27 @@ BLOCK_POSITIONS = 1 << 18
 
 
 def _source(p: Path) -> tuple[str, Path]:
-    """``("npz", file)`` or ``("run", folder)`` for a ``--workspace`` argument."""
+    """``("npz", file)`` or ``("run", folder)`` for a ``--workspace`` argument.
+
+    An export in a folder that ``cablerobot workspace`` did not finish writing (the incomplete marker,
+    :mod:`cablerobot.output_folder`) is not read: the run folder beside it is (it verifies itself), with
+    one warning; without one the export is refused.
+    """
+    import warnings
+
     from cablerobot.analysis.chunk_store import MANIFEST
     from cablerobot.analysis.workspace_run import RUN_SUBDIR
+    from cablerobot.output_folder import incomplete_reason
 
+    folder = p if p.is_dir() else p.parent
+    why = incomplete_reason(folder) if p.exists() else None
+    if why is not None:
+        if (folder / RUN_SUBDIR / MANIFEST).is_file():
+            warnings.warn(f"--workspace {p}: the output folder is incomplete ({why}); reading its run "
+                          f"folder {folder / RUN_SUBDIR} instead", UserWarning, stacklevel=3)
+            return "run", folder / RUN_SUBDIR
+        raise ScenarioError(f"--workspace {p}: the folder {folder} is incomplete ({why}) and holds no run "
+                            f"folder; rerun that command with the same --out to complete it")
     if p.is_file():
         return "npz", p
     if p.is_dir():
@@ -139,7 +157,7 @@ def load_workspace(path: str | Path, robot: Robot) -> WorkspacePoints:
                 forces_m = int(z["forces"].shape[-1]) if "forces" in files else None
         except ScenarioError:
             raise
-        except (ValueError, OSError, EOFError) as exc:
+        except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:  # a truncated file too
             raise ScenarioError(f"--workspace {p}: cannot read it as a workspace result: {exc}") from None
     k = 3 if 2 in robot.pose_indices else 2
     if len(axes) != k:
