@@ -172,11 +172,13 @@ def _check(res: Outcome, out: Path, reference: set[str], existing: bool) -> None
     if "Traceback" in err:
         res.problems.append("a traceback: " + err.strip().splitlines()[-1])
     if res.fault != "SIGKILL":
-        if res.returncode not in (EXIT_CODES[res.fault], 0):
+        # a shell reports 130/143 for both the exit code and a death by the signal (-2/-15); Python itself
+        # ends by the signal when it arrives again while the interpreter shuts down
+        if res.returncode not in (EXIT_CODES[res.fault], -SIGNALS[res.fault], 0):
             res.problems.append(f"exit {res.returncode}, expected {EXIT_CODES[res.fault]}")
         last = [ln for ln in err.splitlines() if ln.startswith("cablerobot: ")][-1:] or [""]
         said = last[0].startswith(("cablerobot: interrupted", "cablerobot: terminated"))
-        if res.returncode != 0 and not said:
+        if res.returncode > 0 and not said:
             res.problems.append(f"last line {last[0]!r} does not say it was interrupted")
     if existing and not (out / "mine.txt").is_file():
         res.problems.append("the user's file in --out is gone")
