@@ -64,7 +64,9 @@ def main() -> int:
     robot = load_robot("copacabana")
     with tempfile.TemporaryDirectory() as tmp:
         f = Path(tmp) / "square.nc"
-        f.write_text(GCODE.replace("(ETA 0.3)", ""))  # no eta of its own: "any" is any distribution
+        # no eta of its own ("any" is any distribution), and a feed of 10 m/s that the cable speeds cap anyway
+        # (the jerk-limited timing keeps a programmed feed, the time-optimal one the robot's limits only)
+        f.write_text(GCODE.replace("(ETA 0.3)", "").replace("F30000", "F600000"))
         path = gcode_path(f, robot)
     print(f"copacabana, G-code rectangle ({path.length:.2f} m, one 0.2 s dwell), margin 5 N, "
           "300 grid points\n")

@@ -72,6 +72,22 @@ def test_atomic_write_keeps_the_old_file_when_the_writer_fails(tmp_path):
     assert sorted(x.name for x in tmp_path.iterdir()) == ["summary.json"]  # no temporary left
 
 
+def test_an_interrupt_waits_for_a_deferred_write_then_acts(tmp_path):
+    import signal
+
+    from cablerobot.atomic import deferred_interrupts
+
+    p = tmp_path / "log.npz"
+    with (pytest.raises(KeyboardInterrupt), atomic_path(p) as tmp, deferred_interrupts(),
+          open(tmp, "wb") as fh):
+        os.kill(os.getpid(), signal.SIGINT)  # delivered now, acted on after the block
+        np.savez_compressed(fh, a=np.arange(1000))
+        fh.flush()
+        assert os.path.getsize(tmp) > 0  # the write went on
+    assert not p.exists() and list(tmp_path.iterdir()) == []  # and the interrupted file was not renamed
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
 def test_a_full_disk_inside_a_writer_names_the_final_file(tmp_path):
     p = tmp_path / "workspace.parquet"
     with pytest.raises(OSError) as info, atomic_path(p):

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
+import threading
 import time
 import uuid
 from collections.abc import Iterator
@@ -23,6 +25,7 @@ __all__ = [
     "atomic_path",
     "atomic_write_bytes",
     "atomic_write_text",
+    "deferred_interrupts",
     "fsync_dir",
     "remove_stale_temporaries",
     "save_figure",
@@ -169,3 +172,31 @@ def save_figure(fig: object, path: str | Path, **savefig_kwargs: object) -> Path
     with atomic_path(final) as tmp:
         fig.savefig(tmp, format=final.suffix.lstrip(".") or None, **savefig_kwargs)  # type: ignore[attr-defined]
     return final
+
+
+@contextlib.contextmanager
+def deferred_interrupts() -> Iterator[None]:
+    """SIGINT and SIGTERM wait until the block has ended, then act as they would have (main thread only).
+
+    For short writes through libraries that leave a broken object behind when interrupted midway
+    (``zipfile`` inside ``np.savez``: ``Exception ignored in ZipFile.__del__``); the temporary file is then
+    complete and removed or renamed by :func:`atomic_path` as usual.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    caught: list[tuple[int, object]] = []
+    old: dict[int, object] = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        handler = signal.getsignal(sig)
+        if callable(handler):  # a Python handler (Ctrl-C's default, the CLI's SIGTERM): defer it
+            old[sig] = handler
+            signal.signal(sig, lambda signum, frame: caught.append((signum, frame)))
+    try:
+        yield
+    finally:
+        for sig, handler in old.items():
+            signal.signal(sig, handler)  # type: ignore[arg-type]
+        if caught:
+            signum, frame = caught[0]
+            old[signum](signum, frame)  # type: ignore[operator]

@@ -32,15 +32,20 @@ from cablerobot.errors import PoseError
 from cablerobot.model.robot import Robot
 from cablerobot.simulation.scenario import Scenario
 
-__all__ = ["PLAN_MAX_POSES", "PlanCheck", "PlanFinding", "check_plan", "plan_stride"]
+__all__ = ["PLAN_MAX_POSES", "PLAN_SLOW_INTERVAL", "PlanCheck", "PlanFinding", "check_plan", "plan_stride"]
 
 #: the most control poses the plan check holds at a time; longer scenarios are checked at a stride
 PLAN_MAX_POSES = 200_000
+#: seconds between the poses the plan check takes on the numpy path (robots the compiled core does not serve)
+PLAN_SLOW_INTERVAL = 0.01
 
 
-def plan_stride(sc: Scenario) -> int:
-    """Every how many control cycles :func:`check_plan` checks ``sc`` by default (1 up to
-    :data:`PLAN_MAX_POSES` cycles).
+def plan_stride(sc: Scenario, robot: Robot | None = None) -> int:
+    """Every how many control cycles :func:`check_plan` checks ``sc`` by default.
+
+    1 up to :data:`PLAN_MAX_POSES` cycles, then proportionally more; for a robot whose preload the
+    compiled core does not compute (more than ``CR_MAX_CABLES`` cables, or no core: the numpy path takes
+    some milliseconds per pose) at least every :data:`PLAN_SLOW_INTERVAL` s.
 
     Examples
     --------
@@ -48,8 +53,14 @@ def plan_stride(sc: Scenario) -> int:
     >>> plan_stride(load_scenario("handling_default"))
     1
     """
-    cycles = round(sc.total_duration() / float(sc.control_period)) + 1
-    return max(1, -(-cycles // PLAN_MAX_POSES))
+    from cablerobot import _ccore
+
+    dt = float(sc.control_period)
+    cycles = round(sc.total_duration() / dt) + 1
+    stride = max(1, -(-cycles // PLAN_MAX_POSES))
+    if robot is not None and robot.m > _ccore.max_cables():
+        stride = max(stride, round(PLAN_SLOW_INTERVAL / dt))
+    return stride
 
 
 @dataclass(frozen=True)
@@ -120,7 +131,7 @@ def check_plan(robot: Robot, sc: Scenario, controller: str = "apc", *, every: in
         The controller whose limits the forces are checked against.
     every : int, optional
         Check every ``every``-th control cycle (default :func:`plan_stride`: all of them up to
-        :data:`PLAN_MAX_POSES` cycles).
+        :data:`PLAN_MAX_POSES` cycles on a robot the compiled core serves).
 
     Returns
     -------
@@ -143,7 +154,7 @@ def check_plan(robot: Robot, sc: Scenario, controller: str = "apc", *, every: in
     p = scenario_controller_parameters(robot, sc, kind, check=False)
     dt = float(sc.control_period)
     total = sc.total_duration()
-    stride = plan_stride(sc) if every is None else max(1, int(every))
+    stride = plan_stride(sc, robot) if every is None else max(1, int(every))
     t = np.arange(0, round(total / dt) + 1, stride) * dt
     traj = sc.build_trajectory()
     poses = traj.poses(t)

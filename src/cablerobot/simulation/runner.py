@@ -14,7 +14,7 @@ from typing import Literal
 import numpy as np
 
 from cablerobot import _ccore
-from cablerobot.atomic import atomic_path
+from cablerobot.atomic import atomic_path, deferred_interrupts
 from cablerobot.control import ControlEvent, SampledReference, StdController
 from cablerobot.control._kernels import fk_gauss_newton as _fk_reference
 from cablerobot.control.controllers import apc_redundancy_message
@@ -157,7 +157,7 @@ class SimulationLog:
                 continue
             data[f.name] = np.asarray(v)
         final = Path(path) if str(path).endswith(".npz") else Path(f"{path}.npz")  # as numpy names it
-        with atomic_path(final) as tmp, open(tmp, "wb") as fh:
+        with atomic_path(final) as tmp, deferred_interrupts(), open(tmp, "wb") as fh:
             np.savez_compressed(fh, **data)
 
 

@@ -394,7 +394,7 @@ FALLBACK_MAX_MEMORY = 2e9
 #: the figure: matplotlib (imported for it) and the Fig. 5 canvas, bytes (measured: 46 MB)
 FIGURE_BYTES = 50_000_000
 #: poses of the plan check's probe (:func:`plan_check_bytes`)
-PLAN_PROBE_POSES = 4000
+PLAN_PROBE_POSES = 500
 #: plan check bytes per pose and cable where the probe fails (measured: 348 on copacabana)
 _PLAN_BYTES_PER_POSE_CABLE = 400
 
@@ -458,7 +458,7 @@ def plan_check_bytes(robot: Robot, scenario: Any, controller: str = "apc",
 
     dt = float(scenario.control_period)
     cycles = round(scenario.total_duration() / dt) + 1
-    stride = plan_stride(scenario)  # what the real check holds: every stride-th cycle
+    stride = plan_stride(scenario, robot)  # what the real check holds: every stride-th cycle
     poses = len(range(0, cycles, stride))
     every = stride * max(1, -(-poses // max(1, int(probe_poses))))
     probe = len(range(0, cycles, every))

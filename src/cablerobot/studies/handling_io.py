@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from cablerobot.atomic import atomic_path
+from cablerobot.atomic import atomic_path, deferred_interrupts
 from cablerobot.studies.handling import HandlingTrace
 
 if TYPE_CHECKING:
@@ -106,7 +106,8 @@ def save_trace_npz(path: str | Path, trace: HandlingTrace, robot: Robot | None =
 
         arrays["robot_name"] = np.array(str(robot.name))
         arrays["robot_fingerprint"] = np.array(robot_fingerprint(robot))
-    with atomic_path(p) as tmp, open(tmp, "wb") as fh:  # a handle: numpy adds no ".npz" to the name
+    # a handle (numpy adds no ".npz" to the name); an interrupt waits for the zip to be complete
+    with atomic_path(p) as tmp, deferred_interrupts(), open(tmp, "wb") as fh:
         np.savez_compressed(fh, **arrays)
     return p
 

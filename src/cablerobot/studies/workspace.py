@@ -33,7 +33,7 @@ from cablerobot.analysis import (
     stiffness_matrix_from_geometry,
     translational_stiffness,
 )
-from cablerobot.atomic import atomic_path
+from cablerobot.atomic import atomic_path, deferred_interrupts
 from cablerobot.kinematics import CableGeometry, cable_geometry
 from cablerobot.kinematics.poses import check_poses
 from cablerobot.model.robot import Robot
@@ -398,7 +398,7 @@ def save_workspace_results(result: WorkspaceResult, out: str | Path,
     files: list[Path] = []
     if "npz" in wanted:
         files.append(out / "workspace.npz")
-        with atomic_path(files[-1]) as tmp:
+        with atomic_path(files[-1]) as tmp, deferred_interrupts():  # a zip interrupted midway is noise
             np.savez_compressed(tmp, **arrays)
     if "parquet" in wanted:
         try:
