@@ -16,6 +16,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "cablerobot"
 #: (the C export, ``cablerobot export-c``) sits on top of the library, below the command line only
 RANK = {
     "errors": 0, "_validation": 0, "data": 0, "_ccore": 0, "core_c": 0, "atomic": 0, "output_folder": 0,
+    "_memory": 0,
     "model": 1, "kinematics": 2,
     "statics": 3, "motion": 3,
     "analysis": 4, "control": 4, "simulation": 5, "studies": 6, "viz": 6, "deploy": 7, "cli": 8,

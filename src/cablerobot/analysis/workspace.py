@@ -88,6 +88,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from cablerobot._memory import traced_peak
 from cablerobot.analysis.cluster import (  # the cluster code lives there; re-exported for compatibility
     DEFAULT_CONNECT_TIMEOUT,
     SchedulerError,  # noqa: F401 - importable from here as before
@@ -699,7 +700,6 @@ def estimate_workspace(
         With ``mesh`` or ``figures``: one that counts them too (``mesh_bytes``, ``figure_bytes``,
         ``read_bytes``; see :func:`workspace_output_bytes`).
     """
-    import tracemalloc
 
     etas = _effective_etas(robot, _etas(etas), warn=False)
     chunk = _check_chunk(chunk)
@@ -728,17 +728,7 @@ def estimate_workspace(
             list(pool.map(lambda _: evaluate_poses(robot, probe, etas, **kw), range(w)))
             t_par = time.perf_counter() - t0
         speedup = float(np.clip(w * t1 / max(t_par, 1e-9), 1.0, w))
-    was_tracing = tracemalloc.is_tracing()
-    if not was_tracing:
-        tracemalloc.start()
-    try:
-        tracemalloc.reset_peak()
-        base = tracemalloc.get_traced_memory()[0]
-        evaluate_poses(robot, probe, etas, **kw)
-        peak = tracemalloc.get_traced_memory()[1] - base
-    finally:
-        if not was_tracing:
-            tracemalloc.stop()
+    _, peak = traced_peak(lambda: evaluate_poses(robot, probe, etas, **kw))
     chunks = -(-total // chunk)
     size = min(chunk, total)
     per_chunk = peak * size / probe.shape[0]  # working memory of one chunk being evaluated

@@ -452,8 +452,8 @@ def plan_check_bytes(robot: Robot, scenario: Any, controller: str = "apc",
     scaled by ``k`` (its arrays are per pose). Where the probe fails, :data:`_PLAN_BYTES_PER_POSE_CABLE`
     per pose and cable.
     """
-    import tracemalloc
 
+    from cablerobot._memory import traced_peak
     from cablerobot.simulation.precheck import check_plan, plan_stride
 
     dt = float(scenario.control_period)
@@ -462,19 +462,10 @@ def plan_check_bytes(robot: Robot, scenario: Any, controller: str = "apc",
     poses = len(range(0, cycles, stride))
     every = stride * max(1, -(-poses // max(1, int(probe_poses))))
     probe = len(range(0, cycles, every))
-    was_tracing = tracemalloc.is_tracing()
-    if not was_tracing:
-        tracemalloc.start()
     try:
-        tracemalloc.reset_peak()
-        base = tracemalloc.get_traced_memory()[0]
-        check_plan(robot, scenario, controller, every=every)
-        peak = tracemalloc.get_traced_memory()[1] - base
+        _, peak = traced_peak(lambda: check_plan(robot, scenario, controller, every=every))
     except Exception:  # the check itself reports its errors later; size it from the cable count
         peak = _PLAN_BYTES_PER_POSE_CABLE * robot.m * probe
-    finally:
-        if not was_tracing:
-            tracemalloc.stop()
     return int(peak * poses / probe), poses
 
 
