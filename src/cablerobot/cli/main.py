@@ -114,8 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     output folder, any other ``OSError``, ...) are printed as one line
     ``cablerobot: error: ...`` on stderr, warnings as one line
     ``cablerobot: warning: ...`` each. ``--out`` is checked before the command
-    computes anything, and a folder the failed command created stays behind only
-    if it holds files. A closed stdout (``cablerobot ... | head``) ends quietly
+    computes anything. A closed stdout (``cablerobot ... | head``) ends quietly
     with exit code 1.
 
     Output folders are complete or visibly incomplete (:mod:`cablerobot.output_folder`): the
