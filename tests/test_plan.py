@@ -97,7 +97,7 @@ def test_the_samples_are_consistent_derivatives(copa, square):
 def test_eta_changes_the_time(copa, square):
     _, path = square
     d = {eta: time_optimal_trajectory(copa, path, eta=eta, points=100).duration for eta in (0.2, 0.5)}
-    assert d[0.2] > d[0.5] > 0.0  # a low preload leaves less room below f_max... and above f_min here
+    assert d[0.2] > d[0.5] > 0.0  # at eta 0.2 the preload comes close to f_min under acceleration
 
 
 def _waypoints(tmp_path, robot, name: str):

@@ -21,7 +21,8 @@ from typing import Any
 
 from cablerobot.atomic import atomic_write_text
 
-__all__ = ["HandlingSetup", "check_handling_plan", "handling_setup", "write_scenario"]
+__all__ = ["HandlingSetup", "check_handling_plan", "check_memory_budget", "check_memory_options",
+           "handling_setup", "write_scenario"]
 
 #: file the derived scenario is written to in ``--out``
 SCENARIO_FILE = "scenario.toml"
@@ -89,6 +90,45 @@ def write_scenario(setup: HandlingSetup, out: Path, controller: str = "apc") -> 
     kind = controller if controller in ("std", "apc") else "apc"
     atomic_write_text(path, scenario_toml(setup.scenario, setup.robot, setup.notes, kind))
     return path
+
+
+def check_memory_options(args: Any) -> None:
+    """``--log-every`` and ``--max-memory`` of ``handling``/``faults``, before anything is loaded.
+
+    Raises
+    ------
+    ValueError
+        A ``--log-every`` below 1 or a ``--max-memory`` that is not a positive number.
+    """
+    import math
+
+    if args.log_every < 1:
+        raise ValueError(f"--log-every must be a positive integer, got {args.log_every}")
+    if args.max_memory is not None and not (math.isfinite(args.max_memory) and args.max_memory > 0):
+        raise ValueError(f"--max-memory must be a positive number of GB, got {args.max_memory:g}")
+
+
+def check_memory_budget(args: Any, setup: HandlingSetup, controllers: tuple[str, ...], shorter: str,
+                        shorter_scenario: str | None = None, **estimate: Any) -> None:
+    """The run's memory estimate printed (one line on stdout) and a run above the ``--max-memory`` budget
+    refused (:meth:`~cablerobot.studies.handling.HandlingEstimate.check`), before anything of the run's
+    size is allocated; ``estimate`` goes to :func:`~cablerobot.studies.handling.estimate_handling`.
+
+    Raises
+    ------
+    ScenarioError
+        The estimate is above the budget (names it and the ``--log-every`` that fits).
+    """
+    # what the run imports anyway, loaded before the estimate takes the process's memory as its baseline
+    import cablerobot.studies.handling_io
+    import cablerobot.studies.handling_summary
+    import cablerobot.studies.report_utils  # noqa: F401
+    from cablerobot.studies.handling import default_max_memory, estimate_handling
+
+    est = estimate_handling(setup.robot, setup.scenario, controllers, log_every=args.log_every, **estimate)
+    print(est.describe(), flush=True)
+    est.check(default_max_memory() if args.max_memory is None else args.max_memory * 1e9, shorter,
+              shorter_scenario)
 
 
 def check_handling_plan(setup: HandlingSetup, controllers: tuple[str, ...], force: bool) -> dict[str, Any]:

@@ -47,33 +47,24 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the study and write its table."""
-    import math
-
-    # what the run imports anyway, loaded before the estimate takes the process's memory as its baseline
-    import cablerobot.studies.handling_io
-    import cablerobot.studies.handling_summary
-    import cablerobot.studies.report_utils  # noqa: F401
-    from cablerobot.cli._scenario import check_handling_plan, handling_setup, write_scenario
+    from cablerobot.cli._scenario import (
+        check_handling_plan,
+        check_memory_budget,
+        check_memory_options,
+        handling_setup,
+        write_scenario,
+    )
     from cablerobot.studies.faults import DEFAULT_FAULTS, default_faults, run_fault_study, write_fault_report
-    from cablerobot.studies.handling import default_max_memory, estimate_handling
 
-    if args.log_every < 1:
-        raise ValueError(f"--log-every must be a positive integer, got {args.log_every}")
-    if args.max_memory is not None and not (math.isfinite(args.max_memory) and args.max_memory > 0):
-        raise ValueError(f"--max-memory must be a positive number of GB, got {args.max_memory:g}")
+    check_memory_options(args)
     setup = handling_setup(args, "handling_short")  # validated (and derived) before touching --out
     scenario, robot = setup.scenario, setup.robot
-    # the memory estimate before anything of the run's size is allocated (the plan check is)
-    names = ("std", "apc") if robot.m > robot.n else ("std",)
-    est = estimate_handling(robot, scenario, names, log_every=args.log_every, command="faults",
-                            runs=len(names) * (2 if args.quick else len(DEFAULT_FAULTS)))
-    print(est.describe(), flush=True)
-    est.check(default_max_memory() if args.max_memory is None else args.max_memory * 1e9,
-              "a scenario with a shorter duration")
+    controllers = ("std", "apc") if robot.m > robot.n else ("std",)
+    check_memory_budget(args, setup, controllers, "a scenario with a shorter duration", command="faults",
+                        runs=len(controllers) * (2 if args.quick else len(DEFAULT_FAULTS)))
     faults = default_faults(scenario, robot)
     if args.quick:
         faults = {k: v for k, v in faults.items() if k in ("sensor_dropout_nan", "cable_loss")}
-    controllers = ("std", "apc") if robot.m > robot.n else ("std",)
     check_handling_plan(setup, controllers, args.force)
     out = prepare_out_dir(args.out, args.force)
     derived = write_scenario(setup, out)

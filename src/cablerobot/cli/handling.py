@@ -71,7 +71,13 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from cablerobot.cli._common import prepare_out_dir, progress
-    from cablerobot.cli._scenario import check_handling_plan, handling_setup, write_scenario
+    from cablerobot.cli._scenario import (
+        check_handling_plan,
+        check_memory_budget,
+        check_memory_options,
+        handling_setup,
+        write_scenario,
+    )
 
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise ValueError(f"--duration must be a positive number of seconds, got {args.duration:g}")
@@ -79,28 +85,17 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be an integer >= 0, got {args.seed}")
     if not (math.isfinite(args.csv_rate) and args.csv_rate >= 0):
         raise ValueError(f"--csv-rate must be >= 0 Hz, got {args.csv_rate:g}")
-    if args.log_every < 1:
-        raise ValueError(f"--log-every must be a positive integer, got {args.log_every}")
-    if args.max_memory is not None and not (math.isfinite(args.max_memory) and args.max_memory > 0):
-        raise ValueError(f"--max-memory must be a positive number of GB, got {args.max_memory:g}")
-    # what the run imports anyway, loaded before the estimate takes the process's memory as its baseline
-    import cablerobot.studies.handling_io
-    import cablerobot.studies.handling_summary
-    import cablerobot.studies.report_utils  # noqa: F401
-    from cablerobot.studies.handling import check_controllers, default_max_memory, estimate_handling
+    check_memory_options(args)
+    from cablerobot.studies.handling import check_controllers
 
     setup = handling_setup(args, "handling_default")  # validated (and derived) before touching --out
     scenario, robot = setup.scenario, setup.robot
     controllers = check_controllers(args.controller)
     if robot.m <= robot.n:
         controllers = tuple(c for c in controllers if c != "apc") or controllers
-    # the memory estimate before anything of the run's size is allocated (the plan check is)
-    est = estimate_handling(robot, scenario, controllers, duration=args.duration, log_every=args.log_every,
-                            csv_rate=args.csv_rate)
-    print(est.describe(), flush=True)
-    budget = default_max_memory() if args.max_memory is None else args.max_memory * 1e9
-    est.check(budget, "a shorter --duration",
-              "a scenario file with a shorter duration (the plan check covers all of it, --duration or not)")
+    check_memory_budget(args, setup, controllers, "a shorter --duration",
+                        "a scenario file with a shorter duration (the plan check covers all of it, "
+                        "--duration or not)", duration=args.duration, csv_rate=args.csv_rate)
     plan = check_handling_plan(setup, controllers, args.force)
     out = prepare_out_dir(args.out, args.force)
 

@@ -639,6 +639,17 @@ def _plant_options(sc: Scenario, robot: Robot, total: float) -> PlantOptions:
     return opts
 
 
+def _control_steps(sc: Scenario, duration: float | None) -> tuple[float, float, int]:
+    """Simulated time (s), control period (s) and control cycles of a run of ``sc``, ``duration`` at most."""
+    total = sc.total_duration()
+    if duration is not None:
+        if not (np.isfinite(duration) and duration > 0):
+            raise ScenarioError(f"duration must be > 0, got {duration!r}")
+        total = min(total, float(duration))
+    dt = sc.control_period
+    return total, dt, max(1, round(total / dt))
+
+
 def _check_log_every(log_every: object) -> int:
     """``log_every`` as a positive int, or a :class:`~cablerobot.errors.ScenarioError`."""
     if isinstance(log_every, bool) or not isinstance(log_every, int | np.integer) or log_every < 1:
@@ -754,13 +765,7 @@ def run_memory(scenario: Scenario, m: int, *, duration: float | None = None, log
     800
     """
     every = _check_log_every(log_every)
-    total = scenario.total_duration()
-    if duration is not None:
-        if not (np.isfinite(duration) and duration > 0):
-            raise ScenarioError(f"duration must be > 0, got {duration!r}")
-        total = min(total, float(duration))
-    dt = scenario.control_period
-    steps = max(1, round(total / dt))
+    _, dt, steps = _control_steps(scenario, duration)
     cycles = every * round(scenario.log_interval / dt)
     rows = (steps - 1) // cycles + 1
     log = rows * (8 * (_LOG_FLOATS + _LOG_PER_CABLE * m) + 1) + 8 * steps
@@ -864,13 +869,7 @@ def run_handling(
     seed = sc.seed if seed is None else int(seed)
     if seed < 0:
         raise ScenarioError(f"seed must be an integer >= 0, got {seed}")
-    total = sc.total_duration()
-    if duration is not None:
-        if not (np.isfinite(duration) and duration > 0):
-            raise ScenarioError(f"duration must be > 0, got {duration!r}")
-        total = min(total, float(duration))
-    dt = sc.control_period
-    n_steps = max(1, round(total / dt))
+    total, dt, n_steps = _control_steps(sc, duration)
     log_every = _check_log_every(log_every) * round(sc.log_interval / dt)  # control cycles per log sample
     m = model.m
 

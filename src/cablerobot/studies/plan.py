@@ -270,9 +270,7 @@ class ForcesAlong:
     forces : (k, m) ndarray, N
         The preload distribution at each sample's eta (0.5 where the trajectory has none).
     feasible : (k,) bool ndarray
-        A distribution inside ``[f_min, f_max]`` exists.
-    inside : (k,) bool ndarray
-        ``forces`` lie inside the limits checked (within 1e-6 N).
+        The preload distribution lies within ``[f_min, f_max]`` (the solver's tolerance).
     limiting_cable : (k,) int ndarray
         The cable (from 0) closest to (or furthest beyond) a limit.
     limiting_side : (k,) ndarray of str
@@ -286,7 +284,6 @@ class ForcesAlong:
     wrench: np.ndarray
     forces: np.ndarray
     feasible: np.ndarray
-    inside: np.ndarray
     limiting_cable: np.ndarray
     limiting_side: np.ndarray
     slack: np.ndarray
@@ -354,5 +351,4 @@ def forces_along(
 
         _, best = force_distribution_exists(structure_matrix(robot, traj.poses), w, lo_m, hi_m)
         slack = np.asarray(best, dtype=float)
-    return ForcesAlong(traj.t.copy(), w, f, np.asarray(res.feasible, dtype=bool), slack >= -1e-6, cable, side,
-                       slack)
+    return ForcesAlong(traj.t.copy(), w, f, np.asarray(res.feasible, dtype=bool), cable, side, slack)
